@@ -1,0 +1,42 @@
+"""The paper's proportional law (Algorithm 2): u = lambda * pinv(J_hat) * (f* - f), clamped."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from uvs_core import hookimpl
+from uvs_core.records import JointState
+from uvs_core.stages import Controller, StageConfig
+
+
+def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Scale u as a whole so that |u_i| <= limits_i for every joint: the direction of motion in
+    joint space (and so the straight image path) is kept, unlike per-joint clipping."""
+    ratio = np.max(np.abs(u) / limits) if u.size else 0.0
+    return u / ratio if ratio > 1.0 else u
+
+
+class Proportional(Controller):
+    """u = gain * pinv(J_hat, rcond) * (f* - f), then a direction-preserving clamp."""
+
+    name = "proportional"
+
+    class Config(StageConfig):
+        gain: float = Field(0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t)")
+        rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J_hat below rcond * the largest are ignored in the pseudo-inverse")
+        max_joint_velocity_rad_s: float | None = Field(None, gt=0, description="extra clamp below the arm's own limits, rad/s")
+
+    def command(self, f: np.ndarray, f_star: np.ndarray, J_hat: np.ndarray,
+                joints: JointState, velocity_limits: np.ndarray) -> np.ndarray:
+        error = np.asarray(f_star, float) - np.asarray(f, float)
+        u = self.config.gain * np.linalg.pinv(J_hat, rcond=self.config.rcond) @ error
+        limits = np.asarray(velocity_limits, float)
+        if self.config.max_joint_velocity_rad_s is not None:
+            limits = np.minimum(limits, self.config.max_joint_velocity_rad_s)
+        return clamp_preserving_direction(u, limits)
+
+
+@hookimpl
+def uvs_register_stages(register):
+    register(Proportional)

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Install uvs from this checkout: system packages (Vulkan CPU driver for SAPIEN), then a virtual
+# environment .venv with uvs, its built-in plugins and the test tools.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-system.sh
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q -e ".[sim,dev]"
+# sapien's wheel requires opencv-python, which installs the same cv2 files as the
+# opencv-python-headless uvs uses; installing it without deps keeps one cv2 (its other
+# requirements are in the `sim` extra).
+.venv/bin/python -m pip install -q --no-deps "sapien==3.0.3"
+.venv/bin/python -c "import cv2, sapien, uvs_core" && echo "install.sh: uvs installed in .venv"

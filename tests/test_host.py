@@ -1,0 +1,73 @@
+"""The plugin host: typed registry, duplicate names, broken and disabled plugins."""
+
+import subprocess
+import sys
+import types
+
+import pytest
+
+from uvs_core import hookimpl
+from uvs_core.errors import PluginError
+from uvs_core.host import PluginHost
+from uvs_plugins.kalman import KalmanJacobian
+
+
+def plugin_module(name, *classes, fail=False):
+    module = types.ModuleType(name)
+
+    @hookimpl
+    def uvs_register_stages(register):
+        if fail:
+            raise RuntimeError("boom")
+        for cls in classes:
+            register(cls)
+
+    module.uvs_register_stages = uvs_register_stages
+    return module
+
+
+class OtherKalman(KalmanJacobian):
+    """Same name as the built-in: must clash."""
+
+
+def test_builtins_are_registered_by_kind_and_name(uvs_host):
+    registry = uvs_host.registry
+    assert registry.get("estimator", "kalman") is KalmanJacobian
+    assert "proportional" in registry.names("controller")
+    with pytest.raises(KeyError, match="did you mean 'kalman'"):
+        registry.get("estimator", "kalmn")
+
+
+def test_duplicate_name_names_both_providers(uvs_host):
+    uvs_host.register(plugin_module("mine", OtherKalman), name="my_plugin", package="my-dist")
+    with pytest.raises(PluginError) as caught:
+        uvs_host.registry
+    assert "'kalman'" in str(caught.value) and "'kalman'" in str(caught.value)
+    assert "by plugin 'kalman'" in str(caught.value) and "by plugin 'my_plugin'" in str(caught.value)
+
+
+def test_registering_a_non_stage_is_an_error(bare_uvs_host):
+    bare_uvs_host.register(plugin_module("bad", dict), name="bad")
+    with pytest.raises(PluginError, match="not a stage class"):
+        bare_uvs_host.registry
+
+
+def test_failing_plugin_is_reported_and_others_still_work(uvs_host):
+    uvs_host.register(plugin_module("broken", fail=True), name="broken")
+    assert uvs_host.registry.get("estimator", "kalman") is KalmanJacobian
+    assert uvs_host.plugins["broken"].status == "failed"
+    assert "boom" in uvs_host.plugins["broken"].error
+
+
+def test_disabled_plugins_are_not_loaded():
+    host = PluginHost(discover="builtin", disabled={"kalman"})
+    assert host.plugins["kalman"].status == "disabled"
+    assert "kalman" not in host.registry.names("estimator")
+    assert "proportional" in host.registry.names("controller")
+
+
+def test_disable_by_environment_variable_shows_in_uvs_plugins():
+    out = subprocess.run([sys.executable, "-m", "uvs_core.cli", "plugins"], capture_output=True, text=True,
+                         env={"UVS_DISABLE_PLUGINS": "kalman, proportional", "PATH": ""}, check=True).stdout
+    assert any(line.startswith("kalman") and "disabled" in line for line in out.splitlines())
+    assert any(line.startswith("proportional") and "disabled" in line for line in out.splitlines())

@@ -1,0 +1,66 @@
+"""The paper's Kalman filter (Algorithm 1) against a hand-computed update."""
+
+import numpy as np
+import pytest
+
+from uvs_plugins.kalman import KalmanJacobian
+
+
+def make(**options):
+    return KalmanJacobian.from_options(**{"init": "identity", "initial_std": 1.0, "state_noise": 1.0,
+                                          "measurement_noise_px": 0.1, **options})
+
+
+def test_one_update_matches_hand_computation():
+    # m = n = 2, x0 = rows of I, P0 = I, Q = I -> P- = 2 I, R = 0.01 I, dq = (0.1, 0.2).
+    # S = (2 * |dq|^2 + 0.01) I = 0.11 I, K = P- H^T / 0.11, so row i moves by
+    # (2 / 0.11) * (df_i - j_i . dq) * dq.
+    kf = make()
+    kf.initialize(2, 2, [])
+    J = kf.update(np.array([0.1, 0.2]), np.array([0.3, -0.1]), 0.04).J
+    np.testing.assert_allclose(J, [[1.363636, 0.727273], [-0.545455, -0.090909]], atol=1e-6)
+    block = [[1.636364, -0.727273], [-0.727273, 0.545455]]  # 2 (I - (2 / 0.11) dq dq^T)
+    np.testing.assert_allclose(kf.P[:2, :2], block, atol=1e-6)
+    np.testing.assert_allclose(kf.P[2:, 2:], block, atol=1e-6)
+    np.testing.assert_allclose(kf.P[:2, 2:], 0.0, atol=1e-12)
+
+
+def test_state_is_rows_stacked_and_h_is_blockdiag():
+    kf = make()
+    kf.initialize(8, 6, [])
+    assert kf.x.shape == (48,) and kf.P.shape == (48, 48)
+    np.testing.assert_array_equal(kf.J, np.eye(8, 6))
+
+
+def test_converges_to_a_constant_jacobian():
+    rng = np.random.default_rng(3)
+    J_true = rng.normal(scale=200.0, size=(8, 6))
+    kf = make(state_noise=0.1, initial_std=1000.0)  # a weak prior: J0 = I is far off
+    kf.initialize(8, 6, [])
+    for _ in range(200):
+        dq = rng.normal(scale=0.01, size=6)
+        kf.update(dq, J_true @ dq + rng.normal(scale=0.1, size=8), 0.0)
+    assert np.linalg.norm(kf.J - J_true) / np.linalg.norm(J_true) < 0.01
+
+
+def test_explore_init_solves_the_probes():
+    J_true = np.arange(48.0).reshape(8, 6)
+    kf = make(init="explore", explore_step_rad=0.01)
+    moves = kf.probe_moves(6)
+    assert len(moves) == 6 and np.allclose(moves[2], 0.01 * np.eye(6)[2])
+    J0 = kf.initialize(8, 6, [(dq, J_true @ dq) for dq in moves]).J
+    np.testing.assert_allclose(J0, J_true, atol=1e-9)
+    with pytest.raises(ValueError, match="do not move all 6 joints"):
+        kf.initialize(8, 6, [(dq, J_true @ dq) for dq in moves[:5]])
+
+
+def test_tiny_moves_are_skipped_and_bad_numbers_rejected():
+    kf = make(min_dq_rad=1e-3)
+    kf.initialize(8, 6, [])
+    estimate = kf.update(np.full(6, 1e-5), np.ones(8), 0.0)
+    assert estimate.updates == 0 and kf.skipped == 1
+    np.testing.assert_array_equal(kf.P, np.eye(48))  # no predict either
+    with pytest.raises(ValueError, match="df: contains non-finite"):
+        kf.update(np.full(6, 0.01), np.full(8, np.inf), 0.0)
+    with pytest.raises(ValueError, match=r"dq: expected shape \(6,\)"):
+        kf.update(np.zeros(5), np.zeros(8), 0.0)

@@ -1,0 +1,32 @@
+"""The proportional law u = lambda pinv(J) e with a direction-preserving clamp."""
+
+import numpy as np
+
+from uvs_core.records import JointState
+from uvs_plugins.proportional import Proportional, clamp_preserving_direction
+
+JOINTS = JointState(np.zeros(6), np.zeros(6), 0.0, 0)
+
+
+def test_law_is_gain_times_pseudo_inverse_times_error():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(8, 6))
+    f, f_star = rng.normal(size=8), rng.normal(size=8)
+    u = Proportional.from_options(gain=0.7).command(f, f_star, J, JOINTS, np.full(6, 1e9))
+    np.testing.assert_allclose(u, 0.7 * np.linalg.pinv(J) @ (f_star - f))
+
+
+def test_clamp_keeps_direction_and_respects_every_limit():
+    u = np.array([4.0, -1.0, 0.5, 0, 0, 0])
+    limits = np.array([2.0, 2.0, 0.1, 1, 1, 1])
+    clamped = clamp_preserving_direction(u, limits)
+    assert np.all(np.abs(clamped) <= limits + 1e-12)
+    np.testing.assert_allclose(clamped / np.linalg.norm(clamped), u / np.linalg.norm(u))
+    np.testing.assert_array_equal(clamp_preserving_direction(u * 0.01, limits), u * 0.01)
+
+
+def test_small_singular_values_are_ignored():
+    J = np.diag([100.0, 1e-6, 0, 0, 0, 0])[:, :6]
+    J = np.vstack([J, np.zeros((2, 6))])
+    u = Proportional.from_options(gain=1.0, rcond=1e-3).command(np.zeros(8), np.ones(8), J, JOINTS, np.full(6, 10.0))
+    assert abs(u[1]) < 1e-12 and np.isclose(u[0], 0.01)

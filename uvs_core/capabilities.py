@@ -1,0 +1,41 @@
+"""Optional abilities of drivers, checked with isinstance by the schedules.
+
+A simulator arm is Steppable (the lockstep schedule advances its clock), can be placed at joint
+positions instantly (to teach the goal and set the start) and is a GroundTruthSource.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .records import GroundTruth
+
+
+@runtime_checkable
+class Steppable(Protocol):
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since connect."""
+
+    def advance(self, duration_s: float) -> None:
+        """Advance the simulated world by duration_s (a whole number of physics steps)."""
+
+
+@runtime_checkable
+class Placeable(Protocol):
+    def place(self, q: np.ndarray) -> None:
+        """Set joint positions q (n,), rad, instantly and at rest (simulation only)."""
+
+
+@runtime_checkable
+class GroundTruthSource(Protocol):
+    def ground_truth(self) -> GroundTruth:
+        """The true camera pose, feature projections and joint-image Jacobian now."""
+
+
+@runtime_checkable
+class RealtimeSimulation(Protocol):
+    def start_realtime(self, rate_factor: float = 1.0) -> None:
+        """Advance the world with the wall clock in a thread of its own, until close()."""

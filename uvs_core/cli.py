@@ -1,0 +1,135 @@
+"""The `uvs` command line. Handled errors print one line per problem and exit non-zero;
+--debug shows tracebacks."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from .errors import ConfigError, UvsError
+
+EXIT_CONFIG = 2
+
+
+def build_parser(host) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uvs", description="Uncalibrated visual servoing pipelines.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of handled errors")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = commands.add_parser("run", help="run a pipeline file")
+    run.add_argument("file", type=Path)
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override an option, e.g. --set controller.gain=0.3 (repeatable)")
+    run.set_defaults(handler=cmd_run)
+
+    validate = commands.add_parser("validate", help="check a pipeline file and report every problem")
+    validate.add_argument("file", type=Path)
+    validate.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    validate.set_defaults(handler=cmd_validate)
+
+    plugins = commands.add_parser("plugins", help="list installed plugins and their stages")
+    plugins.add_argument("--json", action="store_true", help="machine-readable output")
+    plugins.set_defaults(handler=cmd_plugins)
+
+    schema = commands.add_parser("schema", help="write the pipeline JSON Schema (with every installed plugin)")
+    schema.add_argument("--output", type=Path, default=Path("schemas/pipeline.schema.json"))
+    schema.add_argument("--check", action="store_true", help="fail if the file on disk is out of date")
+    schema.set_defaults(handler=cmd_schema)
+
+    plot = commands.add_parser("plot", help="(re)draw the Fig. 5 panels of a run directory")
+    plot.add_argument("run_dir", type=Path)
+    plot.set_defaults(handler=cmd_plot)
+
+    for name, help_text, add_arguments, run_command in host.commands():
+        sub = commands.add_parser(name, help=help_text)
+        add_arguments(sub)
+        sub.set_defaults(handler=lambda args, host, _run=run_command: _run(args))
+    return parser
+
+
+def cmd_validate(args, host) -> int:
+    from .config import load_pipeline
+    pipeline = load_pipeline(args.file, host, args.overrides)
+    blocks = ", ".join(f"{block}={cls.name}" for block, cls in pipeline.stage_classes.items())
+    print(f"{args.file}: valid ({blocks})")
+    return 0
+
+
+def cmd_run(args, host) -> int:
+    from .config import load_pipeline
+    from .runtime.report import print_summary
+    from .runtime.runner import run_pipeline
+    pipeline = load_pipeline(args.file, host, args.overrides)
+    result = run_pipeline(pipeline)
+    print_summary(result)
+    if result.error is not None and args.debug:
+        traceback.print_exception(result.error)
+    return result.exit_code
+
+
+def cmd_plugins(args, host) -> int:
+    from .plugin_listing import plugin_rows
+    rows = plugin_rows(host)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    for row in rows:
+        stages = ", ".join(f"{s['kind']}:{s['name']}" for s in row["stages"]) or "-"
+        status = row["status"] + (f" ({row['error']})" if row["error"] else "")
+        print(f"{row['name']:<16} {row['package']} {row['version']:<8} {status:<8} {stages}")
+    return 0
+
+
+def cmd_schema(args, host) -> int:
+    from .schema import pipeline_schema_text
+    text = pipeline_schema_text(host)
+    if args.check:
+        current = args.output.read_text() if args.output.exists() else ""
+        if current != text:
+            raise UvsError(f"{args.output} is out of date with the installed plugins: run `uvs schema` and commit it")
+        print(f"{args.output}: up to date")
+        return 0
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(text)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_plot(args, host) -> int:
+    from .runtime.plots import plot_run
+    if not (args.run_dir / "steps.jsonl").exists():
+        raise UvsError(f"{args.run_dir}: not a run directory (no steps.jsonl)")
+    for path in plot_run(args.run_dir):
+        print(path)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .host import PluginHost
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        host = PluginHost()
+        args = build_parser(host).parse_args(argv)
+        return args.handler(args, host)
+    except ConfigError as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return EXIT_CONFIG
+    except UvsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return 1
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""The pipeline skeleton: one block per stage plus task, schedule and record sections.
+
+Stage blocks are `{type: <plugin name>, ...options}`; their options are checked in a second
+phase against the plugin's own Config (see load.py).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+STAGE_BLOCKS = ("arm", "camera", "features", "estimator", "controller")
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StageBlock(BaseModel):
+    """`type` picks the plugin; the other keys are that plugin's options."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    type: str = Field(description="name of an installed plugin for this stage (see `uvs plugins`)")
+
+    @property
+    def options(self) -> dict:
+        return dict(self.model_extra or {})
+
+
+class DesiredFeatures(Strict):
+    """The goal f*: taught from the image at joint positions (simulation or a hardware move) or given."""
+
+    from_joints: list[float] | None = Field(None, description="joint positions, rad, where the goal image is taken")
+    features: list[float] | None = Field(None, description="f* given directly, [u1, v1, ...] px")
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        if (self.from_joints is None) == (self.features is None):
+            raise ValueError("give exactly one of from_joints or features")
+        return self
+
+
+class StartPose(Strict):
+    joints: list[float] | None = Field(None, description="joint positions, rad, to start from; omit to start where the arm is")
+
+
+class TaskConfig(Strict):
+    desired: DesiredFeatures
+    start: StartPose = StartPose()
+    tolerance_px: float = Field(0.1, gt=0, description="stop when ||f* - f||_2 over all coordinates is below this, px")
+    hold_steps: int = Field(3, ge=1, description="consecutive control steps the error must stay below tolerance")
+    max_steps: int = Field(4000, ge=1, description="control steps before giving up")
+
+
+class ScheduleConfig(Strict):
+    mode: Literal["lockstep", "realtime"] = Field("lockstep", description="lockstep: simulated clock, deterministic; realtime: threads on the wall clock")
+    control_period_s: float = Field(0.02, gt=0, description="controller period T_c")
+    estimator_period_s: float = Field(0.04, gt=0, description="Jacobian estimator period")
+    feature_period_s: float = Field(0.02, gt=0, description="camera + feature extraction period")
+    max_feature_age_s: float = Field(0.25, gt=0, description="older features make the controller command zero velocity")
+    probe_duration_s: float = Field(0.5, gt=0, description="time each exploratory move of the estimator takes")
+    probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this close to the image border")
+    rate_factor: float = Field(1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
+    seed: int = Field(0, description="seed for everything random in a run")
+
+
+class RecordConfig(Strict):
+    dir: str = Field("runs", description="parent folder of run directories")
+    name: str | None = Field(None, description="run directory name; default: a timestamp")
+    plots: bool = Field(True, description="write the paper's Fig. 5 panels as PNG")
+    progress: bool = Field(True, description="live progress line on the terminal")
+
+
+class PipelineConfig(Strict):
+    arm: StageBlock
+    camera: StageBlock
+    features: StageBlock
+    estimator: StageBlock
+    controller: StageBlock
+    task: TaskConfig
+    schedule: ScheduleConfig = ScheduleConfig()
+    record: RecordConfig = RecordConfig()

@@ -1,0 +1,70 @@
+"""Parse YAML into plain Python data plus the source position of every key and value, so that
+validation errors can say `a.b.c at file.yaml:12:5`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import yaml
+
+from ..errors import ConfigError
+
+Path = tuple  # of str keys and int indices
+
+
+@dataclass(frozen=True)
+class Position:
+    line: int  # 1-based
+    column: int  # 1-based
+
+
+class PositionedYaml:
+    def __init__(self, data, positions: dict[Path, Position], filename: str):
+        self.data = data
+        self.positions = positions
+        self.filename = filename
+        self.origins: dict[Path, str] = {}  # paths set on the command line, by the option that set them
+
+    def where(self, path: Path) -> str:
+        """`file:line:col` of the deepest known prefix of path (or the --set option that set it)."""
+        for end in range(len(path), -1, -1):
+            prefix = tuple(path[:end])
+            if prefix in self.origins:
+                return self.origins[prefix]
+            position = self.positions.get(prefix)
+            if position is not None:
+                return f"{self.filename}:{position.line}:{position.column}"
+        return self.filename
+
+
+def parse_yaml(text: str, filename: str) -> PositionedYaml:
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{filename}:{mark.line + 1}:{mark.column + 1}" if mark else filename
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError([f"YAML syntax error at {where}: {problem}"]) from None
+    positions: dict[Path, Position] = {}
+    if node is None:
+        return PositionedYaml({}, positions, filename)
+    constructor = yaml.SafeLoader("")
+
+    def build(node, path: Path):
+        positions.setdefault(path, Position(node.start_mark.line + 1, node.start_mark.column + 1))
+        if isinstance(node, yaml.MappingNode):
+            result = {}
+            for key_node, value_node in node.value:
+                key = constructor.construct_object(key_node, deep=True)
+                if key in result:
+                    raise ConfigError([f"{'.'.join(map(str, path + (key,)))} at {filename}:"
+                                       f"{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}: duplicate key"])
+                # Errors about a key point at the key itself.
+                positions[path + (key,)] = Position(key_node.start_mark.line + 1, key_node.start_mark.column + 1)
+                result[key] = build(value_node, path + (key,))
+            return result
+        if isinstance(node, yaml.SequenceNode):
+            return [build(item, path + (i,)) for i, item in enumerate(node.value)]
+        return constructor.construct_object(node, deep=True)
+
+    return PositionedYaml(build(node, ()), positions, filename)

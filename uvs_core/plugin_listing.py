@@ -1,0 +1,18 @@
+"""What `uvs plugins` shows: every plugin, its package, status and the stages it provides."""
+
+from __future__ import annotations
+
+from .host import PluginHost
+
+
+def plugin_rows(host: PluginHost) -> list[dict]:
+    registry = host.registry  # building it runs the registration hooks and records their failures
+    rows = []
+    for info in sorted(host.plugins.values(), key=lambda p: (p.package != "uvs", p.name)):
+        stages = []
+        for kind, name in info.stages:
+            cls = registry.get(kind, name)
+            stages.append({"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"})
+        rows.append({"name": info.name, "package": info.package, "version": info.version,
+                     "status": info.status, "error": info.error, "stages": stages})
+    return rows

@@ -1,0 +1,56 @@
+"""The lockstep schedule: one thread, a simulated clock, each stage run at its own period in a
+fixed order (features, estimator, controller) — deterministic for a given pipeline and seed."""
+
+from __future__ import annotations
+
+from ..capabilities import Steppable
+from ..config.model import PipelineConfig
+from ..errors import ConfigError
+from .loop import ServoLoop
+from .servo import FeatureSample, IncrementTracker, control_command
+from .session import RunSession
+from .timebase import SimulatedTime
+
+EPS = 1e-9
+
+
+def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -> None:
+    if not isinstance(session.arm, Steppable):
+        raise ConfigError([f"schedule.mode: lockstep needs a simulated arm; arm type {session.arm.name!r} "
+                           "runs on the wall clock: use schedule.mode=realtime"])
+    clock = SimulatedTime(session.arm)
+    schedule = config.schedule
+    loop.prepare(clock)
+    tracker = IncrementTracker(session.estimator)
+    periods = {"features": schedule.feature_period_s, "estimator": schedule.estimator_period_s,
+               "controller": schedule.control_period_s}
+    t0 = clock.now()
+    ticks = dict.fromkeys(periods, 0)
+    sample: FeatureSample | None = None
+    limits = session.arm.velocity_limits
+    while not loop.finished:
+        due_at = {stage: t0 + ticks[stage] * period for stage, period in periods.items()}
+        now = min(due_at.values())
+        with loop.timer.section("physics"):
+            clock.wait(now - clock.now())
+        if due_at["features"] <= now + EPS:
+            ticks["features"] += 1
+            with loop.timer.section("render"):
+                frame = session.camera.read()
+            joints = session.arm.read_state()
+            with loop.timer.section("features"):
+                sample = FeatureSample(session.features.extract(frame), joints)
+        if due_at["estimator"] <= now + EPS:
+            ticks["estimator"] += 1
+            with loop.timer.section("estimator"):
+                estimate = tracker.offer(sample, now)
+            if estimate is not None:
+                loop.J_hat = estimate.J
+        if due_at["controller"] <= now + EPS:
+            ticks["controller"] += 1
+            joints = session.arm.read_state()
+            with loop.timer.section("controller"):
+                u, reason = control_command(session.controller, sample, loop.goal.f_star, loop.J_hat, joints,
+                                            limits, now, schedule.max_feature_age_s)
+            sent = session.arm.send_velocity(u)
+            loop.after_control(now, sample, joints, sent, reason)

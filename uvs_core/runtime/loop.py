@@ -1,0 +1,82 @@
+"""Per-run bookkeeping shared by both schedules: the goal, the current J_hat, the record of each
+control step, the stop test and the reasons a run ends."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config.model import PipelineConfig
+from ..errors import RunAborted
+from .progress import Progress
+from .record import RunRecorder
+from .servo import FeatureSample
+from .session import RunSession
+from .task import Goal, execute_probes, go_to_start, teach_goal
+from .timing import SectionTimer
+from .truth import truth_row
+
+
+class ServoLoop:
+    def __init__(self, session: RunSession, config: PipelineConfig, recorder: RunRecorder, progress: Progress):
+        self.session, self.config, self.recorder, self.progress = session, config, recorder, progress
+        self.timer = SectionTimer()
+        self.goal: Goal | None = None
+        self.J_hat: np.ndarray | None = None
+        self.steps = 0
+        self.below_tolerance = 0
+        self.zero_since: float | None = None
+        self.finished = False
+        self.converged = False
+        self.end_reason = ""
+        self.last_row: dict = {}
+        self.peak_velocity = 0.0
+
+    def prepare(self, clock) -> None:
+        """Teach f*, go to the start, run the estimator's probes and initialise it."""
+        session = self.session
+        self.goal = teach_goal(session, self.config.task)
+        go_to_start(session, self.config.task)
+        m, n = self.goal.f_star.size, session.arm.n_joints
+        probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
+        self.J_hat = session.estimator.initialize(m, n, probes).J
+        self.recorder.write_json("goal.json", {
+            "f_star": self.goal.f_star, "probes": [{"dq": dq, "df": df} for dq, df in probes], "J0": self.J_hat,
+            "truth": truth_row(self.goal.truth, None) if self.goal.truth else None})
+        self.progress.start()
+
+    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
+        """Record the step just commanded; decide whether the run is over."""
+        task = self.config.task
+        self.steps += 1
+        self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
+        f = sample.features.f if sample is not None else np.full_like(self.goal.f_star, np.nan)
+        error = self.session.controller.error_norm(f, self.goal.f_star) if reason is None or sample is not None else float("nan")
+        row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
+               "f_star": self.goal.f_star, "error_px": error, "valid": None if sample is None else sample.features.valid,
+               "feature_age_s": None if sample is None else now - sample.features.timestamp,
+               "J_hat": self.J_hat, "cond_J_hat": float(np.linalg.cond(self.J_hat)), "zero_reason": reason}
+        truth = self.session.truth
+        if truth is not None:
+            with self.timer.section("truth"):
+                row["truth"] = truth_row(truth.ground_truth(), self.goal.truth)
+        self.recorder.step(row)
+        self.last_row = row
+        self.progress.update(self.steps, now, error, row.get("truth", {}).get("error_px"), reason)
+        self._judge(now, error, reason, task)
+
+    def _judge(self, now: float, error: float, reason: str | None, task) -> None:
+        if reason is not None:
+            self.zero_since = now if self.zero_since is None else self.zero_since
+            if now - self.zero_since > self.config.schedule.max_feature_age_s and self.steps > 1:
+                raise RunAborted(f"stopped at step {self.steps}: {reason}")
+            return
+        self.zero_since = None
+        self.below_tolerance = self.below_tolerance + 1 if error < task.tolerance_px else 0
+        if self.below_tolerance >= task.hold_steps:
+            self.finish(True, f"||f* - f|| = {error:.4f} px < {task.tolerance_px} px for {task.hold_steps} steps")
+        elif self.steps >= task.max_steps:
+            self.finish(False, f"not converged after {task.max_steps} steps (error {error:.3f} px)")
+
+    def finish(self, converged: bool, reason: str) -> None:
+        self.finished, self.converged, self.end_reason = True, converged, reason
+        self.session.stop_arm()

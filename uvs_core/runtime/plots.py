@@ -1,0 +1,114 @@
+"""The paper's Fig. 5 panels from a run directory: (a) image trajectories, (b) feature error,
+(c) camera 3-D path, (d) pose error, (e) joint angles, (f) joint velocity commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .record import read_steps
+
+PANELS = ("image_trajectories", "feature_error", "camera_path", "pose_error", "joint_angles", "joint_velocities")
+
+
+def _column(rows: list[dict], *keys) -> np.ndarray:
+    values = []
+    for row in rows:
+        value = row
+        for key in keys:
+            value = value.get(key) if isinstance(value, dict) else None
+        values.append(np.nan if value is None else value)
+    return np.array([np.asarray(v, dtype=float) for v in values])
+
+
+def plot_run(run_dir: Path) -> list[Path]:
+    """Write one PNG per panel and fig5.png with all of them; return the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run_dir = Path(run_dir)
+    rows = read_steps(run_dir)
+    goal = json.loads((run_dir / "goal.json").read_text()) if (run_dir / "goal.json").exists() else {}
+    steps = _column(rows, "step")
+    has_truth = "truth" in rows[0]
+    drawers = {
+        "image_trajectories": lambda ax: _image_trajectories(ax, _column(rows, "f"), np.asarray(goal.get("f_star", []), float)),
+        "feature_error": lambda ax: _feature_error(ax, steps, _column(rows, "f_star") - _column(rows, "f")),
+        "camera_path": None,
+        "pose_error": lambda ax: _pose_error(ax, steps, _column(rows, "truth", "translation_error_mm"),
+                                             _column(rows, "truth", "rotation_error_deg")),
+        "joint_angles": lambda ax: _per_joint(ax, steps, _column(rows, "q"), "joint angle (rad)", "(e) joint angles"),
+        "joint_velocities": lambda ax: _per_joint(ax, steps, _column(rows, "u"), "command (rad/s)", "(f) joint velocity commands"),
+    }
+    panels = [p for p in PANELS if has_truth or p not in ("camera_path", "pose_error")]
+    written = []
+    overview = plt.figure(figsize=(15, 9))
+    for index, panel in enumerate(panels):
+        for fig, ax in ((plt.figure(figsize=(6, 4.5)), None), (overview, None)):
+            three_d = panel == "camera_path"
+            target = fig.add_subplot(2, 3, index + 1, projection="3d" if three_d else None) if fig is overview \
+                else fig.add_subplot(1, 1, 1, projection="3d" if three_d else None)
+            if three_d:
+                _camera_path(target, _column(rows, "truth", "cam2world"), goal)
+            else:
+                drawers[panel](target)
+            if fig is not overview:
+                fig.tight_layout()
+                path = run_dir / f"fig5_{'abcdef'[PANELS.index(panel)]}_{panel}.png"
+                fig.savefig(path, dpi=100)
+                plt.close(fig)
+                written.append(path)
+    overview.tight_layout()
+    overview.savefig(run_dir / "fig5.png", dpi=90)
+    plt.close(overview)
+    return [run_dir / "fig5.png", *written]
+
+
+def _image_trajectories(ax, f: np.ndarray, f_star: np.ndarray) -> None:
+    points = f.reshape(len(f), -1, 2)
+    for i in range(points.shape[1]):
+        line, = ax.plot(points[:, i, 0], points[:, i, 1], lw=1.2, label=f"point {i + 1}")
+        ax.plot(points[0, i, 0], points[0, i, 1], "o", color=line.get_color(), mfc="none")
+        if f_star.size:
+            ax.plot(f_star[2 * i], f_star[2 * i + 1], "*", color=line.get_color(), ms=10)
+    ax.set(xlim=(0, 640), ylim=(480, 0), xlabel="u (px)", ylabel="v (px)", aspect="equal",
+           title="(a) image trajectories (o start, * goal)")
+    ax.legend(fontsize=7, loc="best")
+
+
+def _feature_error(ax, steps, error: np.ndarray) -> None:
+    for j in range(error.shape[1]):
+        ax.semilogy(steps, np.abs(error[:, j]) + 1e-6, lw=0.9, label=f"{'uv'[j % 2]}{j // 2 + 1}")
+    ax.set(xlabel="control step", ylabel="|f* - f| (px)", title="(b) feature error per coordinate")
+    ax.legend(fontsize=6, ncol=4)
+
+
+def _camera_path(ax, cam2world: np.ndarray, goal: dict) -> None:
+    if cam2world.ndim == 3:
+        xyz = cam2world[:, :3, 3]
+        ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], lw=1.5)
+        ax.scatter(*xyz[0], marker="o", label="start")
+        goal_pose = (goal.get("truth") or {}).get("cam2world")
+        if goal_pose is not None:
+            ax.scatter(*np.asarray(goal_pose)[:3, 3], marker="*", s=80, label="goal")
+        ax.legend(fontsize=7)
+    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="(c) camera path (world)")
+
+
+def _pose_error(ax, steps, translation_mm, rotation_deg) -> None:
+    ax.plot(steps, translation_mm, label="translation (mm)")
+    ax.set(xlabel="control step", ylabel="translation error (mm)", title="(d) camera pose error")
+    twin = ax.twinx()
+    twin.plot(steps, rotation_deg, color="tab:red", label="rotation (deg)")
+    twin.set_ylabel("rotation error (deg)", color="tab:red")
+    ax.legend(loc="upper right", fontsize=7)
+
+
+def _per_joint(ax, steps, values: np.ndarray, ylabel: str, title: str) -> None:
+    for j in range(values.shape[1]):
+        ax.plot(steps, values[:, j], lw=1.0, label=f"q{j + 1}")
+    ax.set(xlabel="control step", ylabel=ylabel, title=title)
+    ax.legend(fontsize=7, ncol=3)

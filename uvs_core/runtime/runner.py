@@ -1,0 +1,97 @@
+"""Run a validated pipeline end to end: run directory, session, schedule, summary, plots."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ..config.load import ValidatedPipeline
+from ..errors import RunAborted, UvsError
+from .lockstep import run_lockstep
+from .loop import ServoLoop
+from .progress import Progress
+from .record import RunRecorder, make_run_dir, to_jsonable
+from .session import RunSession, TerminationSignals
+
+SCHEDULES = {"lockstep": run_lockstep}
+
+EXIT_NOT_CONVERGED = 1
+EXIT_STAGE_FAILED = 4
+
+
+def register_schedule(mode: str, function) -> None:
+    SCHEDULES[mode] = function
+
+
+@dataclass
+class RunResult:
+    run_dir: Path
+    summary: dict
+    exit_code: int
+    error: BaseException | None = None
+
+
+def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult:
+    config = pipeline.config
+    run_dir = make_run_dir(config.record)
+    recorder = RunRecorder(run_dir)
+    recorder.write_text("pipeline.yaml", yaml.safe_dump(to_jsonable(config.model_dump()), sort_keys=False))
+    progress = Progress(config.record.progress, progress_stream)
+    wall_start = time.perf_counter()
+    error: BaseException | None = None
+    loop = None
+    try:
+        with TerminationSignals(), RunSession(pipeline) as session:
+            loop = ServoLoop(session, config, recorder, progress)
+            SCHEDULES[config.schedule.mode](session, config, loop)
+            # the session's exit stops the arm on every path out of this block
+    except RunAborted as exc:
+        error, exit_code = exc, exc.exit_code
+    except UvsError as exc:
+        error, exit_code = exc, EXIT_STAGE_FAILED
+    except Exception as exc:  # a plugin bug: still record and stop safely, then report
+        error, exit_code = exc, EXIT_STAGE_FAILED
+    else:
+        exit_code = 0 if loop.converged else EXIT_NOT_CONVERGED
+    finally:
+        recorder.close()
+        progress.done()
+    summary = build_summary(loop, error, exit_code, time.perf_counter() - wall_start, session_stop_failures(loop))
+    recorder.write_json("summary.json", summary)
+    if config.record.plots and recorder.rows:
+        from .plots import plot_run
+        plot_run(run_dir)
+    return RunResult(run_dir, summary, exit_code, error)
+
+
+def session_stop_failures(loop: ServoLoop | None) -> list[str]:
+    return loop.session.stop_failures if loop is not None else []
+
+
+def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code: int, wall_s: float,
+                  stop_failures: list[str]) -> dict:
+    row = loop.last_row if loop is not None else {}
+    truth = row.get("truth") or {}
+    steps = loop.steps if loop is not None else 0
+    timing = loop.timer.summary_ms() if loop is not None else {}
+    reason = (f"{type(error).__name__}: {error}" if error is not None and not isinstance(error, UvsError)
+              else str(error) if error is not None else loop.end_reason)
+    return {
+        "converged": bool(loop is not None and loop.converged and error is None),
+        "end_reason": reason,
+        "exit_code": exit_code,
+        "steps": steps,
+        "sim_time_s": row.get("t"),
+        "final_error_px": row.get("error_px"),
+        "final_true_error_px": truth.get("error_px"),
+        "final_translation_error_mm": truth.get("translation_error_mm"),
+        "final_rotation_error_deg": truth.get("rotation_error_deg"),
+        "peak_joint_velocity_rad_s": loop.peak_velocity if loop is not None else 0.0,
+        "wall_time_s": wall_s,
+        "wall_ms_per_control_step": {name: t["total_s"] * 1000.0 / max(steps, 1) for name, t in timing.items()},
+        "timing": timing,
+        "stop_failures": stop_failures,
+    }

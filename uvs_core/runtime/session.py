@@ -1,0 +1,89 @@
+"""One run's connected stages, with the guarantee that the arm is commanded to zero velocity on
+every exit path (normal end, error, KeyboardInterrupt, SIGTERM turned into an exception)."""
+
+from __future__ import annotations
+
+import logging
+import signal
+
+import numpy as np
+
+from ..capabilities import GroundTruthSource
+from ..config.load import ValidatedPipeline
+from ..errors import RunAborted
+from ..resources import Resources
+from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
+
+log = logging.getLogger("uvs")
+
+
+class RunSession:
+    def __init__(self, pipeline: ValidatedPipeline):
+        stages = pipeline.build_stages()
+        self.pipeline = pipeline
+        self.arm: ArmDriver = stages["arm"]
+        self.camera: CameraDriver = stages["camera"]
+        self.features: FeatureExtractor = stages["features"]
+        self.estimator: JacobianEstimator = stages["estimator"]
+        self.controller: Controller = stages["controller"]
+        self.resources = Resources()
+        self.stop_failures: list[str] = []
+
+    @property
+    def truth(self) -> GroundTruthSource | None:
+        """The simulator's ground truth, for the record only."""
+        return self.arm if isinstance(self.arm, GroundTruthSource) else None
+
+    def __enter__(self) -> "RunSession":
+        try:
+            self.arm.connect(self.resources)  # first: a simulated arm creates the shared world
+            self.camera.connect(self.resources)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.stop_arm()
+        for driver in (self.camera, self.arm):
+            try:
+                driver.close()
+            except Exception as exc:
+                log.error("closing %s failed: %s", driver.name, exc)
+        self.resources.close()
+
+    def stop_arm(self) -> None:
+        """Command zero velocity; never raises (it runs on error paths)."""
+        if not self.arm.is_connected:
+            return
+        try:
+            self.arm.stop()
+        except Exception as exc:
+            self.stop_failures.append(str(exc))
+            log.error("could not command the arm to stop: %s", exc)
+
+    def zero_command(self) -> np.ndarray:
+        return np.zeros(self.arm.n_joints)
+
+
+class TerminationSignals:
+    """Turn SIGTERM (and SIGINT) into RunAborted in the main thread while a run is active, so the
+    same cleanup path runs as for any error."""
+
+    EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+    def __enter__(self):
+        self._previous = {}
+        for signum in self.EXIT_CODES:
+            try:
+                self._previous[signum] = signal.signal(signum, self._handle)
+            except ValueError:  # not the main thread: leave handlers alone
+                pass
+        return self
+
+    def _handle(self, signum, frame):
+        raise RunAborted(f"stopped by {signal.Signals(signum).name}", exit_code=self.EXIT_CODES[signum])
+
+    def __exit__(self, *exc_info):
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)

@@ -1,0 +1,102 @@
+"""Before servoing: teach the goal features f*, go to the start, execute the estimator's probes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..capabilities import Placeable
+from ..config.model import ScheduleConfig, TaskConfig
+from ..errors import ConfigError, RunAborted
+from ..records import Features, GroundTruth, JointState
+from .session import RunSession
+
+
+@dataclass(frozen=True)
+class Goal:
+    f_star: np.ndarray  # (m,) px
+    truth: GroundTruth | None  # the simulator's view of the goal pose, for scoring
+
+
+def _placeable(session: RunSession, key: str) -> Placeable:
+    if not isinstance(session.arm, Placeable):
+        raise ConfigError([f"{key}: arm type {session.arm.name!r} cannot be placed at joint positions "
+                           "(only a simulated arm can); give task.desired.features and omit task.start.joints"])
+    return session.arm
+
+
+def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
+    """One fresh frame's features with the joint state at capture, and the image size (w, h)."""
+    frame = session.camera.read()
+    state = session.arm.read_state()
+    height, width = frame.image.shape[:2]
+    return session.features.extract(frame), state, (width, height)
+
+
+def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
+    m = 2 * session.features.n_points
+    if task.desired.features is not None:
+        f_star = np.asarray(task.desired.features, float)
+        if f_star.shape != (m,):
+            raise ConfigError([f"task.desired.features: expected {m} numbers (u, v of {m // 2} points), got {f_star.size}"])
+        return Goal(f_star, None)
+    arm = _placeable(session, "task.desired.from_joints")
+    arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
+    session.features.reset()
+    features, _, _ = grab_features(session)
+    if not features.all_valid:
+        raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
+    truth = session.truth.ground_truth() if session.truth else None
+    session.features.reset()
+    return Goal(features.f.copy(), truth)
+
+
+def go_to_start(session: RunSession, task: TaskConfig) -> None:
+    if task.start.joints is not None:
+        _placeable(session, "task.start.joints").place(_joints(task.start.joints, session, "task.start.joints"))
+    session.features.reset()
+
+
+def _joints(values: list[float], session: RunSession, key: str) -> np.ndarray:
+    q = np.asarray(values, float)
+    if q.shape != (session.arm.n_joints,):
+        raise ConfigError([f"{key}: expected {session.arm.n_joints} joint angles (rad), got {q.size}"])
+    return q
+
+
+def _near_border(features: Features, size: tuple[int, int], margin: float) -> bool:
+    points = features.points
+    width, height = size
+    return bool(np.any(points < margin) or np.any(points[:, 0] > width - margin) or np.any(points[:, 1] > height - margin))
+
+
+def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Move by each dq in turn and back, measuring (dq, df). A move is cut short, safely, as soon
+    as a point comes within schedule.probe_margin_px of the border or is lost."""
+    probes = []
+    period = schedule.control_period_s
+    chunks = max(1, round(schedule.probe_duration_s / period))
+    for index, dq in enumerate(moves):
+        start, q0, size = grab_features(session)
+        if not start.all_valid:
+            raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
+        velocity = np.asarray(dq, float) / (chunks * period)
+        session.arm.send_velocity(velocity)
+        moved = 0
+        end, q1 = start, q0
+        for moved in range(1, chunks + 1):
+            clock.wait(period)
+            features, state, _ = grab_features(session)
+            if not features.all_valid or _near_border(features, size, schedule.probe_margin_px):
+                break
+            end, q1 = features, state
+        session.arm.stop()
+        clock.wait(period)  # let the arm come to rest before measuring the way back
+        if q1 is not q0:
+            probes.append((q1.q - q0.q, end.f - start.f))
+        session.arm.send_velocity(-velocity)
+        clock.wait(moved * period)
+        session.arm.stop()
+        clock.wait(period)
+    return probes

@@ -1,0 +1,23 @@
+"""Ground-truth scoring (simulation only): true feature error and camera pose error."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..records import GroundTruth
+
+
+def pose_error(cam2world: np.ndarray, goal_cam2world: np.ndarray) -> tuple[float, float]:
+    """Translation error in mm and rotation error in degrees of a camera pose against the goal's."""
+    translation_mm = 1000.0 * float(np.linalg.norm(cam2world[:3, 3] - goal_cam2world[:3, 3]))
+    relative = goal_cam2world[:3, :3].T @ cam2world[:3, :3]
+    cos_angle = np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)
+    return translation_mm, float(np.degrees(np.arccos(cos_angle)))
+
+
+def truth_row(truth: GroundTruth, goal: GroundTruth | None) -> dict:
+    row = {"cam2world": truth.cam2world, "f": truth.features, "J": truth.jacobian}
+    if goal is not None:
+        row["error_px"] = float(np.linalg.norm(goal.features - truth.features))
+        row["translation_error_mm"], row["rotation_error_deg"] = pose_error(truth.cam2world, goal.cam2world)
+    return row

@@ -1,0 +1,11 @@
+"""Testing kit for plugin authors: a plugin-host fixture (see fixtures.py, loaded by pytest
+automatically once uvs is installed) and conformance checks every stage must pass.
+
+    from uvs_core.testing import check_stage_class
+    check_stage_class(MyEstimator)        # static contract + behaviour for pure stages
+    check_arm_driver(connected_arm)      # lifecycle/contract of a live driver instance
+"""
+
+from .conformance import check_arm_driver, check_camera_driver, check_registry, check_stage_class
+
+__all__ = ["check_arm_driver", "check_camera_driver", "check_registry", "check_stage_class"]
