@@ -1,0 +1,332 @@
+"""Tests of the white_blobs feature extractor on synthetic images with known sub-pixel centres."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from synthetic_images import (SMALL_RADIUS, dot_radii, frame_of, render_discs, square_target)
+from uvs_plugins import white_blobs
+from uvs_plugins.white_blobs import WhiteBlobs
+
+SHAPE = (480, 640)
+
+
+def scene(centres, radii=None, **render):
+    radii = dot_radii(len(centres)) if radii is None else radii
+    return render_discs(SHAPE, centres, radii, **render)
+
+
+def extract(image, extractor=None, seq=0):
+    return (extractor or WhiteBlobs()).extract(frame_of(image, seq))
+
+
+def random_targets(rng, n):
+    for _ in range(n):
+        centre = (320 + rng.uniform(-120, 120), 240 + rng.uniform(-90, 90))
+        yield square_target(centre, half_side=rng.uniform(35, 80), roll_deg=rng.uniform(0, 360))
+
+
+def centroid_errors(supersample, noise_std=0.0, n=25, seed=1):
+    rng = np.random.default_rng(seed)
+    errors = []
+    for centres in random_targets(rng, n):
+        features = extract(scene(centres, supersample=supersample, noise_std=noise_std, rng=rng))
+        assert features.all_valid, features.lost_reason
+        errors.append(np.linalg.norm(features.points - centres, axis=1))
+    return np.concatenate(errors)
+
+
+# --- accuracy ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("supersample, mean_bound, max_bound", [(16, 0.02, 0.03), (8, 0.02, 0.03)])
+def test_anti_aliased_centroids_are_sub_pixel_accurate(supersample, mean_bound, max_bound):
+    errors = centroid_errors(supersample)
+    assert errors.mean() <= mean_bound and errors.max() <= max_bound, (errors.mean(), errors.max())
+
+
+def test_centroids_stay_accurate_with_sensor_noise():
+    errors = centroid_errors(16, noise_std=2.0)
+    assert errors.mean() <= 0.02 and errors.max() <= 0.05, (errors.mean(), errors.max())
+
+
+def test_aliased_discs_have_a_bounded_error():
+    # One sample per pixel: edge pixels are all-or-nothing, so the error is a fraction of a pixel.
+    errors = centroid_errors(1)
+    assert errors.mean() <= 0.15 and errors.max() <= 0.4, (errors.mean(), errors.max())
+
+
+@pytest.mark.parametrize("offset", [0.5, 0.0])
+def test_pixel_centres_are_at_index_plus_half(offset):
+    # A disc centred on a pixel centre (or corner) renders symmetrically: its centroid is exact.
+    centres = square_target((320 + offset, 240 + offset), half_side=60)
+    centres = np.round(centres - offset) + offset
+    features = extract(scene(centres))
+    np.testing.assert_allclose(features.points, centres, atol=1e-6)
+
+
+def test_grey_bgr_and_float_images_agree():
+    grey = scene(square_target(roll_deg=20), noise_std=1.0)
+    reference = extract(grey).f
+    bgr = np.dstack([grey] * 3)
+    np.testing.assert_allclose(extract(bgr).f, reference, atol=1e-9)
+    np.testing.assert_allclose(extract(grey.astype(np.float32) / 255.0).f, reference, atol=1e-9)
+    np.testing.assert_allclose(extract(grey[:, :, None]).f, reference, atol=1e-9)
+
+
+# --- labelling --------------------------------------------------------------------------------
+
+def shoelace_v_down(points):
+    u, v = points[:, 0], points[:, 1]
+    return 0.5 * float(np.sum(u * np.roll(v, -1) - np.roll(u, -1) * v))
+
+
+def test_label_order_is_largest_first_then_counter_clockwise_on_screen():
+    centres = square_target()
+    features = extract(scene(centres))
+    assert features.all_valid and features.lost_reason is None
+    np.testing.assert_allclose(features.points, centres, atol=0.02)
+    # Counter-clockwise as seen on screen (v down) is a negative shoelace area in (u, v) coordinates.
+    assert shoelace_v_down(features.points) < 0
+
+
+@pytest.mark.parametrize("roll_deg", [0, 37, 89, 90, -90, 135, 180, 270])
+@pytest.mark.parametrize("centre", [(320, 240), (250.3, 300.7)])
+def test_labels_are_invariant_under_roll_and_translation(roll_deg, centre):
+    centres = square_target(centre, roll_deg=roll_deg)
+    features = extract(scene(centres))
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_equal_dots_are_not_labelled():
+    centres = square_target(roll_deg=90)
+    features = extract(scene(centres, radii=[SMALL_RADIUS] * 4))
+    assert not features.valid.any()
+    assert "ambiguous" in features.lost_reason and "size_ratio_min" in features.lost_reason
+    assert np.isnan(features.f).all()
+
+
+def test_dots_in_line_with_their_centroid_are_not_labelled():
+    centres = np.array([[200.0, 200.0], [300.0, 200.0], [200.0, 300.0], [210.0, 210.0]])
+    features = extract(scene(centres))
+    assert not features.valid.any() and "deg apart" in features.lost_reason
+
+
+# --- tracking ---------------------------------------------------------------------------------
+
+def test_tracking_keeps_labels_through_a_slow_roll_and_drift():
+    extractor = WhiteBlobs()
+    for step in range(41):  # 3 deg and ~1.4 px per frame, 120 deg in all
+        centres = square_target((280 + step, 220 + step), half_side=70, roll_deg=3.0 * step)
+        features = extract(scene(centres), extractor, seq=step)
+        assert features.all_valid, (step, features.lost_reason)
+        np.testing.assert_allclose(features.points, centres, atol=0.03)
+        assert features.seq == step + 1 and features.frame_seq == step
+        assert not extractor.diagnostics().relabelled
+    assert extractor.diagnostics().tracking
+
+
+def track(extractor, centres_sequence, radii=None):
+    for seq, centres in enumerate(centres_sequence):
+        assert extract(scene(centres, radii), extractor, seq).all_valid
+
+
+def test_tracking_carries_labels_where_the_size_cue_alone_is_ambiguous():
+    extractor = WhiteBlobs()
+    track(extractor, [square_target(roll_deg=a) for a in (0, 2, 4)])
+    centres = square_target(roll_deg=6)
+    faint_cue = [5.6, 5, 5, 5]  # area ratio 1.25 < size_ratio_min 1.5, but dot 1 still largest
+    assert "ambiguous" in extract(scene(centres, faint_cue)).lost_reason
+    features = extract(scene(centres, faint_cue), extractor)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_tracking_that_contradicts_the_size_cue_is_replaced_by_the_cue():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    swapped = [SMALL_RADIUS, SMALL_RADIUS, 7.5, SMALL_RADIUS]  # dot 3 is now the large one
+    features = extract(scene(centres, swapped), extractor)
+    assert features.all_valid and extractor.diagnostics().relabelled
+    np.testing.assert_allclose(features.points, centres[[2, 3, 0, 1]], atol=0.03)
+
+
+def test_tracking_that_contradicts_the_size_cue_without_a_full_view_is_lost():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    features = extract(scene(centres[:3], [SMALL_RADIUS, SMALL_RADIUS, 7.5]), extractor)  # dot 4 gone
+    assert not features.valid.any()
+    assert features.lost_reason.startswith("tracking inconsistent: dot 2, dot 3 no smaller than dot 1")
+    assert not extractor.diagnostics().tracking
+
+
+def test_a_jump_beyond_the_bound_is_relabelled_from_the_cue_or_reported():
+    extractor = WhiteBlobs()
+    track(extractor, [square_target()])
+    jumped = square_target((380, 240))  # 60 px > track_max_jump_px
+    features = extract(scene(jumped), extractor)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, jumped, atol=0.03)
+    features = extract(scene(square_target((320, 240)), [5.6, 5, 5, 5]), extractor)
+    assert not features.valid.any()
+    assert "not found within 20 px" in features.lost_reason
+
+
+def test_reset_forgets_the_tracked_labels():
+    extractor = WhiteBlobs()
+    track(extractor, [square_target()])
+    extractor.reset()
+    features = extract(scene(square_target(), [5.6, 5, 5, 5]), extractor)
+    assert not features.valid.any() and "ambiguous" in features.lost_reason
+
+
+# --- bad scenes -------------------------------------------------------------------------------
+
+def test_a_missing_dot_is_reported_with_the_count():
+    features = extract(scene(square_target()[:3]))
+    assert not features.valid.any()
+    assert features.lost_reason.startswith("found 3 blobs, expected 4")
+
+
+def test_a_dot_lost_while_tracking_is_named_and_regained_through_the_cue():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    features = extract(scene(centres[[0, 1, 3]], dot_radii(3)), extractor)
+    assert features.valid.tolist() == [True, True, False, True]
+    assert features.lost_reason.startswith("dot 3 not found within")
+    np.testing.assert_allclose(features.points[[0, 1, 3]], centres[[0, 1, 3]], atol=0.03)
+    # Dot 3 comes back; the cue (all four visible) relabels it.
+    features = extract(scene(centres), extractor)
+    assert features.all_valid
+
+
+def test_an_extra_blob_is_reported_not_guessed():
+    centres = np.vstack([square_target(), [[500.0, 100.0]]])
+    radii = [7.5, 5, 5, 5, 5]
+    features = extract(scene(centres, radii))
+    assert not features.valid.any()
+    assert features.lost_reason.startswith("5 blobs pass the gates, expected 4")
+    assert "(500.0, 100.0)" in features.lost_reason
+
+
+def test_while_tracking_an_extra_blob_only_blocks_the_dots_it_could_be_confused_with():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    far = extract(scene(np.vstack([centres, [[500.0, 100.0]]]), [7.5, 5, 5, 5, 5]), extractor)
+    assert far.all_valid
+    near_dot2 = centres[1] + [14.0, 0.0]
+    close = extract(scene(np.vstack([centres, [near_dot2]]), [7.5, 5, 5, 5, 5]), extractor)
+    assert close.valid.tolist() == [True, False, True, True]
+    assert "dot 2 is ambiguous" in close.lost_reason
+
+
+def test_a_blob_touching_the_border_is_lost():
+    centres = square_target((320, 240), half_side=60) + [0.0, 0.0]
+    centres[3] = [636.0, 120.0]  # dot 4 runs off the right edge
+    features = extract(scene(centres))
+    assert not features.valid.any() and "border" in features.lost_reason
+
+
+def test_a_tracked_dot_reaching_the_border_is_lost_and_the_others_kept():
+    extractor = WhiteBlobs()
+    track(extractor, [square_target((560 + 6 * k, 240), half_side=60) for k in range(2)])
+    edge = square_target((577, 240), half_side=60)  # dots 3 and 4 (radius 5) at u = 637: clipped
+    features = extract(scene(edge), extractor)
+    assert features.valid.tolist() == [True, True, False, False]
+    assert "dot 3 touches the image border" in features.lost_reason
+    assert "dot 4 touches the image border" in features.lost_reason
+    np.testing.assert_allclose(features.points[:2], edge[:2], atol=0.03)
+    # The clipped dots stay tracked, so they are valid again as soon as they are fully inside.
+    inside = square_target((568, 240), half_side=60)
+    features = extract(scene(inside), extractor)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, inside, atol=0.03)
+
+
+def test_shape_gates_reject_a_streak():
+    image = scene(square_target())
+    image[400:404, 100:160] = 255  # a 60 x 4 px bright streak
+    features = extract(image)
+    assert features.all_valid
+    extractor = WhiteBlobs()
+    extract(image, extractor)
+    rejected = [b for b in extractor.diagnostics().blobs if b.status == "shape"]
+    assert len(rejected) == 1 and "fill ratio" not in rejected[0].note and "aspect" in rejected[0].note
+
+
+def test_a_frame_without_dots_yields_no_blobs_even_with_noise():
+    image = render_discs(SHAPE, [], [], noise_std=5.0)
+    features = extract(image)
+    assert features.lost_reason == "found 0 blobs, expected 4"
+
+
+# --- interface --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("image, message", [
+    ([[0, 1], [2, 3]], "numpy array"),
+    (np.zeros((0, 640), np.uint8), "empty"),
+    (np.zeros((480,), np.uint8), "shape"),
+    (np.zeros((48, 64, 4), np.uint8), "shape"),
+    (np.zeros((48, 64), np.uint16), "dtype"),
+    (np.zeros((48, 64), np.int32), "dtype"),
+    (np.full((48, 64), np.nan, np.float32), "non-finite"),
+    (np.full((48, 64), 2.0), "[0, 1]"),
+])
+def test_invalid_images_raise_value_error(image, message):
+    with pytest.raises(ValueError, match="white_blobs") as raised:
+        extract(image)
+    assert message in str(raised.value)
+
+
+def test_config_rejects_unknown_keys_and_bad_values():
+    with pytest.raises(ValidationError, match="Extra inputs"):
+        WhiteBlobs.Config(treshold=100)
+    with pytest.raises(ValidationError):
+        WhiteBlobs.Config(threshold="auto")
+    with pytest.raises(ValidationError):
+        WhiteBlobs.Config(threshold=255)
+    with pytest.raises(ValidationError, match="exceeds max_area_px"):
+        WhiteBlobs.Config(min_area_px=100, max_area_px=10)
+    assert WhiteBlobs.from_options(threshold=128, count=4).config.threshold == 128
+
+
+def test_fixed_threshold_works_too():
+    centres = square_target(roll_deg=10)
+    features = WhiteBlobs.from_options(threshold=128).extract(frame_of(scene(centres)))
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_the_stage_passes_the_uvs_conformance_checks():
+    from uvs_core.testing import check_stage_class
+    check_stage_class(WhiteBlobs)
+
+
+def test_the_entry_point_registers_the_stage():
+    from importlib import metadata
+
+    from uvs_core.host import ENTRY_POINT_GROUP, PluginHost
+    (entry_point,) = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == "white_blobs"]
+    assert entry_point.load() is white_blobs
+    host = PluginHost(discover="none")
+    host.register(entry_point.load(), name="white_blobs")
+    assert host.registry.get("features", "white_blobs") is WhiteBlobs
+    assert WhiteBlobs().n_points == 4
+
+
+def test_a_640x480_frame_takes_a_few_milliseconds():
+    image = scene(square_target(), noise_std=2.0)
+    extractor = WhiteBlobs()
+    extract(image, extractor)
+    start = time.perf_counter()
+    for seq in range(50):
+        extract(image, extractor, seq)
+    per_frame = (time.perf_counter() - start) / 50
+    assert per_frame < 0.010, f"{per_frame * 1e3:.2f} ms per frame"  # ~1-2 ms measured; loose for CI
