@@ -1,0 +1,205 @@
+"""SerialArm: an arm whose joint-velocity controller takes commands over a serial link
+(protocol in docs/serial-protocol.md)."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from uvs_core.errors import DeviceError
+from uvs_core.records import JointState, as_vector
+from uvs_core.resources import Resources
+from uvs_core.stages import ArmDriver, StageConfig
+
+from . import messages as msg
+from . import protocol as proto
+from .link import CommandRejected, SerialLink
+
+log = logging.getLogger(__name__)
+
+
+def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Scale u down uniformly so every |u_i| <= limits_i: the arm moves the same way, only slower."""
+    ratios = np.abs(u) / limits
+    worst = float(np.max(ratios, initial=0.0))
+    return u / worst if worst > 1.0 else u
+
+
+def float32_at_most(values: np.ndarray) -> np.ndarray:
+    """The largest float32 values not above `values`: a command clamped to them stays within
+    them once it is encoded as float32."""
+    rounded = values.astype(np.float32)
+    return np.where(rounded > values, np.nextafter(rounded, np.float32(0)), rounded).astype(float)
+
+
+class SerialArm(ArmDriver):
+    """An arm whose joint-velocity controller takes commands over a serial link (pyserial,
+    protocol version 1 of docs/serial-protocol.md). Not thread-safe: drive it from one thread."""
+
+    name = "serial_arm"
+
+    class Config(StageConfig):
+        port: str = Field(description="Serial device of the arm controller, e.g. /dev/ttyUSB0, or the "
+                                      "path `uvs arm-emulator` prints.")
+        baudrate: int = Field(115200, gt=0, description="Line speed, bit/s (8N1).")
+        timeout_s: float = Field(0.1, gt=0, description="How long to wait for each reply before retrying, s.")
+        retries: int = Field(2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
+                                                  "before a DeviceError.")
+        connect_timeout_s: float = Field(2.0, gt=0, description="How long connect() keeps sending HELLO, s "
+                                         "(boards that reset when the port opens take ~2 s to answer).")
+        n_joints: int | None = Field(None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
+                                     "connect() fails if the arm reports another. None: accept the arm's.")
+        joint_velocity_limit_rad_s: float | list[float] | None = Field(
+            None, description="Speed limit, rad/s: one for all joints or one per joint. Commands are scaled "
+                              "down (direction kept) to this and to the arm's own limits. None: the arm's.")
+
+        @field_validator("joint_velocity_limit_rad_s")
+        @classmethod
+        def _positive(cls, value):
+            values = value if isinstance(value, list) else [value] if value is not None else []
+            if not all(math.isfinite(v) and v > 0 for v in values) or (isinstance(value, list) and not value):
+                raise ValueError(f"velocity limits must be finite and > 0, got {value}")
+            return value
+
+        @model_validator(mode="after")
+        def _list_matches_joints(self):
+            limit = self.joint_velocity_limit_rad_s
+            if isinstance(limit, list) and self.n_joints is not None and len(limit) != self.n_joints:
+                raise ValueError(f"joint_velocity_limit_rad_s has {len(limit)} entries for n_joints={self.n_joints}")
+            return self
+
+    def __init__(self, config: Config | None = None):
+        super().__init__(config)
+        self._link: SerialLink | None = None
+        self.device_info: msg.HelloInfo | None = None  # what the arm said in its HELLO_REPLY
+        self.last_report: msg.StateReport | None = None  # with the device clock and flags
+        self._limits: np.ndarray | None = None
+        self._state_seq = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    def _connect(self, resources: Resources) -> None:
+        c = self.config
+        link = SerialLink(c.port, c.baudrate, c.timeout_s, c.retries)
+        link.open()
+        try:
+            hello_attempts = max(c.retries, math.ceil(c.connect_timeout_s / c.timeout_s))
+            reply, _ = link.request(proto.HELLO, msg.encode_hello(), proto.HELLO_REPLY, retries=hello_attempts)
+            info = self._check_hello(link, reply)
+        except BaseException:
+            link.close()
+            raise
+        self._link, self.device_info = link, info
+        self._limits = float32_at_most(np.minimum(info.v_max, self._configured_limits(info.n_joints)))
+
+    def _check_hello(self, link: SerialLink, reply: proto.Frame) -> msg.HelloInfo:
+        try:
+            info = msg.decode_hello_reply(reply.payload)
+        except msg.MessageError as exc:
+            raise DeviceError(f"{link.describe()}: malformed HELLO_REPLY ({exc})") from exc
+        if info.version != proto.PROTOCOL_VERSION:
+            raise DeviceError(f"{link.describe()} speaks protocol version {info.version}; "
+                              f"this driver speaks {proto.PROTOCOL_VERSION}")
+        expected = self.config.n_joints
+        limit = self.config.joint_velocity_limit_rad_s
+        if expected is not None and info.n_joints != expected:
+            raise DeviceError(f"{link.describe()} reports {info.n_joints} joints, the config says n_joints={expected}")
+        if isinstance(limit, list) and len(limit) != info.n_joints:
+            raise DeviceError(f"{link.describe()} reports {info.n_joints} joints, "
+                              f"joint_velocity_limit_rad_s has {len(limit)} entries")
+        return info
+
+    def _configured_limits(self, n: int) -> np.ndarray:
+        limit = self.config.joint_velocity_limit_rad_s
+        return np.full(n, np.inf) if limit is None else np.broadcast_to(np.asarray(limit, dtype=float), (n,)).copy()
+
+    def _close(self) -> None:
+        try:
+            self.stop()
+        except DeviceError as exc:
+            log.warning("%s; the arm's watchdog stops it after %.3f s without commands",
+                        exc, self.device_info.watchdog_s)
+        finally:
+            self._link.close()
+
+    # -- ArmDriver ---------------------------------------------------------------------------
+
+    @property
+    def n_joints(self) -> int:
+        if self.device_info is not None:
+            return self.device_info.n_joints
+        if self.config.n_joints is not None:
+            return self.config.n_joints
+        raise DeviceError(f"serial arm on {self.config.port}: joint count unknown before connect() "
+                          f"(set n_joints to know it earlier)")
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        if self._limits is None:
+            raise DeviceError(f"serial arm on {self.config.port}: velocity limits unknown before connect()")
+        return self._limits.copy()
+
+    @property
+    def link_stats(self):
+        """Retries, timeouts and the frame parser's counters (CRC failures, garbage bytes)."""
+        link = self._require_link()
+        return link.stats, link.parser.counters
+
+    def read_state(self) -> JointState:
+        reply, received_at = self._request(proto.READ_STATE, b"")
+        return self._joint_state(reply, received_at)
+
+    def send_velocity(self, u: np.ndarray) -> np.ndarray:
+        try:
+            u = as_vector(u, self.n_joints, f"serial arm on {self.config.port}: velocity command")
+        except ValueError:
+            self._stop_quietly()  # the caller is confused; don't leave the last command running
+            raise
+        sent = clamp_preserving_direction(u, self.velocity_limits).astype(np.float32)
+        reply, received_at = self._request(proto.SET_VELOCITY, msg.encode_velocity(sent))
+        self._joint_state(reply, received_at)
+        return sent.astype(float)
+
+    def stop(self) -> None:
+        """Send STOP: zero velocity, and re-enable motion after a watchdog trip."""
+        self._require_link().request(proto.STOP, b"", proto.ACK, reply_length=1)
+
+    # -- helpers -----------------------------------------------------------------------------
+
+    def _require_link(self) -> SerialLink:
+        if self._link is None:
+            raise DeviceError(f"serial arm on {self.config.port}: not connected; call connect() first")
+        return self._link
+
+    def _request(self, frame_type: int, payload: bytes) -> tuple[proto.Frame, float]:
+        """A request answered with STATE; on failure, try to stop the arm before reporting it."""
+        link = self._require_link()
+        try:
+            return link.request(frame_type, payload, proto.STATE, reply_length=5 + 8 * self.n_joints)
+        except CommandRejected as exc:
+            if exc.code != msg.WATCHDOG_TRIPPED:  # after a trip the arm is stopped; STOP would re-enable it
+                self._stop_quietly()
+            raise
+        except DeviceError:
+            self._stop_quietly()
+            raise
+
+    def _stop_quietly(self) -> None:
+        """Best effort, one attempt: used on the way out of an error that is reported anyway."""
+        link = self._link
+        if link is None or link.broken is not None:
+            return
+        try:
+            link.request(proto.STOP, b"", proto.ACK, reply_length=1, retries=0)
+        except DeviceError as exc:
+            log.warning("%s (while stopping after an error)", exc)
+
+    def _joint_state(self, reply: proto.Frame, received_at: float) -> JointState:
+        report = msg.decode_state(reply.payload, self.n_joints)  # the link checked its length
+        self.last_report = report
+        self._state_seq += 1
+        return JointState(report.q, report.q_dot, received_at, self._state_seq)
+

@@ -1,0 +1,159 @@
+"""The serial arm protocol's framing and payloads, and the worked examples in docs/serial-protocol.md."""
+
+import binascii
+import random
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uvs_plugins.serial_arm import messages as msg
+from uvs_plugins.serial_arm import protocol as proto
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "serial-protocol.md"
+
+
+def hex_bytes(text: str) -> bytes:
+    return bytes.fromhex(text.replace(" ", ""))
+
+
+def documented_frames() -> list[bytes]:
+    """Every frame written out in a ```text block of the protocol page, in order."""
+    blocks = re.findall(r"```text\n(.*?)```", DOC.read_text(), flags=re.S)
+    return [hex_bytes(line) for block in blocks for line in block.splitlines() if line.strip()]
+
+
+# The documented examples, built with the encoders, in the order the page lists them.
+TWO_JOINT_INFO = msg.HelloInfo(1, 2, 0.25, np.array([-3.0, -3.0]), np.array([3.0, 3.0]), np.array([1.0, 1.0]))
+EXAMPLE_STATE = msg.StateReport(1_000_000, 0, np.array([0.5, -1.0]), np.array([0.25, 0.0]))
+EXAMPLES = [
+    proto.encode_frame(proto.HELLO, 1, msg.encode_hello(1)),
+    proto.encode_frame(proto.HELLO_REPLY, 1, msg.encode_hello_reply(TWO_JOINT_INFO)),
+    proto.encode_frame(proto.SET_VELOCITY, 2, msg.encode_velocity(np.array([0.5, -0.25]))),
+    proto.encode_frame(proto.STATE, 2, msg.encode_state(EXAMPLE_STATE)),
+    proto.encode_frame(proto.READ_STATE, 3),
+    proto.encode_frame(proto.STOP, 4),
+    proto.encode_frame(proto.ACK, 4, msg.encode_ack(proto.STOP)),
+    proto.encode_frame(proto.HEARTBEAT, 5),
+    proto.encode_frame(proto.NACK, 6, msg.encode_nack(proto.SET_VELOCITY, msg.WATCHDOG_TRIPPED)),
+]
+
+
+def test_crc_is_ccitt_false():
+    assert proto.crc16_ccitt_false(b"123456789") == 0x29B1
+    rng = random.Random(1)
+    for _ in range(50):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 80)))
+        assert proto.crc16_ccitt_false(data) == binascii.crc_hqx(data, 0xFFFF)
+
+
+def test_documented_examples_match_the_encoders_byte_for_byte():
+    assert documented_frames() == EXAMPLES
+
+
+def test_documented_crc_values_are_those_of_the_frames():
+    text = DOC.read_text()
+    for frame in EXAMPLES:
+        assert f"CRC `0x{int.from_bytes(frame[-2:], 'little'):04X}`" in text
+
+
+def test_documented_examples_decode_to_what_the_page_says():
+    frames = proto.FrameParser().feed(b"".join(documented_frames()))
+    assert [(f.type, f.seq) for f in frames] == [
+        (proto.HELLO, 1), (proto.HELLO_REPLY, 1), (proto.SET_VELOCITY, 2), (proto.STATE, 2),
+        (proto.READ_STATE, 3), (proto.STOP, 4), (proto.ACK, 4), (proto.HEARTBEAT, 5), (proto.NACK, 6)]
+    hello, info, velocity, state, _, _, ack, _, nack = frames
+    assert hello.payload == bytes([proto.PROTOCOL_VERSION])
+    decoded = msg.decode_hello_reply(info.payload)
+    assert (decoded.version, decoded.n_joints, decoded.watchdog_s) == (1, 2, 0.25)
+    np.testing.assert_array_equal(decoded.q_min, [-3, -3])
+    np.testing.assert_array_equal(decoded.v_max, [1, 1])
+    np.testing.assert_array_equal(msg.decode_velocity(velocity.payload, 2), [0.5, -0.25])
+    report = msg.decode_state(state.payload, 2)
+    assert (report.device_time_us, report.flags) == (1_000_000, 0)
+    np.testing.assert_array_equal(report.q, [0.5, -1.0])
+    np.testing.assert_array_equal(report.q_dot, [0.25, 0.0])
+    assert msg.decode_ack(ack.payload) == proto.STOP
+    assert msg.decode_nack(nack.payload) == (proto.SET_VELOCITY, msg.WATCHDOG_TRIPPED)
+
+
+def test_parser_reassembles_frames_fed_one_byte_at_a_time():
+    parser = proto.FrameParser()
+    out = [item for byte in b"".join(EXAMPLES) for item in parser.feed(bytes([byte]))]
+    assert [proto.encode_frame(f.type, f.seq, f.payload) for f in out] == EXAMPLES
+    assert parser.pending == 0
+    assert parser.counters.frames_ok == len(EXAMPLES)
+
+
+def test_parser_skips_and_counts_garbage_between_frames():
+    parser = proto.FrameParser()
+    garbage = b"\x00\xff hello \x5a\xa5"  # includes the start bytes in the wrong order
+    out = parser.feed(garbage + EXAMPLES[4] + garbage + EXAMPLES[5] + b"\xa5")
+    assert [f.type for f in out] == [proto.READ_STATE, proto.STOP]
+    assert parser.counters.bytes_discarded == 2 * len(garbage)
+    assert parser.pending == 1  # a trailing A5 may start the next frame
+    assert parser.feed(EXAMPLES[7][1:])[0].type == proto.HEARTBEAT
+
+
+def test_every_single_bit_error_is_detected_and_the_next_frame_still_parses():
+    frame, following = EXAMPLES[3], EXAMPLES[6]
+    for bit in range(len(proto.SOF) * 8, len(frame) * 8):
+        damaged = bytearray(frame)
+        damaged[bit // 8] ^= 1 << (bit % 8)
+        parser = proto.FrameParser()
+        # A corrupted LEN may make the parser wait for more bytes: the frame after it must
+        # still come out, possibly once more bytes follow.
+        out = parser.feed(bytes(damaged) + following) + parser.feed(following * 40)
+        frames = [item for item in out if isinstance(item, proto.Frame)]
+        errors = [item for item in out if isinstance(item, proto.FrameError)]
+        assert frames and frames[0] == proto.Frame(proto.ACK, 4, b"\x04"), f"bit {bit}"
+        assert errors, f"bit {bit} went undetected"
+        assert parser.counters.crc_errors + parser.counters.length_errors == len(errors)
+
+
+def test_oversized_length_is_rejected_without_waiting():
+    parser = proto.FrameParser()
+    out = parser.feed(b"\xa5\x5a\xff\x02\x00" + EXAMPLES[4])
+    assert out[0] == proto.FrameError("length", 0x02, 0x00)
+    assert out[1] == proto.Frame(proto.READ_STATE, 3, b"")
+    assert parser.counters.length_errors == 1
+
+
+def test_false_start_inside_garbage_cannot_swallow_the_following_frame():
+    parser = proto.FrameParser()
+    # Garbage that looks like the head of a frame with 16 payload bytes, then real 7-byte frames.
+    out = parser.feed(b"\xa5\x5a\x10\x82\x09" + EXAMPLES[4])
+    assert out == []  # still waiting for the claimed 23 bytes
+    out = parser.feed(EXAMPLES[5] + EXAMPLES[7])
+    assert isinstance(out[0], proto.FrameError) and out[0].kind == "crc"
+    assert [f.type for f in out[1:]] == [proto.READ_STATE, proto.STOP, proto.HEARTBEAT]
+
+
+def test_a_partial_frame_can_be_abandoned_when_the_line_goes_quiet():
+    parser = proto.FrameParser()
+    assert parser.feed(b"\xa5\x5a\xc4\x82\x07" + EXAMPLES[4]) == []  # waits for 196 bytes
+    assert parser.abandon_partial() == [proto.FrameError("truncated", 0x82, 0x07),
+                                        proto.Frame(proto.READ_STATE, 3, b"")]
+    assert parser.counters.truncated == 1 and parser.pending == 0
+    parser.feed(b"\xa5\x5a")
+    assert parser.abandon_partial() == [] and parser.pending == 0  # too short to be a frame head
+
+
+def test_payload_decoders_refuse_wrong_lengths():
+    with pytest.raises(msg.MessageError, match="STATE payload has 3 bytes, expected 21"):
+        msg.decode_state(b"abc", 2)
+    with pytest.raises(msg.MessageError, match="SET_VELOCITY"):
+        msg.decode_velocity(bytes(12), 2)
+    with pytest.raises(msg.MessageError, match="17 joints"):
+        msg.decode_hello_reply(bytes([1, 17, 0, 0]))
+    with pytest.raises(ValueError, match="exceeds"):
+        proto.encode_frame(proto.STATE, 0, bytes(proto.MAX_PAYLOAD + 1))
+
+
+def test_float32_round_trip_and_state_flags():
+    q = np.array([0.1, -2.5, 3.0])
+    report = msg.decode_state(msg.encode_state(msg.StateReport(2**32 + 5, msg.FLAG_WATCHDOG_TRIPPED, q, -q)), 3)
+    assert report.device_time_us == 5  # the device clock wraps at 2**32
+    assert report.watchdog_tripped
+    np.testing.assert_allclose(report.q, q, rtol=1e-7)
