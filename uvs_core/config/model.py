@@ -69,6 +69,7 @@ class RecordConfig(Strict):
     dir: str = Field("runs", description="parent folder of run directories")
     name: str | None = Field(None, description="run directory name; default: a timestamp")
     plots: bool = Field(True, description="write the paper's Fig. 5 panels as PNG")
+    video: bool = Field(False, description="also write the camera frames to camera.avi (MJPG) in the run directory")
     progress: bool = Field(True, description="live progress line on the terminal")
 
 

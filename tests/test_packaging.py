@@ -1,0 +1,24 @@
+"""Packaging: every package folder is listed in pyproject.toml, and the schema is current."""
+
+import tomllib
+from pathlib import Path
+
+from uvs_core.schema import pipeline_schema_text
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_package_folder_is_listed_in_pyproject():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = set()
+    for top, name in (("uvs_core", "uvs_core"), ("plugins", "uvs_plugins")):
+        for init in (ROOT / top).rglob("__init__.py"):
+            relative = init.parent.relative_to(ROOT / top).parts
+            found.add(".".join((name, *relative)))
+    assert found == listed
+
+
+def test_committed_schema_matches_the_builtin_plugins(uvs_host):
+    committed = (ROOT / "schemas" / "pipeline.schema.json").read_text()
+    assert committed == pipeline_schema_text(uvs_host), "run `uvs schema` and commit schemas/pipeline.schema.json"
+
