@@ -1,0 +1,19 @@
+"""The SAPIEN simulation plugin: a UR5-like arm (`sapien_arm`) and its eye-in-hand camera
+(`sapien_camera`) over one shared scene, with ground truth for scoring.
+
+Importing this package needs no SAPIEN; connecting the arm does (DependencyNotInstalled
+otherwise). See scenario.py for the paper's start and desired joint positions.
+"""
+
+from uvs_core import hookimpl
+
+from .arm import SapienArm
+from .camera import SapienCamera
+
+__all__ = ["SapienArm", "SapienCamera", "uvs_register_stages"]
+
+
+@hookimpl
+def uvs_register_stages(register):
+    register(SapienArm)
+    register(SapienCamera)

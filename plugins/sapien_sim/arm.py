@@ -1,0 +1,146 @@
+"""SapienArm: the simulated arm as an ArmDriver, with the simulator's extra abilities
+(Steppable, Placeable, GroundTruthSource, RealtimeSimulation)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from uvs_core.errors import ConfigError, DeviceError
+from uvs_core.records import GroundTruth, JointState, as_vector
+from uvs_core.resources import Resources
+from uvs_core.stages import ArmDriver
+
+from .world_config import WorldConfig
+
+WORLD_KEY = "sapien_world"
+
+
+def clamp_direction_preserving(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Scale u (n,) by one factor so that |u_i| <= limits_i for all i (keeps its direction)."""
+    scale = np.max(np.abs(u) / limits)
+    return u / scale if scale > 1.0 else u
+
+
+class SapienArm(ArmDriver):
+    """A UR5-like arm in SAPIEN that tracks joint velocity commands (PD drive toward a
+    float64-integrated reference plus velocity feed-forward, gravity compensated).
+
+    The world's options (robot, physics, target board) are this block's options too. Besides
+    the ArmDriver contract it is Steppable (sim_time, advance), Placeable (place), a
+    GroundTruthSource (ground_truth: features ordered [u1, v1, ..., u4, v4], dot 1 the large
+    one, see truth.py) and a RealtimeSimulation (start_realtime).
+    """
+
+    name = "sapien_arm"
+
+    class Config(WorldConfig):
+        joint_velocity_limit_rad_s: float | list[float] = Field(
+            3.15, description="speed limit per joint, rad/s (one number for all, or one per joint); commands "
+            "above it are scaled down as a whole, keeping their direction")
+
+        @field_validator("joint_velocity_limit_rad_s")
+        @classmethod
+        def _positive(cls, value):
+            if not all(math.isfinite(v) and v > 0 for v in np.atleast_1d(value)):
+                raise ValueError(f"every limit must be positive and finite, got {value}")
+            return value
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world = None
+        self._seq = 0
+        self._requested_time = 0.0
+        self._limits_option = np.atleast_1d(np.asarray(self.config.joint_velocity_limit_rad_s, dtype=float))
+
+    # ----- lifecycle ---------------------------------------------------------------------------
+    def _connect(self, resources: Resources) -> None:
+        from .world import SimWorld  # keeps plugin import light
+
+        self.world = resources.get_or_create(WORLD_KEY, lambda: SimWorld(self.config), close=SimWorld.close)
+        if self._limits_option.size not in (1, self.world.n):
+            raise ConfigError([f"arm.joint_velocity_limit_rad_s: give 1 or {self.world.n} values (the arm has "
+                               f"{self.world.n} joints), got {self._limits_option.size}"])
+        self._limits = np.broadcast_to(self._limits_option, (self.world.n,)).copy()
+
+    def _close(self) -> None:
+        if self.world is not None:
+            self.world.realtime.stop()
+            if not self.world.closed:
+                self.world.set_command(np.zeros(self.world.n))
+        self.world = None
+
+    def _require_world(self):
+        if self.world is None:
+            raise DeviceError("sapien_arm: not connected; call connect() first")
+        if self.world.realtime.error is not None:
+            raise DeviceError(f"sapien_arm: realtime physics thread failed: {self.world.realtime.error!r}")
+        return self.world
+
+    # ----- ArmDriver ---------------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        return self._require_world().n
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Per-joint speed limits, shape (n,), rad/s."""
+        self._require_world()
+        return self._limits.copy()
+
+    def read_state(self) -> JointState:
+        """q (n,) rad and q_dot (n,) rad/s from the articulation; timestamp = sim time.
+
+        q_dot is PhysX's joint velocity: within ~3e-4 relative at 0.1 rad/s, but below ~1e-3 rad/s
+        it jitters by up to ~1e-4 rad/s (float32 joints advance in ulp steps); difference q over
+        time for slow motions.
+        """
+        world = self._require_world()
+        with world.lock:
+            q, q_dot, t = world.joint_positions(), world.joint_velocities(), world.sim_time
+        self._seq += 1
+        return JointState(q=q, q_dot=q_dot, timestamp=t, seq=self._seq)
+
+    def send_velocity(self, u: np.ndarray) -> np.ndarray:
+        """Command joint velocities u (n,), rad/s, held from the next physics step on.
+
+        Returns the command actually sent, shape (n,): u scaled down as a whole when a joint
+        would exceed its limit. Raises ValueError for a wrong shape or non-finite values.
+        """
+        world = self._require_world()
+        u = as_vector(u, world.n, "sapien_arm.send_velocity(u)")
+        sent = clamp_direction_preserving(u, self._limits)
+        world.set_command(sent)
+        return sent.copy()
+
+    # ----- simulator capabilities -------------------------------------------------------------
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since the world was created."""
+        return self._require_world().sim_time
+
+    def advance(self, duration_s: float) -> None:
+        """Advance by whole physics steps (dt = 1 / physics_rate_hz): the requested times add
+        up exactly and sim time stays within dt/2 of their sum, so durations that are not a
+        multiple of dt do not drift."""
+        world = self._require_world()
+        if world.realtime.running:
+            raise DeviceError("sapien_arm: advance() is not available while the simulation runs in realtime")
+        if not (math.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"advance: duration_s must be finite and >= 0, got {duration_s}")
+        self._requested_time = max(self._requested_time, world.sim_time - world.dt / 2) + duration_s
+        world.step(max(0, math.floor(self._requested_time / world.dt + 0.5) - world.steps))
+
+    def place(self, q: np.ndarray) -> None:
+        """Set joint positions q (n,), rad, instantly, at rest and with zero command."""
+        self._require_world().place(as_vector(q, self.n_joints, "sapien_arm.place(q)"))
+
+    def ground_truth(self) -> GroundTruth:
+        """True optical-frame pose (4, 4), projections (8,) px and joint-image Jacobian (8, n) px/rad."""
+        return self._require_world().ground_truth()
+
+    def start_realtime(self, rate_factor: float = 1.0) -> None:
+        """Advance physics in a daemon thread so sim time follows wall time x rate_factor, until close()."""
+        self._require_world().realtime.start(rate_factor)

@@ -1,0 +1,80 @@
+"""SapienCamera: the eye-in-hand camera of the world a sapien_arm created."""
+
+from __future__ import annotations
+
+from pydantic import Field, model_validator
+
+from uvs_core.errors import ConfigError, DeviceError
+from uvs_core.records import Frame
+from uvs_core.resources import Resources
+from uvs_core.stages import CameraDriver, StageConfig
+
+from .arm import WORLD_KEY
+from .truth import Intrinsics
+
+
+class SapienCamera(CameraDriver):
+    """Renders the shared SAPIEN world from the arm's `camera_optical` link: grey uint8 (H, W)
+    images with pinhole intrinsics fx = fy = focal_px, cx = W/2, cy = H/2 (pixel-centre
+    convention). The true intrinsics are on the world (`world.intrinsics`) for scoring only."""
+
+    name = "sapien_camera"
+
+    class Config(StageConfig):
+        width: int = Field(640, ge=16, le=4096, description="image width, px")
+        height: int = Field(480, ge=16, le=4096, description="image height, px")
+        focal_px: float = Field(600.0, gt=0, description="focal length fx = fy, px")
+        supersample: int = Field(2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
+                                 "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
+        latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: a frame is delivered this "
+                                 "long (sim time) after its capture; its timestamp stays the capture time")
+        near_m: float = Field(0.01, gt=0, description="near clipping distance, m")
+        far_m: float = Field(10.0, gt=0, description="far clipping distance, m")
+        timeout_s: float = Field(5.0, gt=0, description="realtime mode: how long read() waits for a delayed frame")
+
+        @model_validator(mode="after")
+        def _near_before_far(self):
+            if self.near_m >= self.far_m:
+                raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
+            return self
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world = None
+        self._seq = 0
+
+    def _connect(self, resources: Resources) -> None:
+        world = resources.get(WORLD_KEY)
+        if world is None:
+            raise ConfigError(["camera: sapien_camera needs arm type sapien_arm (connect the arm first: it "
+                               "creates the simulated world the camera renders)"])
+        c = self.config
+        world.mount_camera(Intrinsics(c.width, c.height, c.focal_px, c.focal_px), c.supersample, c.near_m, c.far_m)
+        self.world = world
+
+    def _close(self) -> None:
+        self.world = None
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        """True intrinsics (ground truth; uncalibrated stages must not use them)."""
+        return self._require_world().intrinsics
+
+    def _require_world(self):
+        if self.world is None:
+            raise DeviceError("sapien_camera: not connected; call connect() first")
+        return self.world
+
+    def read(self) -> Frame:
+        """Render the current state: Frame(image (H, W) uint8 grey, timestamp = sim time of capture, seq).
+
+        In realtime mode the frame is returned once sim time reaches capture + latency_s.
+        """
+        world = self._require_world()
+        image, captured = world.render()
+        if world.realtime.running and self.config.latency_s > 0:
+            if not world.realtime.wait_until(captured + self.config.latency_s, self.config.timeout_s):
+                raise DeviceError(f"sapien_camera: frame captured at sim time {captured:.3f} s not delivered "
+                                  f"within {self.config.timeout_s} s (realtime simulation stopped or too slow)")
+        self._seq += 1
+        return Frame(image=image, timestamp=captured, seq=self._seq)

@@ -1,0 +1,107 @@
+"""The paper's scenario in the default world, and random starts for benchmarks.
+
+Desired: the optical axis on the board normal through the board centre, looking straight down
+at it from 0.5 m, image x along board -y (dot 1 top-left, 2 bottom-left, 3 bottom-right,
+4 top-right; a 120 px square centred in the 640x480 image). Start: the same optical axis, rolled
++90 deg about it and 0.3 m farther back (0.8 m). Both lie on the elbow-up, wrist-down branch of
+DESIRED_SEED (elbow ~2.3 rad from straight, wrist 2 at -pi/2: far from singularities and limits).
+
+The constants below are `derive_paper_joints()` with the default WorldConfig, rounded to 6
+decimals: IK (ik.solve_pose, float64 chain) of the two optical-frame poses from
+WorldGeometry.view_pose, the start seeded from the desired solution with joint 6 turned by the
+roll. Rerun it after changing the URDF or the world layout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .ik import solve_pose
+from .world_config import WorldConfig, WorldGeometry
+
+DESIRED_DISTANCE_M, START_DISTANCE_M, START_ROLL_DEG = 0.5, 0.8, 90.0
+DESIRED_SEED = np.array([-0.3, -1.5, 2.3, -2.4, -1.57, -0.3])  # elbow up, wrist pointing down
+
+PAPER_DESIRED_JOINTS = np.array([-0.272880, -1.495515, 2.330066, -2.405347, -1.570796, -0.272880])
+PAPER_START_JOINTS = np.array([-0.144090, -1.683683, 1.656028, -1.543142, -1.570796, 1.426706])
+
+# random_start's distribution, relative to the desired optical frame.
+ROLL_RANGE_DEG = (-100.0, 100.0)     # roll about the optical axis, uniform
+EXTRA_DISTANCE_M = (0.10, 0.35)      # moved back along the optical axis, uniform
+LATERAL_M = 0.05                     # offset along optical x and y, each uniform in +-this
+TILT_MAX_DEG = 10.0                  # optical axis tilted by U(0, this) about a random axis in the image plane
+MARGIN_PX = 30.0                     # every dot's rim at least this far inside the image
+
+
+def _solve(geometry: WorldGeometry, target: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    q, converged = solve_pose(geometry.chain, geometry.robot_base, target, seed)
+    if not converged:
+        raise RuntimeError(f"IK did not converge for the optical-frame pose\n{target}")
+    return q
+
+
+def derive_paper_joints(geometry: WorldGeometry | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(desired, start) joint positions (6,), rad, for the paper's scenario in `geometry`
+    (default: the default WorldConfig). Full float64 precision."""
+    geometry = geometry if geometry is not None else WorldGeometry(WorldConfig())
+    desired = _solve(geometry, geometry.view_pose(DESIRED_DISTANCE_M), DESIRED_SEED)
+    seed = desired.copy()
+    seed[-1] += math.radians(START_ROLL_DEG)
+    start = _solve(geometry, geometry.view_pose(START_DISTANCE_M, START_ROLL_DEG), seed)
+    return desired, start
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray) -> tuple[np.ndarray, float]:
+    """One draw of the start optical-frame pose (4, 4) from the distribution above, and its roll (rad)."""
+    roll = math.radians(rng.uniform(*ROLL_RANGE_DEG))
+    back = rng.uniform(*EXTRA_DISTANCE_M)
+    dx, dy = rng.uniform(-LATERAL_M, LATERAL_M, size=2)
+    heading = rng.uniform(0, 2 * math.pi)
+    tilt = math.radians(rng.uniform(0, TILT_MAX_DEG))
+    offset = np.eye(4)
+    offset[:3, 3] = [dx, dy, -back]
+    offset[:3, :3] = _rotation(np.array([0, 0, 1.0]), roll) @ _rotation(
+        np.array([math.cos(heading), math.sin(heading), 0.0]), tilt)
+    return desired_pose @ offset, roll
+
+
+def random_start(rng: np.random.Generator, desired_joints: np.ndarray, world, stats: dict | None = None,
+                 max_draws: int = 1000) -> np.ndarray:
+    """A random start q (n,), rad, for a benchmark trial that servos to `desired_joints` (n,).
+
+    Draws a start optical-frame pose relative to the desired one: roll U(-100, 100) deg about
+    the optical axis, moved back U(0.10, 0.35) m along it, shifted U(-0.05, 0.05) m along
+    optical x and y, tilted U(0, 10) deg about a random axis in the image plane. Solves IK from
+    desired_joints with joint 6 turned by the roll, and redraws unless the solution converged,
+    stays on the desired's elbow/wrist branch within the joint limits, and shows every dot's
+    rim >= 30 px inside the image. `world` is a SimWorld with a camera mounted (its geometry
+    and true intrinsics are used; the arm is not moved). `stats`, if given, accumulates
+    'draws' and rejections per reason ('ik', 'branch', 'image').
+    """
+    geometry, truth = world.geometry, world.truth
+    desired_joints = np.asarray(desired_joints, dtype=float)
+    desired_pose = truth.cam2world(desired_joints)
+    stats = stats if stats is not None else {}
+    for _ in range(max_draws):
+        stats["draws"] = stats.get("draws", 0) + 1
+        pose, roll = sample_start_pose(rng, desired_pose)
+        seed = desired_joints.copy()
+        seed[-1] += roll
+        q, converged = solve_pose(geometry.chain, geometry.robot_base, pose, seed)
+        if not converged:
+            reason = "ik"
+        elif np.sign(q[2]) != np.sign(desired_joints[2]) or np.sign(math.sin(q[4])) != np.sign(math.sin(desired_joints[4])):
+            reason = "branch"
+        elif not truth.inside_image(q, MARGIN_PX):
+            reason = "image"
+        else:
+            return q
+        stats[reason] = stats.get(reason, 0) + 1
+    raise RuntimeError(f"random_start: no acceptable start in {max_draws} draws ({stats})")

@@ -1,0 +1,129 @@
+"""Ground-truth geometry without SAPIEN: pinhole intrinsics, the dot target and the true
+projections and joint-image Jacobian as functions of q (all float64).
+
+Feature order: [u1, v1, ..., u4, v4]. Dot 1 is the large dot. In the board frame (x, y on the
+board surface, z up out of it) the dot centres are 1: (+h, +h), 2: (-h, +h), 3: (-h, -h),
+4: (+h, -h), h = half the square side. The desired view (scenario.py) looks down the board's -z
+with image x along board -y and image y along board -x, so the image shows dot 1 top-left,
+2 bottom-left, 3 bottom-right, 4 top-right: 1 -> 2 -> 3 -> 4 counter-clockwise on screen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .chain import SerialChain
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole camera with pixel-centre convention: pixel (row i, col j) is centred at
+    (j + 0.5, i + 0.5), so u = fx X/Z + cx with cx = W/2, cy = H/2."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+
+    @property
+    def cx(self) -> float:
+        return self.width / 2
+
+    @property
+    def cy(self) -> float:
+        return self.height / 2
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """K, shape (3, 3)."""
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+
+    @property
+    def fovy_rad(self) -> float:
+        return 2 * math.atan(self.height / 2 / self.fy)
+
+
+@dataclass(frozen=True)
+class DotTarget:
+    """Four dots on a board. centers_world (4, 3) m, radii (4,) m, in feature order."""
+
+    centers_world: np.ndarray
+    radii: np.ndarray
+    board_pose: np.ndarray  # (4, 4): board frame (origin at the top-surface centre) in world
+
+    @classmethod
+    def square(cls, board_pose: np.ndarray, side: float, radius: float, big_scale: float) -> "DotTarget":
+        h = side / 2
+        local = np.array([[h, h, 0], [-h, h, 0], [-h, -h, 0], [h, -h, 0.0]])
+        world = local @ board_pose[:3, :3].T + board_pose[:3, 3]
+        return cls(world, np.array([radius * big_scale, radius, radius, radius]), np.array(board_pose, float))
+
+
+def interaction_matrix(points_cam: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Point interaction matrix in px, shape (2N, 6), for points (N, 3) in the optical frame:
+    ds/dt = L [v; w] with the camera's velocity [v; w] expressed in its own frame."""
+    rows = []
+    for X, Y, Z in points_cam:
+        x, y = X / Z, Y / Z
+        rows.append([-K.fx / Z, 0, K.fx * x / Z, K.fx * x * y, -K.fx * (1 + x * x), K.fx * y])
+        rows.append([0, -K.fy / Z, K.fy * y / Z, K.fy * (1 + y * y), -K.fy * x * y, -K.fy * x])
+    return np.array(rows)
+
+
+class TruthModel:
+    """True camera pose, projections and Jacobian for joint positions q (n,), rad."""
+
+    def __init__(self, chain: SerialChain, robot_base: np.ndarray, target: DotTarget, intrinsics: Intrinsics | None):
+        self.chain, self.robot_base, self.target, self.intrinsics = chain, np.asarray(robot_base, float), target, intrinsics
+
+    def _need_intrinsics(self) -> Intrinsics:
+        if self.intrinsics is None:
+            raise RuntimeError("ground truth projections need the camera: connect a sapien_camera first")
+        return self.intrinsics
+
+    def cam2world(self, q: np.ndarray) -> np.ndarray:
+        """Pose (4, 4) of the OpenCV optical frame in world."""
+        return self.chain.tip_pose(q, self.robot_base)
+
+    def points_in_camera(self, q: np.ndarray) -> np.ndarray:
+        """Dot centres (4, 3) in the optical frame, m."""
+        T = self.cam2world(q)
+        return (self.target.centers_world - T[:3, 3]) @ T[:3, :3]
+
+    def features(self, q: np.ndarray) -> np.ndarray:
+        """True projections (8,) px, [u1, v1, ..., u4, v4]; NaN for a dot behind the camera."""
+        return self.evaluate(q)[1]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """True joint-image Jacobian (8, n), px/rad: L(s, Z) times the optical frame's body Jacobian."""
+        return self.evaluate(q)[2]
+
+    def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(cam2world (4, 4), features (8,) px, jacobian (8, n) px/rad, points in camera (4, 3) m)
+        from one forward-kinematics pass."""
+        K = self._need_intrinsics()
+        T, J_body = self.chain.pose_and_body_jacobian(q, self.robot_base)
+        P = (self.target.centers_world - T[:3, 3]) @ T[:3, :3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = np.column_stack([K.fx * P[:, 0] / P[:, 2] + K.cx, K.fy * P[:, 1] / P[:, 2] + K.cy])
+        uv[P[:, 2] <= 0] = np.nan
+        return T, uv.reshape(-1), interaction_matrix(P, K) @ J_body, P
+
+    def dot_radii_px(self, q: np.ndarray) -> np.ndarray:
+        """Approximate imaged dot radii (4,) px: f * r / Z at each dot's depth."""
+        K = self._need_intrinsics()
+        return math.sqrt(K.fx * K.fy) * self.target.radii / self.points_in_camera(q)[:, 2]
+
+    def inside_image(self, q: np.ndarray, margin_px: float) -> bool:
+        """True when every dot (centre and rim) is in front of the camera and at least
+        margin_px inside the image border."""
+        K = self._need_intrinsics()
+        uv = self.features(q).reshape(-1, 2)
+        if not np.all(np.isfinite(uv)):
+            return False
+        reach = margin_px + self.dot_radii_px(q)
+        return bool(np.all(uv[:, 0] >= reach) and np.all(uv[:, 0] <= K.width - reach)
+                    and np.all(uv[:, 1] >= reach) and np.all(uv[:, 1] <= K.height - reach))

@@ -1,0 +1,187 @@
+"""SimWorld: one SAPIEN scene with the arm, the dot target and (once a camera connects) the
+eye-in-hand camera, shared by SapienArm and SapienCamera through the pipeline's resources.
+
+Thread safety: every access to the scene holds `lock`, so a render never overlaps a physics step
+(the realtime thread steps physics while the camera renders from another thread).
+"""
+
+from __future__ import annotations
+
+import threading
+
+import cv2
+import numpy as np
+
+from uvs_core.errors import DeviceError
+from uvs_core.records import GroundTruth
+
+from . import scene_setup
+from .realtime import RealtimeClock
+from .truth import Intrinsics, TruthModel
+from .world_config import WorldConfig, WorldGeometry
+
+
+class SimWorld:
+    """The simulated arm, target and camera. Joint vectors are (n,) float64, rad and rad/s."""
+
+    def __init__(self, config: WorldConfig | None = None):
+        self.config = config if config is not None else WorldConfig()
+        self.closed = False
+        sapien = scene_setup.import_sapien()
+        self._sapien = sapien
+        self.geometry = WorldGeometry(self.config)
+        self.lock = threading.RLock()
+        self.scene, self.device = scene_setup.create_scene(sapien, self.config)
+        self.robot = scene_setup.load_robot(sapien, self.scene, self.geometry)
+        self.robot.set_sleep_threshold(0.0)  # a sleeping articulation ignores tiny velocity commands
+        scene_setup.setup_drives(self.robot, self.config)
+        scene_setup.add_props(sapien, self.scene, self.geometry)
+        self._joints = self.robot.get_active_joints()
+        self._camera_link = self.robot.find_link_by_name(self.config.camera_link)
+        self.dt = 1.0 / self.config.physics_rate_hz
+        self.n = len(self._joints)
+        self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
+        self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
+        self._camera = None
+        self._supersample = 1
+        self._steps = 0
+        self._command = np.zeros(self.n)
+        self._reference = self.joint_positions()
+        self.realtime = RealtimeClock(self)
+
+    # ----- state -------------------------------------------------------------------------------
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since the world was created (whole physics steps)."""
+        return self._steps * self.dt
+
+    @property
+    def steps(self) -> int:
+        """Physics steps taken since the world was created."""
+        return self._steps
+
+    @property
+    def intrinsics(self) -> Intrinsics | None:
+        """The camera's true intrinsics (for ground-truth scoring only); None before a camera mounts."""
+        return self.truth.intrinsics
+
+    def joint_positions(self) -> np.ndarray:
+        """q (n,), rad, float64 of the articulation's float32 positions."""
+        with self.lock:
+            self._check_open()
+            return self.robot.get_qpos().astype(np.float64)
+
+    def joint_velocities(self) -> np.ndarray:
+        """q_dot (n,), rad/s."""
+        with self.lock:
+            self._check_open()
+            return self.robot.get_qvel().astype(np.float64)
+
+    def set_command(self, u: np.ndarray) -> None:
+        """Joint velocities (n,), rad/s, integrated from the next physics step on (already validated)."""
+        with self.lock:
+            self._command = np.array(u, dtype=np.float64)
+
+    def place(self, q: np.ndarray) -> None:
+        """Put the arm at q (n,), rad, at rest, with zero command and the reference reset to q."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"place: expected {self.n} finite joint positions, got {q.tolist()}")
+        if np.any(q < self.lower) or np.any(q > self.upper):
+            raise ValueError(f"place: q={q.tolist()} outside the joint limits [{self.lower.tolist()}, {self.upper.tolist()}]")
+        with self.lock:
+            self._check_open()
+            self.robot.set_qpos(q.astype(np.float32))
+            self.robot.set_qvel(np.zeros(self.n, dtype=np.float32))
+            self._command = np.zeros(self.n)
+            self._reference = self.joint_positions()  # what the articulation holds, not the float64 ask
+            self._apply_drive(np.zeros(self.n))
+
+    # ----- physics -----------------------------------------------------------------------------
+    def step(self, count: int = 1) -> None:
+        """Advance `count` physics steps, taking the lock per step (renders may interleave)."""
+        for _ in range(count):
+            with self.lock:
+                self._check_open()
+                self._physics_step()
+
+    def _physics_step(self) -> None:
+        # The reference is integrated in float64: float32 joint positions cannot absorb
+        # increments under half an ulp, which made small velocities stall (SIM_NOTES).
+        wanted = self._reference + self._command * self.dt
+        self._reference = np.clip(wanted, self.lower, self.upper)
+        feed_forward = np.where(self._reference == wanted, self._command, 0.0)  # stop at a limit
+        self._apply_drive(feed_forward)
+        if self.config.gravity_compensation:
+            self.robot.set_qf(self.robot.compute_passive_force(True, True))
+        self.scene.step()
+        self._steps += 1
+
+    def _apply_drive(self, velocity: np.ndarray) -> None:
+        for joint, target, speed in zip(self._joints, self._reference, velocity):
+            joint.set_drive_target(float(target))
+            joint.set_drive_velocity_target(float(speed))
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise DeviceError("sapien_arm: the simulated world is closed")
+
+    # ----- camera ------------------------------------------------------------------------------
+    def mount_camera(self, intrinsics: Intrinsics, supersample: int, near: float, far: float) -> None:
+        """Mount the eye-in-hand camera on the optical-frame link (one camera per world)."""
+        with self.lock:
+            if self._camera is not None:
+                raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
+            self._camera = scene_setup.mount_camera(self._sapien, self._camera_link.entity, intrinsics,
+                                                    supersample, near, far, self.scene)
+            self._supersample = supersample
+            self.truth.intrinsics = intrinsics
+
+    def render(self) -> tuple[np.ndarray, float]:
+        """Render the current state: (grey image (H, W) uint8, sim time of capture, s)."""
+        if self._camera is None:
+            raise DeviceError("sapien_camera: no camera mounted in this world")
+        with self.lock:
+            self._check_open()
+            self.scene.update_render()
+            self._camera.take_picture()
+            rgba = self._camera.get_picture("Color")
+            captured = self.sim_time
+        if rgba.dtype != np.uint8:  # float RGBA in [0, 1] if the 8-bit picture format did not apply
+            rgba = np.clip(np.rint(rgba * 255.0), 0, 255).astype(np.uint8)
+        grey = cv2.cvtColor(rgba, cv2.COLOR_RGBA2GRAY)  # uint8, 0.299 R + 0.587 G + 0.114 B
+        if self._supersample > 1:  # box filter: each output pixel averages its k x k samples
+            K = self.truth.intrinsics
+            mean = cv2.resize(grey.astype(np.float32), (K.width, K.height), interpolation=cv2.INTER_AREA)
+            grey = np.clip(np.rint(mean), 0, 255).astype(np.uint8)
+        return grey, captured
+
+    # ----- ground truth ------------------------------------------------------------------------
+    def ground_truth(self) -> GroundTruth:
+        """True optical-frame pose, projections and joint-image Jacobian at the current q.
+        extra: q (n,), depths_m (4,) of the dot centres, intrinsics (3, 3), sim_time."""
+        with self.lock:
+            q, t = self.joint_positions(), self.sim_time
+        if self.truth.intrinsics is None:
+            raise DeviceError("sapien_arm: ground truth needs the camera's intrinsics; connect a sapien_camera")
+        cam2world, features, jacobian, points = self.truth.evaluate(q)
+        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian,
+                           extra={"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix,
+                                  "sim_time": t})
+
+    def link_pose(self) -> np.ndarray:
+        """SAPIEN's (float32) pose (4, 4) of the camera link, for cross-checking the float64 chain."""
+        with self.lock:
+            return np.asarray(self._camera_link.entity_pose.to_transformation_matrix(), dtype=np.float64)
+
+    def close(self) -> None:
+        """Stop the realtime thread and release the scene; safe to call twice."""
+        if self.closed:
+            return
+        self.realtime.stop()
+        with self.lock:
+            self.closed = True
+            self._camera = None
+            self.scene = None
+            self.robot = None
+            self._joints = []

@@ -1,0 +1,98 @@
+"""Options of the simulated world (they live in the arm's YAML block, since the arm creates the
+world) and the SAPIEN-free geometry derived from them."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from uvs_core.errors import ConfigError
+from uvs_core.stages import StageConfig
+
+from .chain import SerialChain, transform
+from .truth import DotTarget
+
+BUILTIN_PREFIX = "builtin:"
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+class WorldConfig(StageConfig):
+    urdf: str = Field("builtin:ur5_like", description="robot URDF: 'builtin:<name>' for a file shipped in "
+                      "uvs_plugins/sapien_sim, or a path to a URDF file (primitive or package-relative meshes)")
+    camera_link: str = Field("camera_optical", description="link whose frame is the camera's OpenCV optical "
+                             "frame (z forward, x right, y down)")
+    physics_rate_hz: float = Field(500.0, gt=0, le=20000, description="physics steps per simulated second")
+    solver: Literal["pgs", "tgs"] = Field("pgs", description="PhysX solver; PGS tracks the drive reference "
+                                          "~1000x closer than TGS here (measured: 5e-8 vs 1e-4 rad at 0.1 rad/s)")
+    gravity_compensation: bool = Field(True, description="apply the passive (gravity + Coriolis) joint forces "
+                                       "each step, as an industrial arm's controller does")
+    drive_stiffness: float = Field(1.0e7, gt=0, description="PD drive stiffness toward the integrated reference, "
+                                   "1/s^2 (acceleration-mode drive: the same bandwidth on every joint; PhysX drives "
+                                   "are implicit, so gains above 1/dt^2 stay stable). 1e7: an abrupt stop from "
+                                   "0.1 rad/s on all joints leaves <= 6e-5 rad transient error (1e4: 5e-3)")
+    drive_damping: float = Field(6325.0, ge=0, description="PD drive damping on the velocity error, 1/s "
+                                 "(2 sqrt(stiffness): critically damped)")
+    robot_base_xyz: tuple[float, float, float] = Field((0.0, 0.0, 0.4), description="robot base position in "
+                                                       "world, m (it stands on a pedestal of this height)")
+    robot_base_yaw_deg: float = Field(0.0, description="robot base rotation about world z, deg")
+    board_center_xy: tuple[float, float] = Field((-0.45, 0.0), description="centre of the target board on the "
+                                                 "floor, world x y, m (in front of a UR5, which faces -x)")
+    board_yaw_deg: float = Field(180.0, description="board rotation about world z, deg; the board's +x points "
+                                 "from dots 2-3 toward dots 1-4")
+    board_size_m: float = Field(0.30, gt=0, description="side of the square dark board, m")
+    board_thickness_m: float = Field(0.005, gt=0, description="board thickness, m (it lies on the floor)")
+    dot_spacing_m: float = Field(0.10, gt=0, description="side of the square of dot centres, m")
+    dot_radius_m: float = Field(0.011, gt=0, description="radius of dots 2-4, m")
+    big_dot_scale: float = Field(1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
+    render_device: str = Field("auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
+                               "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
+
+
+def urdf_path(spec: str) -> Path:
+    """Resolve the `urdf` option to an existing file or raise ConfigError naming it."""
+    if spec.startswith(BUILTIN_PREFIX):
+        name = spec[len(BUILTIN_PREFIX):]
+        path = PACKAGE_DIR / f"{name}.urdf"
+        if not path.is_file():
+            shipped = sorted(p.stem for p in PACKAGE_DIR.glob("*.urdf"))
+            raise ConfigError([f"arm.urdf: no built-in URDF {name!r}; shipped: {', '.join(shipped)}"])
+        return path
+    path = Path(spec).expanduser()
+    if not path.is_file():
+        raise ConfigError([f"arm.urdf: URDF file {str(path)!r} not found"])
+    return path
+
+
+class WorldGeometry:
+    """Everything about the world that needs no simulator: the float64 chain to the camera
+    link, the robot base pose and the dot target."""
+
+    def __init__(self, config: WorldConfig):
+        self.config = config
+        self.urdf_file = urdf_path(config.urdf)
+        self.urdf_text = self.urdf_file.read_text()
+        try:
+            self.chain = SerialChain(self.urdf_text, config.camera_link)
+        except ValueError as exc:
+            raise ConfigError([f"arm: {self.urdf_file}: {exc}"]) from None
+        self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
+        board_top = (*config.board_center_xy, config.board_thickness_m)
+        self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
+        self.target = DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
+                                       config.big_dot_scale)
+
+    def view_pose(self, distance_m: float, roll_deg: float = 0.0) -> np.ndarray:
+        """Optical-frame pose (4, 4) on the board normal through the board centre, looking at it
+        from distance_m, rolled roll_deg about the optical axis from the desired orientation
+        (image x along board -y, image y along board -x)."""
+        B = self.board_pose[:3, :3]
+        R = np.column_stack([-B[:, 1], -B[:, 0], -B[:, 2]])
+        c, s = math.cos(math.radians(roll_deg)), math.sin(math.radians(roll_deg))
+        T = np.eye(4)
+        T[:3, :3] = R @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+        T[:3, 3] = self.board_pose[:3, 3] + distance_m * B[:, 2]
+        return T
