@@ -61,6 +61,11 @@ class ScheduleConfig(Strict):
     max_feature_age_s: float = Field(0.25, gt=0, description="older features make the controller command zero velocity")
     probe_duration_s: float = Field(0.5, gt=0, description="time each exploratory move of the estimator takes")
     probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this close to the image border")
+    reprobe_on_stall: bool = Field(True, description="repeat the estimator's exploratory moves at the current pose "
+                                   "when the error stops falling (uvs's addition to the paper's method)")
+    stall_window_s: float = Field(2.0, gt=0, description="the error has stalled when it fell by less than stall_ratio over this time")
+    stall_ratio: float = Field(0.8, gt=0, lt=1, description="see stall_window_s")
+    max_reprobes: int = Field(10, ge=0, description="at most this many re-probes per run")
     rate_factor: float = Field(1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
     seed: int = Field(0, description="seed for everything random in a run")
 

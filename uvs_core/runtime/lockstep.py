@@ -37,6 +37,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             ticks["features"] += 1
             with loop.timer.section("render"):
                 frame = session.camera.read()
+            loop.on_frame(frame)
             joints = session.arm.read_state()
             with loop.timer.section("features"):
                 sample = FeatureSample(session.features.extract(frame), joints)
@@ -54,3 +55,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
                                             limits, now, schedule.max_feature_age_s)
             sent = session.arm.send_velocity(u)
             loop.after_control(now, sample, joints, sent, reason)
+            if loop.reprobe_requested:
+                loop.reprobe(clock)
+                tracker, sample = IncrementTracker(session.estimator), None
+                t0, ticks = clock.now(), dict.fromkeys(periods, 0)

@@ -14,6 +14,7 @@ from .session import RunSession
 from .task import Goal, execute_probes, go_to_start, teach_goal
 from .timing import SectionTimer
 from .truth import truth_row
+from .video import FrameVideo
 
 
 class ServoLoop:
@@ -30,19 +31,60 @@ class ServoLoop:
         self.end_reason = ""
         self.last_row: dict = {}
         self.peak_velocity = 0.0
+        # How the run stops the arm on convergence; the realtime schedule routes it through its
+        # arm port, which serialises driver calls across threads and drops later commands.
+        self.stop_arm = session.stop_arm
+        self.schedule_timing: dict | None = None  # set by schedules that measure their timing (realtime)
+        self.error_history: list[float] = []
+        self.reprobes: list[dict] = []  # when stall recovery re-probed: step and error
+        self.reprobe_requested = False
+        self.video = FrameVideo(recorder.run_dir / "camera.avi", 1.0 / config.schedule.feature_period_s) \
+            if config.record.video else None
+
+    def on_frame(self, frame) -> None:
+        """Every frame the feature stage sees (schedules call this)."""
+        if self.video is not None:
+            self.video.write(frame.image)
+
+    def close(self) -> None:
+        if self.video is not None:
+            self.video.close()
 
     def prepare(self, clock) -> None:
         """Teach f*, go to the start, run the estimator's probes and initialise it."""
         session = self.session
         self.goal = teach_goal(session, self.config.task)
         go_to_start(session, self.config.task)
-        m, n = self.goal.f_star.size, session.arm.n_joints
-        probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
-        self.J_hat = session.estimator.initialize(m, n, probes).J
+        probes = self._probe_and_initialize(clock)
         self.recorder.write_json("goal.json", {
             "f_star": self.goal.f_star, "probes": [{"dq": dq, "df": df} for dq, df in probes], "J0": self.J_hat,
             "truth": truth_row(self.goal.truth, None) if self.goal.truth else None})
         self.progress.start()
+
+    def _probe_and_initialize(self, clock) -> list:
+        session = self.session
+        m, n = self.goal.f_star.size, session.arm.n_joints
+        probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
+        self.J_hat = session.estimator.initialize(m, n, probes).J
+        return probes
+
+    def reprobe(self, clock) -> None:
+        """Stall recovery: the estimate has gone wrong along the error direction (the error sits
+        near the left null space of J_hat, so u ~ 0 and the arm stops teaching the estimator
+        anything). Re-running the exploratory moves here gives a fresh local estimate."""
+        self.reprobe_requested = False
+        self.reprobes.append({"step": self.steps, "error_px": self.error_history[-1]})
+        self.error_history.clear()
+        self.session.arm.stop()
+        self._probe_and_initialize(clock)
+
+    def _stalled(self, error: float) -> bool:
+        schedule = self.config.schedule
+        window = max(1, round(schedule.stall_window_s / schedule.control_period_s))
+        self.error_history.append(error)
+        return (schedule.reprobe_on_stall and len(self.reprobes) < schedule.max_reprobes
+                and len(self.error_history) > window and error > schedule.stall_ratio * self.error_history[-window - 1]
+                and bool(self.session.estimator.probe_moves(self.session.arm.n_joints)))
 
     def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
         """Record the step just commanded; decide whether the run is over."""
@@ -76,7 +118,9 @@ class ServoLoop:
             self.finish(True, f"||f* - f|| = {error:.4f} px < {task.tolerance_px} px for {task.hold_steps} steps")
         elif self.steps >= task.max_steps:
             self.finish(False, f"not converged after {task.max_steps} steps (error {error:.3f} px)")
+        elif self.below_tolerance == 0 and self._stalled(error):
+            self.reprobe_requested = True
 
     def finish(self, converged: bool, reason: str) -> None:
         self.finished, self.converged, self.end_reason = True, converged, reason
-        self.session.stop_arm()
+        self.stop_arm()

@@ -13,17 +13,14 @@ from ..errors import RunAborted, UvsError
 from .lockstep import run_lockstep
 from .loop import ServoLoop
 from .progress import Progress
+from .realtime import run_realtime
 from .record import RunRecorder, make_run_dir, to_jsonable
 from .session import RunSession, TerminationSignals
 
-SCHEDULES = {"lockstep": run_lockstep}
+SCHEDULES = {"lockstep": run_lockstep, "realtime": run_realtime}
 
 EXIT_NOT_CONVERGED = 1
 EXIT_STAGE_FAILED = 4
-
-
-def register_schedule(mode: str, function) -> None:
-    SCHEDULES[mode] = function
 
 
 @dataclass
@@ -57,6 +54,8 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult
     else:
         exit_code = 0 if loop.converged else EXIT_NOT_CONVERGED
     finally:
+        if loop is not None:
+            loop.close()
         recorder.close()
         progress.done()
     summary = build_summary(loop, error, exit_code, time.perf_counter() - wall_start, session_stop_failures(loop))
@@ -92,6 +91,8 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "peak_joint_velocity_rad_s": loop.peak_velocity if loop is not None else 0.0,
         "wall_time_s": wall_s,
         "wall_ms_per_control_step": {name: t["total_s"] * 1000.0 / max(steps, 1) for name, t in timing.items()},
+        "reprobes": loop.reprobes if loop is not None else [],
         "timing": timing,
+        "schedule_timing": loop.schedule_timing if loop is not None else None,
         "stop_failures": stop_failures,
     }
