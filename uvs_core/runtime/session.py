@@ -37,6 +37,8 @@ class RunSession:
     def __enter__(self) -> "RunSession":
         try:
             self.arm.connect(self.resources)  # first: a simulated arm creates the shared world
+            # A simulated camera may render wherever the arm really is (hardware-in-the-loop).
+            self.resources.get_or_create("arm", lambda: self.arm)
             self.camera.connect(self.resources)
         except BaseException:
             self.__exit__(None, None, None)
