@@ -24,3 +24,16 @@ def test_paper_scenario_converges_below_a_tenth_of_a_pixel(uvs_host, tmp_path):
     on_disk = json.loads((tmp_path / "paper" / "summary.json").read_text())
     assert on_disk["steps"] == summary["steps"]
     assert (tmp_path / "paper" / "fig5.png").stat().st_size > 10_000
+
+
+def test_lockstep_is_deterministic(uvs_host, tmp_path):
+    def run(name):
+        overrides = [f"record.dir={tmp_path}", f"record.name={name}", "record.progress=false", "record.plots=false",
+                     "estimator.init=identity", "task.max_steps=30", "schedule.reprobe_on_stall=false"]
+        run_pipeline(load_pipeline("examples/four_dots.yaml", uvs_host, overrides))
+        return [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
+
+    first, second = run("a"), run("b")
+    assert len(first) == len(second) == 30
+    for a, b in zip(first, second):
+        assert (a["t"], a["q"], a["f"], a["u"], a["J_hat"]) == (b["t"], b["q"], b["f"], b["u"], b["J_hat"])
