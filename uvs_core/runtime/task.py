@@ -73,30 +73,39 @@ def _near_border(features: Features, size: tuple[int, int], margin: float) -> bo
 
 def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[tuple[np.ndarray, np.ndarray]]:
     """Move by each dq in turn and back, measuring (dq, df). A move is cut short, safely, as soon
-    as a point comes within schedule.probe_margin_px of the border or is lost."""
+    as a point comes within schedule.probe_margin_px of the border or is lost; a move that cannot
+    start at all is tried in the opposite direction."""
     probes = []
+    for index, dq in enumerate(moves):
+        probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
+        if probe is None:
+            probe = _probe(session, clock, -np.asarray(dq, float), schedule, index)
+        if probe is not None:
+            probes.append(probe)
+    return probes
+
+
+def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig, index: int):
+    """One exploratory move and back; (dq, df) measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
-    for index, dq in enumerate(moves):
-        start, q0, size = grab_features(session)
-        if not start.all_valid:
-            raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
-        velocity = np.asarray(dq, float) / (chunks * period)
-        session.arm.send_velocity(velocity)
-        moved = 0
-        end, q1 = start, q0
-        for moved in range(1, chunks + 1):
-            clock.wait(period)
-            features, state, _ = grab_features(session)
-            if not features.all_valid or _near_border(features, size, schedule.probe_margin_px):
-                break
-            end, q1 = features, state
-        session.arm.stop()
-        clock.wait(period)  # let the arm come to rest before measuring the way back
-        if q1 is not q0:
-            probes.append((q1.q - q0.q, end.f - start.f))
-        session.arm.send_velocity(-velocity)
-        clock.wait(moved * period)
-        session.arm.stop()
+    start, q0, size = grab_features(session)
+    if not start.all_valid:
+        raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
+    velocity = dq / (chunks * period)
+    session.arm.send_velocity(velocity)
+    moved = 0
+    end, q1 = start, q0
+    for moved in range(1, chunks + 1):
         clock.wait(period)
-    return probes
+        features, state, _ = grab_features(session)
+        if not features.all_valid or _near_border(features, size, schedule.probe_margin_px):
+            break
+        end, q1 = features, state
+    session.arm.stop()
+    clock.wait(period)  # let the arm come to rest before the way back
+    session.arm.send_velocity(-velocity)
+    clock.wait(moved * period)
+    session.arm.stop()
+    clock.wait(period)
+    return None if q1 is q0 else (q1.q - q0.q, end.f - start.f)
