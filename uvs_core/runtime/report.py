@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from .realtime_report import format_timing
 from .runner import RunResult
 
 
@@ -26,6 +27,7 @@ def print_summary(result: RunResult, stream=None) -> None:
     per_step = s.get("wall_ms_per_control_step") or {}
     if per_step:
         lines.append("  wall ms per control step: " + "  ".join(f"{k} {v:.2f}" for k, v in per_step.items()))
+    lines.extend(format_timing(s.get("schedule_timing")))
     for failure in s.get("stop_failures", []):
         lines.append(f"  WARNING: stop command failed: {failure}")
     lines.append(f"  run directory: {result.run_dir}")

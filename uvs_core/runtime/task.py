@@ -92,20 +92,28 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     start, q0, size = grab_features(session)
     if not start.all_valid:
         raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
-    velocity = dq / (chunks * period)
+    duration = chunks * period
+    velocity = dq / duration
     session.arm.send_velocity(velocity)
-    moved = 0
+    # Timed on the clock rather than by counting waits: in realtime every grab takes a frame's
+    # time (a render, a camera frame) while the arm keeps moving.
+    started = clock.now()
     end, q1 = start, q0
-    for moved in range(1, chunks + 1):
-        clock.wait(period)
+    while clock.now() - started < duration - 1e-9:
+        clock.wait(min(period, duration - (clock.now() - started)))
         features, state, _ = grab_features(session)
         if not features.all_valid or _near_border(features, size, schedule.probe_margin_px):
             break
         end, q1 = features, state
     session.arm.stop()
+    moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
+    if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
+        rest, q_rest, _ = grab_features(session)
+        if rest.all_valid:
+            end, q1 = rest, q_rest
     session.arm.send_velocity(-velocity)
-    clock.wait(moved * period)
+    clock.wait(moved_s)  # back for as long as it went
     session.arm.stop()
     clock.wait(period)
     return None if q1 is q0 else (q1.q - q0.q, end.f - start.f)

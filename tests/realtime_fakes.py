@@ -1,0 +1,290 @@
+"""A small kinematic world for testing the realtime schedule without SAPIEN: an arm integrating
+joint velocities in a thread of its own (like sapien_arm's realtime mode), a camera that sees
+four points through a mildly nonlinear joint-to-image map, and stages that fail on request.
+
+Register it in a host with `host.register(realtime_fakes, "realtime_fakes")` and build pipelines
+with `fake_pipeline(host, tmp_path, ...)`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field
+
+from uvs_core import hookimpl
+from uvs_core.config.load import validate_pipeline
+from uvs_core.config.yaml_positions import parse_yaml
+from uvs_core.errors import DeviceError
+from uvs_core.records import Features, Frame, JointState, as_vector
+from uvs_core.stages import ArmDriver, CameraDriver, FeatureExtractor, StageConfig
+from uvs_plugins.proportional import Proportional
+
+WORLD_KEY = "fake_world"
+N_JOINTS = 6
+Q_GOAL = np.array([0.1, -0.2, 0.3, -0.1, 0.2, 0.05])
+Q_START = Q_GOAL + np.array([0.10, -0.08, 0.06, 0.09, -0.07, 0.12])
+SQUARE = np.array([[260, 180], [260, 300], [380, 300], [380, 180]], float).ravel()
+FAILURE_TIMES: list[float] = []  # time.monotonic() of each injected controller failure
+FAILURE_JOINT_TIMES: list[float] = []  # timestamp of the joint state the failing call was given
+WORLDS: list["FakeWorld"] = []  # every world created, newest last: tests inspect it after a run
+
+
+class FakeWorld:
+    """q (n,) integrated from the commanded velocity at physics_rate_hz of sim time.
+
+    image(q) = SQUARE + A q + B sin(q) px: a Jacobian A + B diag(cos q) that changes with q, so
+    the estimator has something to track.
+    """
+
+    def __init__(self, physics_rate_hz: float):
+        rng = np.random.default_rng(7)
+        self.A = rng.normal(0.0, 150.0, (8, N_JOINTS))
+        self.B = rng.normal(0.0, 40.0, (8, N_JOINTS))
+        self.dt = 1.0 / physics_rate_hz
+        self.lock = threading.Lock()
+        self.q = np.zeros(N_JOINTS)
+        self.u = np.zeros(N_JOINTS)
+        self.steps = 0
+        self.commands: list[tuple[float, float, np.ndarray]] = []  # (time.monotonic(), sim, u) of every command
+        self.captures: dict[int, np.ndarray] = {}  # frame seq -> q at its capture
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.rate_factor = 1.0
+        WORLDS.append(self)
+
+    @property
+    def sim_time(self) -> float:
+        return self.steps * self.dt
+
+    def image_points(self, q: np.ndarray) -> np.ndarray:
+        return SQUARE + self.A @ (q - Q_GOAL) + self.B @ np.sin(q - Q_GOAL)
+
+    def step(self, count: int) -> None:
+        for _ in range(count):
+            with self.lock:
+                self.q = self.q + self.u * self.dt
+                self.steps += 1
+
+    def start(self, rate_factor: float) -> None:
+        self.rate_factor = rate_factor
+        self._thread = threading.Thread(target=self._run, name="fake-physics", daemon=True)
+        self._thread.start()
+
+    @property
+    def realtime(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        wall0, sim0 = time.perf_counter(), self.sim_time
+        while not self._stop.is_set():
+            due = sim0 + (time.perf_counter() - wall0) * self.rate_factor
+            behind = int((due - self.sim_time) / self.dt)
+            if behind > 0:
+                self.step(behind)
+            else:
+                self._stop.wait(self.dt / self.rate_factor)
+
+    def wait_until(self, sim_time: float) -> None:
+        while self.sim_time < sim_time and self.realtime:
+            time.sleep(0.0005)
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+
+
+class FakeArm(ArmDriver):
+    """Kinematic arm: Steppable (lockstep), Placeable, RealtimeSimulation."""
+
+    name = "fake_arm"
+
+    class Config(StageConfig):
+        physics_rate_hz: float = 1000.0
+        velocity_limit_rad_s: float = 2.0
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world: FakeWorld | None = None
+        self._seq = 0
+
+    def _connect(self, resources) -> None:
+        self.world = resources.get_or_create(WORLD_KEY, lambda: FakeWorld(self.config.physics_rate_hz),
+                                             close=FakeWorld.close)
+
+    def _close(self) -> None:
+        self.world.close()
+
+    @property
+    def n_joints(self) -> int:
+        return N_JOINTS
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.full(N_JOINTS, self.config.velocity_limit_rad_s)
+
+    def read_state(self) -> JointState:
+        with self.world.lock:
+            q, u, t = self.world.q.copy(), self.world.u.copy(), self.world.sim_time
+        self._seq += 1
+        return JointState(q, u, t, self._seq)
+
+    def send_velocity(self, u: np.ndarray) -> np.ndarray:
+        u = as_vector(u, N_JOINTS, "fake_arm: u")
+        ratio = np.max(np.abs(u) / self.velocity_limits)
+        sent = u / ratio if ratio > 1 else u
+        with self.world.lock:
+            self.world.u = sent.copy()
+            self.world.commands.append((time.monotonic(), self.world.sim_time, sent.copy()))
+        return sent
+
+    @property
+    def sim_time(self) -> float:
+        return self.world.sim_time
+
+    def advance(self, duration_s: float) -> None:
+        self.world.step(int(round(duration_s / self.world.dt)))
+
+    def place(self, q: np.ndarray) -> None:
+        with self.world.lock:
+            self.world.q = np.asarray(q, float).copy()
+            self.world.u = np.zeros(N_JOINTS)
+
+    def start_realtime(self, rate_factor: float = 1.0) -> None:
+        self.world.start(rate_factor)
+
+
+@dataclass(frozen=True)
+class PointsFrame(Frame):
+    """A blank 640x480 image plus the true projections the fake extractor 'finds' in it."""
+
+    points: np.ndarray = None
+
+
+class FakeCamera(CameraDriver):
+    name = "fake_camera"
+
+    class Config(StageConfig):
+        render_s: float = Field(0.005, description="wall seconds a frame takes (sleeps, like a GIL-free render)")
+        latency_s: float = Field(0.0, description="sim seconds between capture and delivery (realtime only)")
+        freeze_after_frames: int | None = Field(None, description="after this many frames, keep returning the last one")
+
+    BLANK = np.zeros((480, 640), np.uint8)
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world: FakeWorld | None = None
+        self._seq = 0
+        self._last: PointsFrame | None = None
+
+    def _connect(self, resources) -> None:
+        self.world = resources.get(WORLD_KEY)
+        if self.world is None:
+            raise DeviceError("fake_camera needs fake_arm")
+
+    def _close(self) -> None:
+        pass
+
+    def read(self) -> Frame:
+        limit = self.config.freeze_after_frames
+        if limit is not None and self._seq >= limit and self._last is not None:
+            time.sleep(self.config.render_s)
+            return self._last  # a stuck driver handing out an old frame: features go stale
+        with self.world.lock:
+            q, captured = self.world.q.copy(), self.world.sim_time
+        time.sleep(self.config.render_s)
+        if self.config.latency_s > 0 and self.world.realtime:
+            self.world.wait_until(captured + self.config.latency_s)
+        self._seq += 1
+        self.world.captures[self._seq] = q
+        self._last = PointsFrame(image=self.BLANK, timestamp=captured, seq=self._seq,
+                                 points=self.world.image_points(q))
+        return self._last
+
+
+class FakeDots(FeatureExtractor):
+    name = "fake_dots"
+
+    class Config(StageConfig):
+        lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.frames = 0
+
+    @property
+    def n_points(self) -> int:
+        return 4
+
+    def extract(self, frame: Frame) -> Features:
+        self.frames += 1
+        valid = np.ones(4, bool)
+        f = np.array(frame.points, float)
+        reason = None
+        if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
+            valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"
+        return Features(f=f, valid=valid, timestamp=frame.timestamp, seq=self.frames, frame_seq=frame.seq,
+                        lost_reason=reason)
+
+
+class FailingController(Proportional):
+    """The proportional law, until it raises (or returns NaN) at step `fail_at_step`."""
+
+    name = "failing_proportional"
+
+    class Config(Proportional.Config):
+        fail_at_step: int = 20
+        failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
+                             "freeze: command zero (a legitimate but useless command) for freeze_steps steps")
+        freeze_steps: int = 100
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.calls = 0
+
+    def command(self, f, f_star, J_hat, joints, velocity_limits):
+        self.calls += 1
+        if self.config.failure == "freeze" and self.calls >= self.config.fail_at_step:
+            if self.calls < self.config.fail_at_step + self.config.freeze_steps:
+                return np.zeros(len(velocity_limits))
+        elif self.calls >= self.config.fail_at_step:
+            FAILURE_TIMES.append(time.monotonic())
+            FAILURE_JOINT_TIMES.append(joints.timestamp)
+            if self.config.failure == "raise":
+                raise RuntimeError(f"injected failure at step {self.calls}")
+            return np.full(len(velocity_limits), np.nan)
+        return super().command(f, f_star, J_hat, joints, velocity_limits)
+
+
+@hookimpl
+def uvs_register_stages(register):
+    for cls in (FakeArm, FakeCamera, FakeDots, FailingController):
+        register(cls)
+
+
+def pipeline_text(record_dir, name: str = "run", camera: str = "", features: str = "",
+                  controller: str = "type: proportional, gain: 3.0", schedule: str = "",
+                  tolerance_px: float = 0.1, max_steps: int = 1500) -> str:
+    return f"""
+arm: {{type: fake_arm}}
+camera: {{type: fake_camera{', ' + camera if camera else ''}}}
+features: {{type: fake_dots{', ' + features if features else ''}}}
+estimator: {{type: kalman, measurement_noise_px: 0.1, state_noise: 1.0, init: explore, explore_step_rad: 0.01}}
+controller: {{{controller}}}
+task:
+  desired: {{from_joints: {Q_GOAL.tolist()}}}
+  start: {{joints: {Q_START.tolist()}}}
+  tolerance_px: {tolerance_px}
+  max_steps: {max_steps}
+schedule: {{mode: realtime, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
+           probe_duration_s: 0.1{', ' + schedule if schedule else ''}}}
+record: {{dir: {record_dir}, name: {name}, plots: false, progress: false}}
+"""
+
+
+def fake_pipeline(host, record_dir, **parts):
+    return validate_pipeline(parse_yaml(pipeline_text(record_dir, **parts), "fake.yaml"), host)
