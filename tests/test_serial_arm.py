@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -75,6 +76,31 @@ def test_velocity_command_round_trip_moves_the_arm(emulator):
         truth = emulator.joint_state()  # what the arm itself holds, a moment later
         np.testing.assert_allclose(second.q, truth.q, atol=2e-3)
         assert arm.last_report.device_time_us > 0
+
+
+def test_calls_from_two_threads_are_serialised(emulator):
+    # The realtime schedule's arm thread commands the arm while a sapien_mirror_camera reads its
+    # state from the feature thread: each request must get its own reply.
+    errors = []
+
+    def hammer(call):
+        try:
+            for _ in range(60):
+                call()
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    with connect(emulator) as arm:
+        threads = [threading.Thread(target=hammer, args=(arm.read_state,)),
+                   threading.Thread(target=hammer, args=(lambda: arm.send_velocity(np.full(6, 0.01)),))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        link, _ = arm.link_stats
+    assert errors == []
+    assert (link.retries, link.timeouts, link.stale_replies) == (0, 0, 0)
+    assert emulator.counters().requests_by_type["READ_STATE"] == 60
 
 
 def test_commands_are_clamped_keeping_their_direction(emulator):
@@ -304,3 +330,25 @@ def test_emulator_command_runs_in_the_foreground_until_ctrl_c():
             os.kill(process.pid, signal.SIGKILL)
     assert process.returncode == 0
     assert "arm emulator stopped: 3 frames ok, 0 CRC failures" in out
+
+
+def test_emulator_command_powers_the_arm_on_at_the_initial_joints():
+    process = subprocess.Popen([sys.executable, "-m", "uvs_plugins.serial_arm", "--joints", "2", "--baud", "0",
+                                "--initial-joints", "-0.5", "1.25"], stdout=subprocess.PIPE, text=True)
+    try:
+        port = process.stdout.readline().split()[-1]
+        with SerialArm.from_options(port=port, n_joints=2) as arm:
+            np.testing.assert_allclose(arm.read_state().q, [-0.5, 1.25], rtol=1e-7)
+        process.send_signal(signal.SIGINT)
+        process.communicate(timeout=5)
+    finally:
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGKILL)
+    assert process.returncode == 0
+
+
+def test_emulator_command_refuses_initial_joints_of_the_wrong_count():
+    done = subprocess.run([sys.executable, "-m", "uvs_plugins.serial_arm", "--joints", "2", "--initial-joints", "0.1"],
+                          capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2
+    assert "initial joints: expected 2 values (one per joint), got 1" in done.stderr

@@ -89,6 +89,22 @@ def test_requests_are_refused_with_the_right_error_codes():
     assert (crc_nack.seq, msg.decode_nack(crc_nack.payload)) == (77, (0x02, msg.BAD_CRC))
 
 
+def test_the_arm_powers_on_at_its_initial_joints_and_keeps_them_across_hello():
+    spec = ArmSpec(n_joints=2, position_limit_rad=1.0, initial_joints_rad=(-0.5, 0.75))
+    arm = EmulatedArm(spec, now=0.0)
+    ask(arm, proto.HELLO, msg.encode_hello())
+    report = msg.decode_state(ask(arm, proto.READ_STATE, now=1.0).payload, 2)
+    np.testing.assert_allclose(report.q, [-0.5, 0.75], rtol=1e-7)
+    np.testing.assert_array_equal(report.q_dot, [0, 0])
+
+
+def test_initial_joints_must_match_the_joint_count_and_limits():
+    with pytest.raises(ValueError, match="expected 2 values"):
+        ArmSpec(n_joints=2, initial_joints_rad=(0.1,))
+    with pytest.raises(ValueError, match="outside the position limits"):
+        ArmSpec(n_joints=2, position_limit_rad=1.0, initial_joints_rad=(0.1, 1.5))
+
+
 def test_fault_injector_corrupts_every_frame_at_probability_one_and_counts_it():
     injector = FaultInjector(Faults(corrupt_p=1.0, seed=3))
     frame = proto.encode_frame(proto.STATE, 1, bytes(21))

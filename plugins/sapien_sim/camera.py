@@ -13,6 +13,32 @@ from .arm import WORLD_KEY
 from .truth import Intrinsics
 
 
+class RenderedImageConfig(StageConfig):
+    """The image a simulated camera renders (shared by sapien_camera and sapien_mirror_camera)."""
+
+    width: int = Field(640, ge=16, le=4096, description="image width, px")
+    height: int = Field(480, ge=16, le=4096, description="image height, px")
+    focal_px: float = Field(600.0, gt=0, description="focal length fx = fy, px")
+    supersample: int = Field(2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
+                             "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
+    near_m: float = Field(0.01, gt=0, description="near clipping distance, m")
+    far_m: float = Field(10.0, gt=0, description="far clipping distance, m")
+
+    @model_validator(mode="after")
+    def _near_before_far(self):
+        if self.near_m >= self.far_m:
+            raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
+        return self
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return Intrinsics(self.width, self.height, self.focal_px, self.focal_px)
+
+    def mount_on(self, world) -> None:
+        """Mount this camera on a SimWorld's optical-frame link."""
+        world.mount_camera(self.intrinsics, self.supersample, self.near_m, self.far_m)
+
+
 class SapienCamera(CameraDriver):
     """Renders the shared SAPIEN world from the arm's `camera_optical` link: grey uint8 (H, W)
     images with pinhole intrinsics fx = fy = focal_px, cx = W/2, cy = H/2 (pixel-centre
@@ -20,23 +46,10 @@ class SapienCamera(CameraDriver):
 
     name = "sapien_camera"
 
-    class Config(StageConfig):
-        width: int = Field(640, ge=16, le=4096, description="image width, px")
-        height: int = Field(480, ge=16, le=4096, description="image height, px")
-        focal_px: float = Field(600.0, gt=0, description="focal length fx = fy, px")
-        supersample: int = Field(2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
-                                 "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
+    class Config(RenderedImageConfig):
         latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: a frame is delivered this "
                                  "long (sim time) after its capture; its timestamp stays the capture time")
-        near_m: float = Field(0.01, gt=0, description="near clipping distance, m")
-        far_m: float = Field(10.0, gt=0, description="far clipping distance, m")
         timeout_s: float = Field(5.0, gt=0, description="realtime mode: how long read() waits for a delayed frame")
-
-        @model_validator(mode="after")
-        def _near_before_far(self):
-            if self.near_m >= self.far_m:
-                raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
-            return self
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -48,8 +61,7 @@ class SapienCamera(CameraDriver):
         if world is None:
             raise ConfigError(["camera: sapien_camera needs arm type sapien_arm (connect the arm first: it "
                                "creates the simulated world the camera renders)"])
-        c = self.config
-        world.mount_camera(Intrinsics(c.width, c.height, c.focal_px, c.focal_px), c.supersample, c.near_m, c.far_m)
+        self.config.mount_on(world)
         self.world = world
 
     def _close(self) -> None:

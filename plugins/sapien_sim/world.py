@@ -22,14 +22,15 @@ from .world_config import WorldConfig, WorldGeometry
 
 
 class SimWorld:
-    """The simulated arm, target and camera. Joint vectors are (n,) float64, rad and rad/s."""
+    """The simulated arm, target and camera. Joint vectors are (n,) float64, rad and rad/s.
+    `options_key`: where the world's options are in the pipeline file, for error messages."""
 
-    def __init__(self, config: WorldConfig | None = None):
+    def __init__(self, config: WorldConfig | None = None, options_key: str = "arm"):
         self.config = config if config is not None else WorldConfig()
         self.closed = False
         sapien = scene_setup.import_sapien()
         self._sapien = sapien
-        self.geometry = WorldGeometry(self.config)
+        self.geometry = WorldGeometry(self.config, options_key)
         self.lock = threading.RLock()
         self.scene, self.device = scene_setup.create_scene(sapien, self.config)
         self.robot = scene_setup.load_robot(sapien, self.scene, self.geometry)

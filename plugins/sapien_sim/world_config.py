@@ -1,5 +1,5 @@
-"""Options of the simulated world (they live in the arm's YAML block, since the arm creates the
-world) and the SAPIEN-free geometry derived from them."""
+"""Options of the simulated world (they live in sapien_arm's YAML block, since the arm creates the
+world, or under sapien_mirror_camera's `world:`) and the SAPIEN-free geometry derived from them."""
 
 from __future__ import annotations
 
@@ -52,33 +52,35 @@ class WorldConfig(StageConfig):
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
 
-def urdf_path(spec: str) -> Path:
-    """Resolve the `urdf` option to an existing file or raise ConfigError naming it."""
+def urdf_path(spec: str, key: str = "arm.urdf") -> Path:
+    """Resolve the `urdf` option (at `key` in the pipeline file) to an existing file or raise
+    ConfigError naming it."""
     if spec.startswith(BUILTIN_PREFIX):
         name = spec[len(BUILTIN_PREFIX):]
         path = PACKAGE_DIR / f"{name}.urdf"
         if not path.is_file():
             shipped = sorted(p.stem for p in PACKAGE_DIR.glob("*.urdf"))
-            raise ConfigError([f"arm.urdf: no built-in URDF {name!r}; shipped: {', '.join(shipped)}"])
+            raise ConfigError([f"{key}: no built-in URDF {name!r}; shipped: {', '.join(shipped)}"])
         return path
     path = Path(spec).expanduser()
     if not path.is_file():
-        raise ConfigError([f"arm.urdf: URDF file {str(path)!r} not found"])
+        raise ConfigError([f"{key}: URDF file {str(path)!r} not found"])
     return path
 
 
 class WorldGeometry:
     """Everything about the world that needs no simulator: the float64 chain to the camera
-    link, the robot base pose and the dot target."""
+    link, the robot base pose and the dot target. `options_key`: where the options are in the
+    pipeline file, for error messages."""
 
-    def __init__(self, config: WorldConfig):
+    def __init__(self, config: WorldConfig, options_key: str = "arm"):
         self.config = config
-        self.urdf_file = urdf_path(config.urdf)
+        self.urdf_file = urdf_path(config.urdf, f"{options_key}.urdf")
         self.urdf_text = self.urdf_file.read_text()
         try:
             self.chain = SerialChain(self.urdf_text, config.camera_link)
         except ValueError as exc:
-            raise ConfigError([f"arm: {self.urdf_file}: {exc}"]) from None
+            raise ConfigError([f"{options_key}: {self.urdf_file}: {exc}"]) from None
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))

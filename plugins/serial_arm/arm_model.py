@@ -21,6 +21,7 @@ class ArmSpec:
     velocity_limit_rad_s: float = 1.0
     time_constant_s: float = 0.05  # q_dot follows the commanded velocity with this lag
     watchdog_s: float = 0.25
+    initial_joints_rad: tuple[float, ...] | None = None  # where the arm is at power-on; None: all zero
 
     def __post_init__(self):
         if not 1 <= self.n_joints <= proto.MAX_JOINTS:
@@ -28,6 +29,13 @@ class ArmSpec:
         for name in ("position_limit_rad", "velocity_limit_rad_s", "time_constant_s", "watchdog_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.initial_joints_rad is not None:
+            q = np.asarray(self.initial_joints_rad, dtype=float)
+            if q.shape != (self.n_joints,):
+                raise ValueError(f"initial joints: expected {self.n_joints} values (one per joint), got {q.size}")
+            if not np.all(np.abs(q) <= self.position_limit_rad):
+                raise ValueError(f"initial joints {q.tolist()} outside the position limits "
+                                 f"+-{self.position_limit_rad} rad")
 
 
 class EmulatedArm:
@@ -38,6 +46,8 @@ class EmulatedArm:
         self.q_max = np.full(n, spec.position_limit_rad, dtype=np.float32).astype(float)
         self.v_max = np.full(n, spec.velocity_limit_rad_s, dtype=np.float32).astype(float)
         self.q, self.q_dot, self.target = np.zeros(n), np.zeros(n), np.zeros(n)
+        if spec.initial_joints_rad is not None:
+            self.q = np.array(spec.initial_joints_rad, dtype=float)
         self.ready = False  # a HELLO was received
         self.armed = False  # the watchdog runs between a SET_VELOCITY and the next STOP or HELLO
         self.tripped = False  # latched until STOP or HELLO

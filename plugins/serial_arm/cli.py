@@ -27,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--position-limit", type=float, default=3.0, help="joint range +-limit, rad (default 3)")
     parser.add_argument("--time-constant-s", type=float, default=0.05,
                         help="lag of the joint velocity behind the command (default 0.05)")
+    parser.add_argument("--initial-joints", type=float, nargs="+", default=None, metavar="Q",
+                        help="joint positions at power-on, rad, one per joint (default all zero)")
     parser.add_argument("--baud", type=int, default=115200,
                         help="emulate the byte time of this line speed; 0 = as fast as the pty goes (default 115200)")
     parser.add_argument("--corrupt", type=_probability, default=0.0, help="probability of flipping a bit in a reply")
@@ -39,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        spec = ArmSpec(args.joints, args.position_limit, args.velocity_limit, args.time_constant_s, args.watchdog_s)
+        spec = ArmSpec(args.joints, args.position_limit, args.velocity_limit, args.time_constant_s, args.watchdog_s,
+                       initial_joints_rad=tuple(args.initial_joints) if args.initial_joints else None)
     except ValueError as exc:
         print(f"arm-emulator: {exc}", file=sys.stderr)
         return 2

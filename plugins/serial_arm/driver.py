@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -37,7 +38,11 @@ def float32_at_most(values: np.ndarray) -> np.ndarray:
 
 class SerialArm(ArmDriver):
     """An arm whose joint-velocity controller takes commands over a serial link (pyserial,
-    protocol version 1 of docs/serial-protocol.md). Not thread-safe: drive it from one thread."""
+    protocol version 1 of docs/serial-protocol.md).
+
+    Calls from several threads are serialised: each request and its reply hold a lock (the
+    realtime schedule's arm thread commands the arm while a sapien_mirror_camera reads its state
+    for each frame). connect() and close() are not meant to race with other calls."""
 
     name = "serial_arm"
 
@@ -78,6 +83,7 @@ class SerialArm(ArmDriver):
         self.last_report: msg.StateReport | None = None  # with the device clock and flags
         self._limits: np.ndarray | None = None
         self._state_seq = 0
+        self._exchange = threading.RLock()  # one request/reply exchange (and its bookkeeping) at a time
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -149,8 +155,9 @@ class SerialArm(ArmDriver):
         return link.stats, link.parser.counters
 
     def read_state(self) -> JointState:
-        reply, received_at = self._request(proto.READ_STATE, b"")
-        return self._joint_state(reply, received_at)
+        with self._exchange:
+            reply, received_at = self._request(proto.READ_STATE, b"")
+            return self._joint_state(reply, received_at)
 
     def send_velocity(self, u: np.ndarray) -> np.ndarray:
         try:
@@ -159,13 +166,15 @@ class SerialArm(ArmDriver):
             self._stop_quietly()  # the caller is confused; don't leave the last command running
             raise
         sent = clamp_preserving_direction(u, self.velocity_limits).astype(np.float32)
-        reply, received_at = self._request(proto.SET_VELOCITY, msg.encode_velocity(sent))
-        self._joint_state(reply, received_at)
+        with self._exchange:
+            reply, received_at = self._request(proto.SET_VELOCITY, msg.encode_velocity(sent))
+            self._joint_state(reply, received_at)
         return sent.astype(float)
 
     def stop(self) -> None:
         """Send STOP: zero velocity, and re-enable motion after a watchdog trip."""
-        self._require_link().request(proto.STOP, b"", proto.ACK, reply_length=1)
+        with self._exchange:
+            self._require_link().request(proto.STOP, b"", proto.ACK, reply_length=1)
 
     # -- helpers -----------------------------------------------------------------------------
 
@@ -193,7 +202,8 @@ class SerialArm(ArmDriver):
         if link is None or link.broken is not None:
             return
         try:
-            link.request(proto.STOP, b"", proto.ACK, reply_length=1, retries=0)
+            with self._exchange:
+                link.request(proto.STOP, b"", proto.ACK, reply_length=1, retries=0)
         except DeviceError as exc:
             log.warning("%s (while stopping after an error)", exc)
 
