@@ -78,8 +78,7 @@ schedule:
                               # its age; renders of up to ~0.5 s were seen on a loaded 2-core machine
   probe_duration_s: 0.2       # each exploratory move: 0.01 rad in 0.2 s and back
   reprobe_on_stall: true      # this loop can stall (seen once in ~8 runs, at 4.6 px: J_hat wrong along
-                              # the error, u ~ 0); note that only the lockstep schedule re-probes so far,
-                              # the realtime one ignores this option
+                              # the error, u ~ 0): re-probing at the current pose recovers
 
 record:
   dir: runs
