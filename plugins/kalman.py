@@ -43,11 +43,9 @@ class KalmanJacobian(JacobianEstimator):
         return [self.config.explore_step_rad * np.eye(n_joints)[i] for i in range(n_joints)]
 
     def initialize(self, m: int, n: int, probes: list[tuple[np.ndarray, np.ndarray]]) -> JacobianEstimate:
+        # J0 first: insufficient probes raise ValueError and leave the current estimate intact.
+        J0 = np.eye(m, n) if self.config.init == "identity" else jacobian_from_probes(m, n, probes)
         self.m, self.n = m, n
-        if self.config.init == "identity":
-            J0 = np.eye(m, n)
-        else:
-            J0 = jacobian_from_probes(m, n, probes)
         self.x = J0.reshape(-1).copy()
         self.P = self.config.initial_std**2 * np.eye(m * n)
         self.updates = self.skipped = 0

@@ -153,7 +153,8 @@ class JacobianEstimator(Stage):
 
     @abstractmethod
     def initialize(self, m: int, n: int, probes: list[tuple[np.ndarray, np.ndarray]]) -> JacobianEstimate:
-        """Start a new estimate for m features and n joints from the executed probes."""
+        """Start a new estimate for m features and n joints from the executed probes. Raise
+        ValueError, leaving any current estimate unchanged, when the probes are insufficient."""
 
     @abstractmethod
     def update(self, dq: np.ndarray, df: np.ndarray, timestamp: float) -> JacobianEstimate:

@@ -76,7 +76,10 @@ class ServoLoop:
         self.reprobes.append({"step": self.steps, "error_px": self.error_history[-1]})
         self.error_history.clear()
         self.session.arm.stop()
-        self._probe_and_initialize(clock)
+        try:
+            self._probe_and_initialize(clock)
+        except ValueError as exc:  # the probes could not excite every joint here: keep the estimate
+            self.reprobes[-1]["skipped"] = str(exc)
 
     def _stalled(self, error: float) -> bool:
         schedule = self.config.schedule

@@ -65,16 +65,17 @@ def _joints(values: list[float], session: RunSession, key: str) -> np.ndarray:
     return q
 
 
-def _near_border(features: Features, size: tuple[int, int], margin: float) -> bool:
+def _border_distance(features: Features, size: tuple[int, int]) -> float:
+    """Smallest distance, px, of any point to the image border."""
     points = features.points
     width, height = size
-    return bool(np.any(points < margin) or np.any(points[:, 0] > width - margin) or np.any(points[:, 1] > height - margin))
+    return float(min(points.min(), (width - points[:, 0]).min(), (height - points[:, 1]).min()))
 
 
 def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[tuple[np.ndarray, np.ndarray]]:
     """Move by each dq in turn and back, measuring (dq, df). A move is cut short, safely, as soon
-    as a point comes within schedule.probe_margin_px of the border or is lost; a move that cannot
-    start at all is tried in the opposite direction."""
+    as a point is lost or comes within schedule.probe_margin_px of the border (closer than it
+    started); a move that cannot start at all is tried in the opposite direction."""
     probes = []
     for index, dq in enumerate(moves):
         probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
@@ -92,6 +93,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     start, q0, size = grab_features(session)
     if not start.all_valid:
         raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
+    margin = min(schedule.probe_margin_px, _border_distance(start, size))
     duration = chunks * period
     velocity = dq / duration
     session.arm.send_velocity(velocity)
@@ -102,7 +104,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     while clock.now() - started < duration - 1e-9:
         clock.wait(min(period, duration - (clock.now() - started)))
         features, state, _ = grab_features(session)
-        if not features.all_valid or _near_border(features, size, schedule.probe_margin_px):
+        if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
     session.arm.stop()
