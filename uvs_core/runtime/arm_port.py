@@ -7,7 +7,6 @@ dropped, so a thread that was still computing when the run ended cannot start th
 
 from __future__ import annotations
 
-import logging
 import threading
 
 import numpy as np
@@ -15,8 +14,8 @@ import numpy as np
 from ..records import JointState
 from ..stages import ArmDriver
 from .joint_history import JointHistory
+from .session import stop_safely
 
-log = logging.getLogger("uvs")
 
 
 class ArmPort:
@@ -55,10 +54,4 @@ class ArmPort:
         paths; a failure is logged and kept in halt_failures."""
         with self._lock:
             self._halted = True
-            if not self.arm.is_connected:
-                return
-            try:
-                self.arm.stop()
-            except Exception as exc:
-                self.halt_failures.append(str(exc))
-                log.error("could not command the arm to stop: %s", exc)
+            stop_safely(self.arm, self.halt_failures)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import logging
 import signal
 
-import numpy as np
 
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
@@ -55,17 +54,19 @@ class RunSession:
         self.resources.close()
 
     def stop_arm(self) -> None:
-        """Command zero velocity; never raises (it runs on error paths)."""
-        if not self.arm.is_connected:
-            return
-        try:
-            self.arm.stop()
-        except Exception as exc:
-            self.stop_failures.append(str(exc))
-            log.error("could not command the arm to stop: %s", exc)
+        stop_safely(self.arm, self.stop_failures)
 
-    def zero_command(self) -> np.ndarray:
-        return np.zeros(self.arm.n_joints)
+
+def stop_safely(arm: ArmDriver, failures: list[str]) -> None:
+    """Command zero velocity; never raises (it runs on error paths): a failure is logged and
+    appended to `failures`."""
+    if not arm.is_connected:
+        return
+    try:
+        arm.stop()
+    except Exception as exc:
+        failures.append(str(exc))
+        log.error("could not command the arm to stop: %s", exc)
 
 
 class TerminationSignals:
