@@ -258,7 +258,7 @@ def test_shape_gates_reject_a_streak():
     assert features.all_valid
     extractor = WhiteBlobs()
     extract(image, extractor)
-    rejected = [b for b in extractor.diagnostics().blobs if b.status == "shape"]
+    rejected = [b.blob for b in extractor.diagnostics().blobs if b.blob.status == "shape"]
     assert len(rejected) == 1 and "fill ratio" not in rejected[0].note and "aspect" in rejected[0].note
 
 

@@ -16,17 +16,9 @@ from .measure import Blob, Detection, as_grey_uint8, detect_blobs
 
 @dataclass(frozen=True)
 class BlobReport:
-    """Diagnostics of one blob of the last frame (see measure.Blob); label is 1-based or None."""
+    """Diagnostics of one blob of the last frame; label is 1-based or None."""
 
-    u: float
-    v: float
-    area_px: int
-    mass: float
-    fill_ratio: float
-    aspect: float
-    background: float
-    status: str
-    note: str
+    blob: Blob
     label: int | None
 
 
@@ -98,10 +90,6 @@ def feature_vector(labelling: Labelling) -> np.ndarray:
 def frame_report(detection: Detection, labelling: Labelling, tracking: bool) -> FrameReport:
     label_of = {id(blob): label + 1 for label, blob in enumerate(labelling.blobs) if blob is not None}
     return FrameReport(detection.threshold, detection.background,
-                       [blob_report(blob, label_of.get(id(blob))) for blob in detection.blobs],
+                       [BlobReport(blob, label_of.get(id(blob))) for blob in detection.blobs],
                        labelling.relabelled, tracking)
 
-
-def blob_report(blob: Blob, label: int | None) -> BlobReport:
-    return BlobReport(blob.u, blob.v, blob.area_px, blob.mass, blob.fill_ratio, blob.aspect,
-                      blob.background, blob.status, blob.note, label)
