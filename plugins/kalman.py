@@ -3,6 +3,12 @@
 State x = the rows of J stacked (m*n,), random walk x_{k+1} = x_k + w, w ~ N(0, Q). Measurement
 z = df = H x + v, v ~ N(0, R), H = blockdiag(dq^T, ..., dq^T) (m blocks). Units: J in px/rad,
 dq in rad, df in px; Q and R are configured as standard deviations.
+
+With P0, Q and R all multiples of the identity (as configured here) and every row of J seeing the
+same dq, the covariance stays block diagonal with m equal blocks, P = I_m (x) P_row, and S is a
+scalar times I_m. The filter therefore keeps one n x n block and updates all rows with one gain
+vector: the same numbers as the 48-state form (tests/test_kalman.py checks it against that form)
+at a fraction of the cost, which matters inside a 50 Hz control period.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ class KalmanJacobian(JacobianEstimator):
     def __init__(self, config: Config | None = None):
         super().__init__(config)
         self.x = np.zeros(0)
-        self.P = np.zeros((0, 0))
+        self.P_row = np.zeros((0, 0))  # the covariance block each row of J shares (n, n)
         self.m = self.n = 0
         self.updates = self.skipped = 0
 
@@ -47,13 +53,18 @@ class KalmanJacobian(JacobianEstimator):
         J0 = np.eye(m, n) if self.config.init == "identity" else jacobian_from_probes(m, n, probes)
         self.m, self.n = m, n
         self.x = J0.reshape(-1).copy()
-        self.P = self.config.initial_std**2 * np.eye(m * n)
+        self.P_row = self.config.initial_std**2 * np.eye(n)
         self.updates = self.skipped = 0
         return JacobianEstimate(J0, timestamp=0.0, seq=0, updates=0)
 
     @property
     def J(self) -> np.ndarray:
         return self.x.reshape(self.m, self.n)
+
+    @property
+    def P(self) -> np.ndarray:
+        """The full state covariance (m*n, m*n), as in the paper: I_m (x) P_row."""
+        return np.kron(np.eye(self.m), self.P_row)
 
     def update(self, dq: np.ndarray, df: np.ndarray, timestamp: float) -> JacobianEstimate:
         dq = as_vector(dq, self.n, "kalman: dq")
@@ -68,19 +79,17 @@ class KalmanJacobian(JacobianEstimator):
         return JacobianEstimate(self.J.copy(), timestamp=timestamp, seq=self.updates + self.skipped, updates=self.updates)
 
     def _kalman_step(self, dq: np.ndarray, df: np.ndarray) -> None:
-        mn = self.m * self.n
-        Q = self.config.state_noise**2 * np.eye(mn)
-        R = self.config.measurement_noise_px**2 * np.eye(self.m)
-        H = np.kron(np.eye(self.m), dq[None, :])  # blockdiag(dq^T, ..., dq^T), (m, m*n)
-        x_prior, P_prior = self.x, self.P + Q
-        S = H @ P_prior @ H.T + R
-        K = np.linalg.solve(S, H @ P_prior).T  # = P- H^T S^-1, as S and P- are symmetric
-        x = x_prior + K @ (df - H @ x_prior)
-        P = (np.eye(mn) - K @ H) @ P_prior
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+        # Per row i of J (all rows share P_row, see the module docstring):
+        #   P- = P + Q;  s = dq^T P- dq + r^2;  k = P- dq / s
+        #   J_i += k^T (df_i - J_i dq);  P = (I - k dq^T) P-
+        P_prior = self.P_row + self.config.state_noise**2 * np.eye(self.n)
+        P_dq = P_prior @ dq
+        k = P_dq / (dq @ P_dq + self.config.measurement_noise_px**2)
+        J = self.J + np.outer(df - self.J @ dq, k)
+        P_row = P_prior - np.outer(k, P_dq)
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(P_row))):
             raise FloatingPointError(f"kalman: update with dq={dq.tolist()} made the estimate non-finite")
-        self.x, self.P = x, 0.5 * (P + P.T)  # symmetrise: round-off would otherwise accumulate
-
+        self.x, self.P_row = J.reshape(-1), 0.5 * (P_row + P_row.T)  # symmetrise: round-off would accumulate
 
 def jacobian_from_probes(m: int, n: int, probes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """Least-squares J0 with J0 dq_k ~= df_k over the probes; every joint must have been moved."""

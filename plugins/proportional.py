@@ -17,6 +17,15 @@ def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
     return u / ratio if ratio > 1.0 else u
 
 
+def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float) -> np.ndarray:
+    """pinv(J, rcond) @ e from one thin SVD, without forming pinv(J) (half np.linalg.pinv's time
+    on 8 x 6; this runs every control period). Singular values <= rcond * the largest count as 0,
+    as in numpy's pinv."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    keep = s > rcond * s[0]
+    return Vt[keep].T @ ((U[:, keep].T @ e) / s[keep])
+
+
 class Proportional(Controller):
     """u = gain * pinv(J_hat, rcond) * (f* - f), then a direction-preserving clamp."""
 
@@ -30,7 +39,7 @@ class Proportional(Controller):
     def command(self, f: np.ndarray, f_star: np.ndarray, J_hat: np.ndarray,
                 joints: JointState, velocity_limits: np.ndarray) -> np.ndarray:
         error = np.asarray(f_star, float) - np.asarray(f, float)
-        u = self.config.gain * np.linalg.pinv(J_hat, rcond=self.config.rcond) @ error
+        u = self.config.gain * pinv_apply(J_hat, error, self.config.rcond)
         limits = np.asarray(velocity_limits, float)
         if self.config.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, self.config.max_joint_velocity_rad_s)

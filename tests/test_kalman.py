@@ -64,3 +64,27 @@ def test_tiny_moves_are_skipped_and_bad_numbers_rejected():
         kf.update(np.full(6, 0.01), np.full(8, np.inf), 0.0)
     with pytest.raises(ValueError, match=r"dq: expected shape \(6,\)"):
         kf.update(np.zeros(5), np.zeros(8), 0.0)
+
+
+def paper_form_update(x, P, dq, df, q_std, r_std):
+    """Algorithm 1 written out over all m*n states, as in the paper (the reference)."""
+    m, mn = df.size, x.size
+    H = np.kron(np.eye(m), dq[None, :])  # blockdiag(dq^T, ..., dq^T)
+    P_prior = P + q_std**2 * np.eye(mn)
+    K = P_prior @ H.T @ np.linalg.inv(H @ P_prior @ H.T + r_std**2 * np.eye(m))
+    return x + K @ (df - H @ x), (np.eye(mn) - K @ H) @ P_prior
+
+
+def test_the_block_form_equals_the_paper_form_over_many_updates():
+    rng = np.random.default_rng(7)
+    kf = make(init="explore", state_noise=0.7, measurement_noise_px=0.2, initial_std=5.0)
+    J_true = rng.normal(scale=300.0, size=(8, 6))
+    kf.initialize(8, 6, [(dq, J_true @ dq) for dq in kf.probe_moves(6)])
+    x, P = kf.x.copy(), kf.P.copy()
+    for _ in range(300):
+        dq = rng.normal(scale=0.01, size=6)
+        df = J_true @ dq + rng.normal(scale=0.2, size=8)
+        kf.update(dq, df, 0.0)
+        x, P = paper_form_update(x, P, dq, df, 0.7, 0.2)
+    np.testing.assert_allclose(kf.x, x, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(kf.P, P, rtol=1e-7, atol=1e-9)

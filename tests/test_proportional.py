@@ -30,3 +30,13 @@ def test_small_singular_values_are_ignored():
     J = np.vstack([J, np.zeros((2, 6))])
     u = Proportional.from_options(gain=1.0, rcond=1e-3).command(np.zeros(8), np.ones(8), J, JOINTS, np.full(6, 10.0))
     assert abs(u[1]) < 1e-12 and np.isclose(u[0], 0.01)
+
+
+def test_pinv_apply_matches_numpy_pinv_including_the_cutoff():
+    from uvs_plugins.proportional import pinv_apply
+
+    rng = np.random.default_rng(5)
+    for rank in (6, 4):
+        J = rng.normal(size=(8, rank)) @ rng.normal(size=(rank, 6)) * 300.0
+        e = rng.normal(size=8)
+        np.testing.assert_allclose(pinv_apply(J, e, 1e-3), np.linalg.pinv(J, rcond=1e-3) @ e, rtol=1e-9, atol=1e-12)
