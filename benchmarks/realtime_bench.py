@@ -1,19 +1,22 @@
-"""Realtime schedule benchmarks: controller timing at 50 Hz while the camera renders, the
-estimator's and controller's compute per step, and how much camera latency the loop tolerates.
+"""Realtime schedule benchmarks, each against a baseline run side by side: controller timing at
+50 Hz while the camera renders, the estimator's and controller's compute per step, how reliably
+the paper scenario converges, and how much camera latency the loop tolerates.
 
-    .venv/bin/python benchmarks/realtime_bench.py                 # everything (~10-15 min)
-    .venv/bin/python benchmarks/realtime_bench.py --part timing   # timing only (~2 min)
+    .venv/bin/python benchmarks/realtime_bench.py                 # everything (~15-20 min)
+    .venv/bin/python benchmarks/realtime_bench.py --part timing   # compute + timing (~3 min)
+    .venv/bin/python benchmarks/realtime_bench.py --part repeat --repeats 5
     .venv/bin/python benchmarks/realtime_bench.py --part latency --latencies 0,0.05,0.1
 
-Each pipeline run is a `uvs run` subprocess on examples/four_dots.yaml with
-schedule.mode=realtime; numbers come from its summary.json. Timing runs stop after
---timing-steps control steps (converged or not). The latency sweep runs to the paper's
-0.1 px criterion and stops at the first latency that fails; max_feature_age_s is raised to
-latency + 0.25 s so that it measures the loop's tolerance, not the staleness guard.
+Each pipeline run is a `uvs run` subprocess on examples/four_dots.yaml with only
+schedule.mode=realtime (plus the overrides named in each table); numbers come from its
+summary.json. Timing runs stop after --timing-steps control steps (converged or not). The
+latency sweep runs to the example's 0.1 px criterion, once with latency compensation (the
+default) and once without (the paper's law on the features as seen), each series stopping at
+its first failure; max_feature_age_s is raised to latency + 0.25 s so that it measures the
+loop's tolerance, not the staleness guard.
 
 --rate-factor 0.5 runs the simulation at half the wall clock (every period, latency and age
-limit stays in sim seconds): as on a machine twice as fast, so that a loaded machine does not
-decide the latency sweep.
+limit stays in sim seconds): as on a machine twice as fast.
 
 Results are printed as tables, then again as markdown. The machine's load average is printed
 with them: on 2 shared cores other processes change every number here.
@@ -34,13 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "four_dots.yaml"
-# gain 0.5: in realtime a frame comes every ~45 ms on 2 cores and white_blobs re-finds a dot only
-# within 20 px of its last position, so the example's lockstep gain moves the image too fast.
-# No stall re-probes: in realtime an exploratory move lasts longer than its way back (task.py
-# counts waits, and each grab in between takes a frame's time), so every re-probe leaves the arm
-# off where it was and knocks a nearly converged error back up to several px.
-BASE = ["schedule.mode=realtime", "record.plots=false", "record.progress=false", "controller.gain=0.5",
-        "schedule.reprobe_on_stall=false"]
+BASE = ["schedule.mode=realtime", "record.plots=false", "record.progress=false"]
 FAST_PROBES = ["schedule.probe_duration_s=0.2"]  # same probe size, less time before servoing
 
 
@@ -64,9 +61,20 @@ def load() -> str:
 
 
 # ----- compute per step, isolated -----------------------------------------------------------------
-def isolated_compute(iterations: int = 3000) -> dict:
+def paper_form_kalman(x, P, dq, df, q_std=1.0, r_std=0.1):
+    """The baseline: Algorithm 1 over all m*n states, as the paper writes it (np.kron H)."""
+    m, mn = df.size, x.size
+    H = np.kron(np.eye(m), dq[None, :])
+    P_prior = P + q_std**2 * np.eye(mn)
+    K = np.linalg.solve(H @ P_prior @ H.T + r_std**2 * np.eye(m), H @ P_prior).T
+    return x + K @ (df - H @ x), (np.eye(mn) - K @ H) @ P_prior
+
+
+def isolated_compute(iterations: int = 1500) -> list[dict]:
     """The Kalman update and the proportional command alone, one thread, on paper-sized data
-    (m = 8, n = 6): the floor under the in-pipeline compute times."""
+    (m = 8, n = 6), against the paper-form filter and numpy's pinv: back to back ("hot") and
+    after a 20 ms busy gap, as once per control period in the loop ("cold": on this VM a call
+    after any gap runs several times slower, caches being shared with other tenants)."""
     from uvs_core.records import JointState
     from uvs_plugins.kalman import KalmanJacobian
     from uvs_plugins.proportional import Proportional
@@ -76,26 +84,46 @@ def isolated_compute(iterations: int = 3000) -> dict:
     J0 = rng.normal(0, 300, (8, 6))
     estimator.initialize(8, 6, [(0.01 * np.eye(6)[i], J0[:, i] * 0.01) for i in range(6)])
     joints, limits = JointState(np.zeros(6), np.zeros(6), 0.0, 1), np.full(6, 3.15)
-    kf, law = [], []
-    for k in range(iterations):
-        dq = rng.normal(0, 0.01, 6)
-        df = J0 @ dq + rng.normal(0, 0.1, 8)
-        t = time.perf_counter()
-        J = estimator.update(dq, df, float(k)).J
-        t1 = time.perf_counter()
-        controller.command(rng.normal(300, 50, 8), np.full(8, 300.0), J, joints, limits)
-        kf.append(t1 - t)
-        law.append(time.perf_counter() - t1)
-    kf, law = np.asarray(kf[100:]) * 1000, np.asarray(law[100:]) * 1000
-    return {"kalman_update_ms": (np.percentile(kf, 50), np.percentile(kf, 99)),
-            "proportional_ms": (np.percentile(law, 50), np.percentile(law, 99)),
-            "sum_p50_ms": np.percentile(kf, 50) + np.percentile(law, 50)}
+    x, P = estimator.x.copy(), estimator.P.copy()
+    f, f_star = rng.normal(300, 50, 8), np.full(8, 300.0)
+
+    def uvs_step(dq, df):
+        J = estimator.update(dq, df, 0.0).J
+        controller.command(f, f_star, J, joints, limits)
+
+    def baseline_step(dq, df):
+        nonlocal x, P
+        x, P = paper_form_kalman(x, P, dq, df)
+        u = 0.5 * np.linalg.pinv(x.reshape(8, 6), rcond=1e-3) @ (f_star - f)
+        np.clip(u, -limits, limits)
+
+    rows = []
+    for gap_s in (0.0, 0.02):
+        times = {"uvs": [], "baseline": []}
+        for k in range(iterations if gap_s == 0 else iterations // 5):
+            dq = rng.normal(0, 0.01, 6)
+            df = J0 @ dq + rng.normal(0, 0.1, 8)
+            for name, step in (("uvs", uvs_step), ("baseline", baseline_step)):
+                end = time.perf_counter() + gap_s
+                while time.perf_counter() < end:
+                    pass
+                started = time.perf_counter()
+                step(dq, df)
+                times[name].append(time.perf_counter() - started)
+        p50 = {name: 1000 * np.percentile(t[20:], 50) for name, t in times.items()}
+        p99 = {name: 1000 * np.percentile(t[20:], 99) for name, t in times.items()}
+        rows.append({"calls": "back to back" if gap_s == 0 else "after a 20 ms gap",
+                     "uvs KF + law p50/p99 ms": f"{p50['uvs']:.3f}/{p99['uvs']:.3f}",
+                     "paper-form KF + pinv p50/p99 ms": f"{p50['baseline']:.3f}/{p99['baseline']:.3f}",
+                     "speed-up (p50)": f"{p50['baseline'] / p50['uvs']:.1f}x"})
+    return rows
 
 
 # ----- timing in the pipeline -----------------------------------------------------------------------
-TIMING_CASES = [
-    ("paper camera (supersample 2)", []),
-    ("supersample 1", ["camera.supersample=1"]),
+TIMING_CASES = [  # the default, then the baselines it improves on
+    ("uvs default: render in a child process, SCHED_FIFO controller + arm", []),
+    ("baseline: render in a child process, normal priority", ["schedule.os_priority=false"]),
+    ("baseline: render in the run's own process (holds the GIL)", ["camera.render_process=never"]),
 ]
 
 
@@ -112,7 +140,7 @@ def timing_row(name: str, summary: dict) -> dict:
         "ctrl misses": f"{c['deadline_misses']}/{c['ticks']}",
         "ctrl compute p50/p99 ms": f"{c['compute_ms']['p50']:.3f}/{c['compute_ms']['p99']:.3f}",
         "est compute p50/p99 ms": f"{e['compute_ms']['p50']:.3f}/{e['compute_ms']['p99']:.3f}",
-        "frame period p50 ms": f"{f['achieved_period_ms']['p50']:.1f}",
+        "frame period p50/p99 ms": f"{f['achieved_period_ms']['p50']:.0f}/{f['achieved_period_ms']['p99']:.0f}",
         "feature latency p50/p99 ms": f"{timing['feature_latency_ms']['p50']:.0f}/{timing['feature_latency_ms']['p99']:.0f}",
     }
 
@@ -143,33 +171,58 @@ def run_timing(work: Path, steps: int) -> list[dict]:
     return rows
 
 
+# ----- repeated convergence --------------------------------------------------------------------------
+def run_repeats(work: Path, repeats: int) -> list[dict]:
+    """The paper scenario in realtime, `repeats` times: realtime runs differ from run to run."""
+    rows = []
+    for index in range(repeats):
+        summary = uvs_run([], work / f"repeat{index}")
+        final, true = summary["final_error_px"], summary["final_true_error_px"]
+        controller = summary["schedule_timing"]["threads"]["controller"]
+        rows.append({
+            "run": index + 1,
+            "converged": "yes" if summary["converged"] else "no",
+            "steps": summary["steps"],
+            "final error px": "-" if final is None else f"{final:.3f}",
+            "true error px": "-" if true is None else f"{true:.3f}",
+            "ctrl jitter p99 ms": f"{controller['jitter_p99_ms']:.2f}",
+            "wall s": f"{summary['wall_time_s']:.0f}",
+            "end": summary["end_reason"][:60],
+        })
+        print(f"  run {index + 1}: {summary['end_reason'][:80]} (load {load()})", flush=True)
+    return rows
+
+
 # ----- latency sweep ----------------------------------------------------------------------------------
-def latency_row(latency: float, summary: dict) -> dict:
+def latency_row(latency: float, compensated: bool, summary: dict) -> dict:
     timing = summary.get("schedule_timing") or {}
     use = (timing.get("feature_latency_ms") or {}).get("p50")
     final, true = summary["final_error_px"], summary["final_true_error_px"]
     return {
         "camera latency s": f"{latency:.3f}",
+        "latency compensation": "on" if compensated else "off (paper)",
         "converged": "yes" if summary["converged"] else "no",
         "steps": summary["steps"],
         "final error px": "-" if final is None else f"{final:.3f}",
         "true error px": "-" if true is None else f"{true:.3f}",
         "feature age p50 ms": "-" if use is None else f"{use:.0f}",
-        "peak |u| rad/s": f"{summary['peak_joint_velocity_rad_s']:.2f}",
-        "end": summary["end_reason"][:70],
+        "end": summary["end_reason"][:60],
     }
 
 
 def run_latency(work: Path, latencies: list[float]) -> list[dict]:
     rows = []
-    for latency in latencies:
-        overrides = [f"camera.latency_s={latency}", f"schedule.max_feature_age_s={latency + 0.25}"] + FAST_PROBES
-        summary = uvs_run(overrides, work / f"latency{latency:.3f}".replace(".", "_"))
-        rows.append(latency_row(latency, summary))
-        print(f"  latency {latency:.3f} s: {'converged' if summary['converged'] else 'FAILED'} "
-              f"after {summary['steps']} steps (load {load()})", flush=True)
-        if not summary["converged"]:
-            break
+    for compensated in (True, False):
+        for latency in latencies:
+            overrides = [f"camera.latency_s={latency}", f"schedule.max_feature_age_s={latency + 0.25}",
+                         f"schedule.latency_compensation={str(compensated).lower()}"]
+            name = f"latency{latency:.3f}_{'on' if compensated else 'off'}".replace(".", "_")
+            summary = uvs_run(overrides, work / name)
+            rows.append(latency_row(latency, compensated, summary))
+            print(f"  latency {latency:.3f} s, compensation {'on' if compensated else 'off'}: "
+                  f"{rows[-1]['converged']} after {summary['steps']} steps (load {load()})", flush=True)
+            if rows[-1]["converged"] == "no":
+                break
     return rows
 
 
@@ -195,13 +248,13 @@ def markdown(rows: list[dict]) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=["all", "timing", "latency"], default="all")
+    parser.add_argument("--part", choices=["all", "timing", "repeat", "latency"], default="all")
     parser.add_argument("--timing-steps", type=int, default=750, help="control steps per timing run (50 Hz)")
-    parser.add_argument("--latencies", default="0,0.02,0.05,0.1,0.15,0.2,0.3,0.5",
+    parser.add_argument("--repeats", type=int, default=5, help="realtime runs of the paper scenario")
+    parser.add_argument("--latencies", default="0,0.05,0.1,0.2,0.3,0.5",
                         help="camera latency_s values, s, tried in order until one fails")
     parser.add_argument("--rate-factor", type=float, default=1.0,
-                        help="schedule.rate_factor (sim s per wall s) for the SAPIEN runs: 0.5 is a machine twice "
-                             "as fast, for a sweep that measures the loop rather than a loaded machine")
+                        help="schedule.rate_factor (sim s per wall s) for the SAPIEN runs")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                         help="extra override for every SAPIEN run, e.g. --set camera.supersample=1 (repeatable)")
     parser.add_argument("--keep", type=Path, help="keep the run directories here")
@@ -212,18 +265,17 @@ def main() -> int:
     print(f"load average at start: {load()}  ({os.cpu_count()} CPUs); overrides {BASE}", flush=True)
     sections = []
     if args.part in ("all", "timing"):
-        compute = isolated_compute()
-        sections.append(("Estimator + controller compute per step, isolated (one thread, no contention)", [{
-            "kalman update p50/p99 ms": "%.3f/%.3f" % compute["kalman_update_ms"],
-            "proportional p50/p99 ms": "%.3f/%.3f" % compute["proportional_ms"],
-            "sum p50 ms": f"{compute['sum_p50_ms']:.3f}"}]))
+        sections.append(("Estimator + controller compute per step, isolated (one thread)", isolated_compute()))
         print("controller at 50 Hz while rendering:", flush=True)
         sections.append(("Controller at 50 Hz while the camera renders (realtime, paper scenario)",
                          run_timing(work, args.timing_steps)))
+    if args.part in ("all", "repeat"):
+        print("repeated runs:", flush=True)
+        sections.append((f"Paper scenario in realtime, {args.repeats} runs", run_repeats(work, args.repeats)))
     if args.part in ("all", "latency"):
         print("latency sweep:", flush=True)
         latencies = [float(v) for v in args.latencies.split(",")]
-        sections.append(("Camera latency sweep (realtime, paper scenario, 0.1 px criterion)",
+        sections.append(("Camera latency sweep (realtime, paper scenario, the example's 0.1 px criterion)",
                          run_latency(work, latencies)))
     print(f"\nload average at end: {load()}\n")
     for title, rows in sections:

@@ -31,7 +31,8 @@ estimator:
 
 controller:
   type: proportional            # u = gain * pinv(J_hat) (f* - f), clamped to the joint limits
-  gain: 1.0                     # lambda, 1/s
+  gain: 0.5                     # lambda, 1/s (1.0 is faster in lockstep, but in realtime on 2 CPU cores,
+                                # with frames every 35-50 ms and up to 200 ms old, it lost the dots in 3 of 8 runs)
 
 task:
   desired:                      # f* is taught from the image rendered here (camera 0.5 m above the board)
@@ -39,7 +40,7 @@ task:
   start:                        # rotated ~90 deg about the optical axis, ~0.3 m farther
     joints: [-0.144090, -1.683683, 1.656028, -1.543142, -1.570796, 1.426706]
   tolerance_px: 0.1             # stop when ||f* - f||_2 over all 8 coordinates < 0.1 px ...
-  hold_steps: 25                # ... for 25 consecutive control steps (0.5 s: settled, not a noise dip)
+  hold_steps: 50                # ... for 50 consecutive control steps (1 s: settled, not a noise dip)
   max_steps: 3000
 
 schedule:

@@ -49,6 +49,9 @@ def test_converges_and_reports_timing(host, tmp_path):
         assert controller[key] is not None
     assert timing["feature_latency_ms"]["p50"] is not None
     assert timing["failed_thread"] is None and timing["threads_not_joined"] == []
+    for name in ("controller", "arm"):  # real-time priority where allowed, and why not where refused
+        assert timing["threads"][name]["os_priority"].startswith(("SCHED_FIFO", "normal: SCHED_FIFO refused"))
+    assert timing["threads"]["features"]["os_priority"] == "normal"
     # the run directory holds the same report
     on_disk = json.loads((result.run_dir / "summary.json").read_text())
     assert on_disk["schedule_timing"]["threads"]["controller"]["ticks"] == controller["ticks"]
@@ -157,3 +160,27 @@ def test_a_stall_pauses_the_threads_reprobes_and_resumes(host, tmp_path):
     probing_s = 6 * 2 * 0.1  # six moves out and back at probe_duration_s
     assert controller["achieved_period_ms"]["max"] < 1000 * probing_s
     assert summary["schedule_timing"]["threads_not_joined"] == []
+
+
+def test_latency_compensation_moves_the_features_on_by_the_joint_motion_since_capture():
+    from uvs_core.records import Features
+    from uvs_core.runtime.servo import control_command
+
+    seen = []
+
+    class Recording:
+        name = "recording"
+
+        def command(self, f, f_star, J_hat, joints, limits):
+            seen.append(np.array(f))
+            return np.zeros(2)
+
+    J = np.array([[100.0, 0.0], [0.0, 50.0]])
+    features = Features(f=np.array([10.0, 20.0]), valid=np.ones(1, bool), timestamp=1.0, seq=1)
+    sample = FeatureSample(features, JointState(np.array([0.1, 0.2]), np.zeros(2), 1.0, 1))
+    now = JointState(np.array([0.15, 0.1]), np.zeros(2), 1.08, 2)
+    for compensate in (False, True):
+        u, reason = control_command(Recording(), sample, np.zeros(2), J, now, np.ones(2), 1.08, 0.25, compensate)
+        assert reason is None
+    np.testing.assert_allclose(seen[0], [10.0, 20.0])  # the paper's law: the features as seen
+    np.testing.assert_allclose(seen[1], [10.0 + 100 * 0.05, 20.0 - 50 * 0.1])

@@ -3,7 +3,6 @@ on the wall clock, renders on the CPU), white-blob features, the paper's Kalman 
 proportional law."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,42 +17,28 @@ from uvs_core.config import load_pipeline
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 
-# Opt-in: on a 2-core machine these runs depend on how loaded it is (renders hold the GIL for
-# 10-45 ms, so frames arrive late and the loop can lose the dots); the same behaviours are tested
-# deterministically on a SAPIEN-free world in test_realtime.py and test_realtime_signals.py.
-pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.skipif(
-    os.environ.get("UVS_REALTIME_SIM_TESTS") != "1",
-    reason="realtime runs on SAPIEN are load-sensitive; set UVS_REALTIME_SIM_TESTS=1 to run them")]
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 PAPER = Path(__file__).resolve().parent.parent / "examples" / "four_dots.yaml"
-# gain 0.5 rather than the example's lockstep-tuned value: white_blobs finds a dot again only
-# within 20 px of where it was, and in realtime on 2 cores a frame comes every ~45 ms (more under
-# load) instead of every 20 ms of sim time, so the image may move only half as fast.
-# No stall re-probes: in realtime an exploratory move lasts longer than its way back (task.py
-# counts waits while each grab takes a frame's time), so a re-probe leaves the arm off its pose.
-REALTIME = ["schedule.mode=realtime", "record.progress=false", "record.plots=false", "controller.gain=0.5",
-            "schedule.reprobe_on_stall=false"]
-# Shorter exploratory moves (0.2 s instead of 0.5 s each, the same size): less time before servoing.
-QUICK_PROBES = ["schedule.probe_duration_s=0.2"]
-# The tests that stop a run early check the way out, not the servoing: a low gain keeps the dots
-# in view for their first steps even when a loaded machine gives a poor J0.
-GENTLE = QUICK_PROBES + ["controller.gain=0.2"]
-
-
-# For test time only: the realtime run reaches 0.25 px in ~30 s of servoing on 2 cores, the
-# paper's 0.1 px some 20-30 s later (the Kalman filter's slow tail); benchmarks/realtime_bench.py
-# runs to 0.1 px.
-TOLERANCE_PX = 0.25
+REALTIME = ["schedule.mode=realtime", "record.progress=false", "record.plots=false"]
+# The tests that stop a run early check the way out, not the servoing: shorter exploratory moves
+# (0.2 s instead of 0.5 s each, the same size) and a low gain that keeps the dots in view.
+GENTLE = ["schedule.probe_duration_s=0.2", "controller.gain=0.2", "schedule.reprobe_on_stall=false"]
+# The run stops on the measured error (< 0.1 px for hold_steps); the true error differs from it
+# by the render's centroid noise (~0.02 px per coordinate, ~0.05 px over the 8).
+TRUE_ERROR_MARGIN_PX = 0.05
 
 
 def test_paper_scenario_converges_in_realtime(uvs_host, tmp_path):
-    pipeline = load_pipeline(PAPER, uvs_host, REALTIME + QUICK_PROBES + [
-        f"record.dir={tmp_path}", "record.name=paper", f"task.tolerance_px={TOLERANCE_PX}"])
+    """The example as it is, with only the schedule switched: renders in a child process, the
+    controller and arm threads at real-time priority (as root), latency compensation on."""
+    pipeline = load_pipeline(PAPER, uvs_host, REALTIME + [f"record.dir={tmp_path}", "record.name=paper"])
     result = run_pipeline(pipeline)
     summary = result.summary
     assert result.exit_code == 0, summary["end_reason"]
-    assert summary["converged"] and summary["final_error_px"] < TOLERANCE_PX
-    assert summary["final_true_error_px"] < TOLERANCE_PX + 0.1
+    tolerance = pipeline.config.task.tolerance_px
+    assert summary["converged"] and summary["final_error_px"] < tolerance
+    assert summary["final_true_error_px"] < tolerance + TRUE_ERROR_MARGIN_PX
     assert summary["peak_joint_velocity_rad_s"] <= 3.15 + 1e-9
     timing = summary["schedule_timing"]
     assert timing["threads"]["controller"]["ticks"] >= summary["steps"]

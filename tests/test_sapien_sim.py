@@ -4,6 +4,8 @@ device (Mesa lavapipe is enough) and are skipped, saying why, without them."""
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
 
@@ -18,6 +20,10 @@ from uvs_core.capabilities import GroundTruthSource, Placeable, RealtimeSimulati
 from uvs_core.testing import check_arm_driver, check_camera_driver, check_stage_class
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
 from uvs_plugins.sapien_sim import scene_setup
+from uvs_plugins.sapien_sim.eye_renderer import WINDOW_PX, window_corners
+from uvs_plugins.sapien_sim.render_process import RenderProcess
+from uvs_plugins.sapien_sim.world import SimWorld
+from uvs_plugins.sapien_sim.world_config import WorldConfig
 from uvs_plugins.sapien_sim.scenario import (PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, derive_paper_joints,
                                              random_start)
 
@@ -191,6 +197,47 @@ class TestWithSimulator:
         assert blobs[0][2] > 1.8 * blobs[1][2]
         for u, v, _ in blobs:
             assert np.min(np.hypot(truth[:, 0] - u, truth[:, 1] - v)) < 0.3
+
+    @pytest.mark.parametrize("pose", ["desired", "start"])
+    def test_supersampling_in_windows_equals_a_full_supersampled_render_around_the_dots(self, sim, pose):
+        arm, camera = sim
+        arm.place({"desired": PAPER_DESIRED_JOINTS, "start": PAPER_START_JOINTS}[pose])
+        windowed, full = camera.read().image, arm.world.renderer.render_full()
+        corners = window_corners(windowed, camera.intrinsics)
+        assert len(corners) == 4 and arm.world.renderer.full_renders == 0
+        for x0, y0 in corners:
+            window = (slice(y0, y0 + WINDOW_PX), slice(x0, x0 + WINDOW_PX))
+            np.testing.assert_array_equal(windowed[window], full[window])
+        np.testing.assert_array_equal(blob_centroids(windowed), blob_centroids(full))
+
+    def test_rendering_in_a_child_process_gives_the_same_image(self):
+        world = SimWorld()
+        try:
+            SapienCamera.Config().mount_on(world)
+            world.place(PAPER_START_JOINTS)
+            inline, captured = world.render()
+            world.offload_rendering()
+            assert world.rendering_offloaded
+            offloaded, captured_offloaded = world.render()
+            np.testing.assert_array_equal(offloaded, inline)
+            assert captured_offloaded == captured and offloaded.flags.writeable
+        finally:
+            world.close()
+        assert not world.rendering_offloaded
+
+    def test_a_render_process_that_fails_or_dies_is_a_device_error(self):
+        K = SapienCamera.Config(supersample=1).intrinsics
+        with pytest.raises(DeviceError, match="render process: cannot build the scene"):
+            RenderProcess(WorldConfig(camera_link="no_such_link"), K, 1, 0.01, 10.0)
+        process = RenderProcess(WorldConfig(), K, 1, 0.01, 10.0)
+        try:
+            assert process.render(PAPER_START_JOINTS).shape == (480, 640)
+            os.kill(process.pid, signal.SIGKILL)
+            with pytest.raises(DeviceError, match="the render process died during render"):
+                process.render(PAPER_START_JOINTS)
+        finally:
+            process.close()
+        process.close()  # twice is fine
 
     def test_desired_view_layout(self, sim):
         arm, _ = sim

@@ -178,6 +178,20 @@ def test_a_jump_beyond_the_bound_is_relabelled_from_the_cue_or_reported():
     assert "not found within 20 px" in features.lost_reason
 
 
+def test_tracking_follows_a_fast_steady_motion_from_where_the_velocity_puts_each_dot():
+    extractor = WhiteBlobs()
+    faint_cue = [5.6, 5, 5, 5]  # only tracking can label these frames
+    track(extractor, [square_target((200 + 30 * k, 240)) for k in range(2)])  # the cue labels: 30 px/frame
+    for k in range(2, 8):  # 30 px per frame > track_max_jump_px 20, and slowly turning
+        centres = square_target((200 + 30 * k, 240 + k), roll_deg=2.0 * k)
+        features = extract(scene(centres, faint_cue), extractor, seq=k)
+        assert features.all_valid, (k, features.lost_reason)
+        np.testing.assert_allclose(features.points, centres, atol=0.03)
+    # a sudden stop is 30 px from the guess: reported, not mislabelled
+    stopped = extract(scene(square_target((410, 247), roll_deg=14.0), faint_cue), extractor, seq=8)
+    assert not stopped.valid.any() and "not found within 20 px of where it was expected" in stopped.lost_reason
+
+
 def test_reset_forgets_the_tracked_labels():
     extractor = WhiteBlobs()
     track(extractor, [square_target()])

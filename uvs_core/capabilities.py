@@ -39,3 +39,10 @@ class GroundTruthSource(Protocol):
 class RealtimeSimulation(Protocol):
     def start_realtime(self, rate_factor: float = 1.0) -> None:
         """Advance the world with the wall clock in a thread of its own, until close()."""
+
+
+@runtime_checkable
+class OffloadableRendering(Protocol):
+    def offload_rendering(self) -> None:
+        """A camera that renders (a simulator) moves its rendering out of this process's GIL,
+        so that reads from the realtime schedule's camera thread do not stall the others."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field, model_validator
 
 from uvs_core.errors import ConfigError, DeviceError
@@ -23,6 +25,9 @@ class RenderedImageConfig(StageConfig):
                              "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
     near_m: float = Field(0.01, gt=0, description="near clipping distance, m")
     far_m: float = Field(10.0, gt=0, description="far clipping distance, m")
+    render_process: Literal["auto", "always", "never"] = Field(
+        "auto", description="render in a child process: 'auto' in the realtime schedule (SAPIEN keeps the GIL "
+        "for a whole render, 10-45 ms, which would stall the controller thread), 'always', or 'never'")
 
     @model_validator(mode="after")
     def _near_before_far(self):
@@ -37,6 +42,13 @@ class RenderedImageConfig(StageConfig):
     def mount_on(self, world) -> None:
         """Mount this camera on a SimWorld's optical-frame link."""
         world.mount_camera(self.intrinsics, self.supersample, self.near_m, self.far_m)
+        if self.render_process == "always":
+            world.offload_rendering()
+
+    def offload_on(self, world) -> None:
+        """The schedule asks for renders that do not hold this process's GIL (see OffloadableRendering)."""
+        if self.render_process != "never":
+            world.offload_rendering()
 
 
 class SapienCamera(CameraDriver):
@@ -76,6 +88,10 @@ class SapienCamera(CameraDriver):
         if self.world is None:
             raise DeviceError("sapien_camera: not connected; call connect() first")
         return self.world
+
+    def offload_rendering(self) -> None:
+        """Render in a child process from now on, unless render_process is 'never'."""
+        self.config.offload_on(self._require_world())
 
     def read(self) -> Frame:
         """Render the current state: Frame(image (H, W) uint8 grey, timestamp = sim time of capture, seq).

@@ -74,6 +74,12 @@ class SapienMirrorCamera(CameraDriver):
             self.world.close()
         self.world, self.arm = None, None
 
+    def offload_rendering(self) -> None:
+        """Render in a child process from now on, unless render_process is 'never'."""
+        if self.world is None:
+            raise DeviceError(f"{self.name}: not connected; call connect() first")
+        self.config.offload_on(self.world)
+
     def read(self) -> Frame:
         """Read the arm's joint state, place the simulated robot there and render it."""
         if self.world is None:

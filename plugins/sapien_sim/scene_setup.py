@@ -5,6 +5,7 @@ Every function takes the imported `sapien` module, so importing this file needs 
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from uvs_core.errors import DependencyNotInstalled, DeviceError
@@ -125,3 +126,15 @@ def mount_camera(sapien, link_entity, intrinsics: Intrinsics, supersample: int, 
     return scene.add_mounted_camera("eye_in_hand", link_entity, sapien.Pose(pose.astype(np.float32)),
                                     intrinsics.width * supersample, intrinsics.height * supersample,
                                     intrinsics.fovy_rad, near, far)
+
+
+def picture_to_grey(rgba: np.ndarray, supersample: int, intrinsics: Intrinsics) -> np.ndarray:
+    """A camera's Color picture (kH, kW, 4) as the grey (H, W) uint8 image: 0.299 R + 0.587 G +
+    0.114 B, then a k x k box filter (each output pixel averages its samples: anti-aliasing)."""
+    if rgba.dtype != np.uint8:  # float RGBA in [0, 1] if the 8-bit picture format did not apply
+        rgba = np.clip(np.rint(rgba * 255.0), 0, 255).astype(np.uint8)
+    grey = cv2.cvtColor(rgba, cv2.COLOR_RGBA2GRAY)
+    if supersample > 1:
+        mean = cv2.resize(grey.astype(np.float32), (intrinsics.width, intrinsics.height), interpolation=cv2.INTER_AREA)
+        grey = np.clip(np.rint(mean), 0, 255).astype(np.uint8)
+    return grey

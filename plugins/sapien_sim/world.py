@@ -2,21 +2,23 @@
 eye-in-hand camera, shared by SapienArm and SapienCamera through the pipeline's resources.
 
 Thread safety: every access to the scene holds `lock`, so a render never overlaps a physics step
-(the realtime thread steps physics while the camera renders from another thread).
+(the realtime thread steps physics while the camera renders from another thread). Once rendering
+is offloaded to a child process (render_process.py), a render holds the lock only to read q.
 """
 
 from __future__ import annotations
 
 import threading
 
-import cv2
 import numpy as np
 
 from uvs_core.errors import DeviceError
 from uvs_core.records import GroundTruth
 
 from . import scene_setup
+from .eye_renderer import EyeRenderer
 from .realtime import RealtimeClock
+from .render_process import RenderProcess
 from .truth import Intrinsics, TruthModel
 from .world_config import WorldConfig, WorldGeometry
 
@@ -44,7 +46,8 @@ class SimWorld:
         self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
         self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
         self._camera = None
-        self._supersample = 1
+        self._camera_options: tuple | None = None  # (intrinsics, supersample, near, far) once mounted
+        self._render_process: RenderProcess | None = None
         self._steps = 0
         self._command = np.zeros(self.n)
         self._reference = self.joint_positions()
@@ -133,10 +136,26 @@ class SimWorld:
         with self.lock:
             if self._camera is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
-            self._camera = scene_setup.mount_camera(self._sapien, self._camera_link.entity, intrinsics,
-                                                    supersample, near, far, self.scene)
-            self._supersample = supersample
+            self._camera = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, intrinsics,
+                                       supersample, near, far)
+            self._camera_options = (intrinsics, supersample, near, far)
             self.truth.intrinsics = intrinsics
+
+    @property
+    def renderer(self) -> EyeRenderer | None:
+        """This process's renderer of the mounted camera (None before one mounts)."""
+        return self._camera
+
+    @property
+    def rendering_offloaded(self) -> bool:
+        return self._render_process is not None
+
+    def offload_rendering(self) -> None:
+        """Render in a child process from now on (see render_process.py); a no-op if already."""
+        if self._camera is None:
+            raise DeviceError("sapien_camera: no camera mounted in this world")
+        if self._render_process is None:
+            self._render_process = RenderProcess(self.config, *self._camera_options)
 
     def render(self) -> tuple[np.ndarray, float]:
         """Render the current state: (grey image (H, W) uint8, sim time of capture, s)."""
@@ -144,18 +163,10 @@ class SimWorld:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         with self.lock:
             self._check_open()
-            self.scene.update_render()
-            self._camera.take_picture()
-            rgba = self._camera.get_picture("Color")
-            captured = self.sim_time
-        if rgba.dtype != np.uint8:  # float RGBA in [0, 1] if the 8-bit picture format did not apply
-            rgba = np.clip(np.rint(rgba * 255.0), 0, 255).astype(np.uint8)
-        grey = cv2.cvtColor(rgba, cv2.COLOR_RGBA2GRAY)  # uint8, 0.299 R + 0.587 G + 0.114 B
-        if self._supersample > 1:  # box filter: each output pixel averages its k x k samples
-            K = self.truth.intrinsics
-            mean = cv2.resize(grey.astype(np.float32), (K.width, K.height), interpolation=cv2.INTER_AREA)
-            grey = np.clip(np.rint(mean), 0, 255).astype(np.uint8)
-        return grey, captured
+            if self._render_process is None:
+                return self._camera.render(), self.sim_time
+            q, captured = self.robot.get_qpos(), self.sim_time
+        return self._render_process.render(q), captured  # outside the lock: physics goes on meanwhile
 
     # ----- ground truth ------------------------------------------------------------------------
     def ground_truth(self) -> GroundTruth:
@@ -180,6 +191,9 @@ class SimWorld:
         if self.closed:
             return
         self.realtime.stop()
+        if self._render_process is not None:
+            self._render_process.close()
+            self._render_process = None
         with self.lock:
             self.closed = True
             self._camera = None

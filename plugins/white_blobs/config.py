@@ -44,8 +44,9 @@ class WhiteBlobsConfig(StageConfig):
         "clipped: its centroid is biased, so its dot is reported lost. 1 catches blobs touching the "
         "edge; 2 (default) also keeps the anti-aliased edge pixels fully inside the image."))
     track_max_jump_px: float = Field(20.0, gt=0.0, description=(
-        "Largest motion of a dot between consecutive frames for frame-to-frame tracking; keep it "
-        "below half the smallest image distance between dots."))
+        "Largest distance of a dot from where tracking expects it (its last position moved on at its "
+        "last image velocity) between consecutive frames; keep it below half the smallest image "
+        "distance between dots."))
     size_ratio_min: float = Field(1.5, gt=1.0, description=(
         "Labelling cue: the largest blob is dot 1 only if its integrated intensity (proportional to "
         "area for equally bright dots) is at least this many times that of the second largest."))

@@ -41,7 +41,8 @@ class WhiteBlobs(FeatureExtractor):
     over a small window around each blob (uses the anti-aliased edge pixels; pixel (i, j) is at
     (j + 0.5, i + 0.5)). Dot 1 is the clearly largest blob, dots 2..N follow counter-clockwise as
     seen on screen (see uvs_plugins.white_blobs.labelling); later frames track the labels by
-    nearest neighbour and check them against the cue whenever all N dots are visible.
+    nearest neighbour from where a constant image velocity puts them, and check them against the
+    cue whenever all N dots are visible.
 
     Bad scenes are reported in Features.valid / lost_reason (invalid points are NaN); an invalid
     image (dtype, shape, empty, non-finite) raises ValueError.
@@ -63,7 +64,7 @@ class WhiteBlobs(FeatureExtractor):
     def extract(self, frame: Frame) -> Features:
         grey = as_grey_uint8(frame.image)
         detection = detect_blobs(grey, self.config)
-        labelling = self._labeller.label(detection)
+        labelling = self._labeller.label(detection, frame.timestamp)
         self._report = frame_report(detection, labelling, self._labeller.tracking)
         self._seq += 1
         return Features(f=feature_vector(labelling), valid=labelling.valid.copy(), timestamp=frame.timestamp,

@@ -84,7 +84,7 @@ def label_by_cue(blobs: list[Blob], config: WhiteBlobsConfig) -> tuple[np.ndarra
 def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: float) -> dict[int, int]:
     """Greedy nearest-neighbour matching of labels to blobs, closest pairs first.
 
-    previous : label -> last position (2,)
+    previous : label -> where it is expected (2,)
     positions : ndarray, shape (M, 2), the blobs of this frame
     Returns label -> index into positions, only for pairs closer than max_jump.
     """
@@ -110,31 +110,54 @@ def where(points) -> str:
 
 
 class Labeller:
-    """Labels the blobs of successive frames; holds the tracking state (last position per label).
+    """Labels the blobs of successive frames; holds the tracking state (last position and image
+    velocity per label).
 
     A label enters the tracking state only through the cue (all N dots visible, sizes
-    unambiguous); tracking then carries it while the dot stays within track_max_jump_px, also
-    across frames where the cue is ambiguous. A label whose dot vanishes leaves the state and
-    comes back only through the cue, never by guessing.
+    unambiguous); tracking then carries it while the dot stays within track_max_jump_px of where
+    it was expected, also across frames where the cue is ambiguous. A label whose dot vanishes
+    leaves the state and comes back only through the cue, never by guessing.
+
+    Where it is expected: its last position moved on at the velocity it had between the last two
+    frames (by their timestamps). While the arm turns fast and frames come slowly (the realtime
+    schedule on a loaded machine), a dot moves further per frame than the jump bound allows, but
+    seldom further than that from a constant-velocity guess.
     """
 
     def __init__(self, config: WhiteBlobsConfig):
         self.config = config
         self.count = config.count
-        self._last: dict[int, np.ndarray] = {}
+        self.reset()
 
     def reset(self) -> None:
-        self._last = {}
+        self._last: dict[int, np.ndarray] = {}
+        self._velocity: dict[int, np.ndarray] = {}  # px/s, for labels seen in the last two frames
+        self._last_time: float | None = None
+
+    def _expected(self, timestamp: float) -> dict[int, np.ndarray]:
+        elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
+        return {label: position + self._velocity.get(label, 0.0) * elapsed for label, position in self._last.items()}
+
+    def _remember(self, result: Labelling, timestamp: float) -> None:
+        current = {label: blob.position for label, blob in enumerate(result.blobs) if blob is not None}
+        elapsed = None if self._last_time is None else timestamp - self._last_time
+        if elapsed is not None and elapsed > 0 and not result.relabelled:
+            self._velocity = {label: (position - self._last[label]) / elapsed
+                              for label, position in current.items() if label in self._last}
+        elif elapsed != 0:  # a first frame, a relabel (the old positions were other dots), time going back
+            self._velocity = {}
+        self._last, self._last_time = current, timestamp
 
     @property
     def tracking(self) -> bool:
         return bool(self._last)
 
-    def label(self, detection: Detection) -> Labelling:
+    def label(self, detection: Detection, timestamp: float = 0.0) -> Labelling:
+        """The labels of this frame's blobs; `timestamp` (s) of the frame dates the velocities."""
         good, border = detection.with_status("ok"), detection.with_status("border")
         order, cue_problem = (label_by_cue(good, self.config) if len(good) == self.count and not border
                               else (None, None))
-        tracked = self._by_tracking(good, border) if self._last else None
+        tracked = self._by_tracking(good, border, self._expected(timestamp)) if self._last else None
         if order is not None:
             result = Labelling([good[i] for i in order], np.ones(self.count, bool))
             result.relabelled = tracked is not None and (tracked.inconsistent or any(
@@ -146,42 +169,42 @@ class Labeller:
                 result.reasons.append(cue_problem)
         else:
             result = self._lost(detection, cue_problem)
-        self._last = {label: blob.position for label, blob in enumerate(result.blobs) if blob is not None}
+        self._remember(result, timestamp)
         return result
 
     def _lost(self, detection: Detection, cue_problem: str | None) -> Labelling:
         reason = cue_problem or scene_summary(detection, self.count)
         return Labelling([None] * self.count, np.zeros(self.count, bool), [reason])
 
-    def _by_tracking(self, good: list[Blob], border: list[Blob]) -> Labelling:
-        """Carry the labels of the last frame to the nearest blobs of this one."""
+    def _by_tracking(self, good: list[Blob], border: list[Blob], expected: dict[int, np.ndarray]) -> Labelling:
+        """Carry the labels of the last frame to the blobs of this one nearest to where they were expected."""
         candidates = good + border
         positions = np.array([blob.position for blob in candidates]).reshape(-1, 2)
         jump = self.config.track_max_jump_px
-        matches = associate(self._last, positions, jump)
+        matches = associate(expected, positions, jump)
         unmatched = [candidates[i] for i in range(len(candidates)) if i not in matches.values()]
         result = Labelling([None] * self.count, np.zeros(self.count, bool))
         for label in range(self.count):
-            self._carry_label(label, matches, candidates, unmatched, result)
+            self._carry_label(label, matches, candidates, unmatched, result, expected)
         self._check_dot1_is_largest(result)
         return result
 
     def _carry_label(self, label: int, matches: dict[int, int], candidates: list[Blob],
-                     unmatched: list[Blob], result: Labelling) -> None:
+                     unmatched: list[Blob], result: Labelling, expected: dict[int, np.ndarray]) -> None:
         jump, name = self.config.track_max_jump_px, f"dot {label + 1}"
-        if label not in self._last:
+        if label not in expected:
             result.reasons.append(f"{name} was lost in an earlier frame; it is relabelled only when all "
                                   f"{self.count} dots are visible with an unambiguous size cue")
             return
-        last = self._last[label]
+        guess = expected[label]
         if label not in matches:
-            result.reasons.append(f"{name} not found within {jump:g} px of its last position {where([last])}")
+            result.reasons.append(f"{name} not found within {jump:g} px of where it was expected {where([guess])}")
             return
         blob = candidates[matches[label]]
-        rivals = [other.position for other in unmatched if np.linalg.norm(other.position - last) <= jump]
+        rivals = [other.position for other in unmatched if np.linalg.norm(other.position - guess) <= jump]
         if rivals:
             result.reasons.append(f"{name} is ambiguous: blobs at {where([blob.position] + rivals)} are all "
-                                  f"within {jump:g} px of its last position {where([last])}")
+                                  f"within {jump:g} px of where it was expected {where([guess])}")
             return
         result.blobs[label] = blob  # a clipped dot stays tracked, but its centroid is not trusted
         if blob.status == "border":

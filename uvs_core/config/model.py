@@ -67,6 +67,11 @@ class ScheduleConfig(Strict):
     stall_ratio: float = Field(0.8, gt=0, lt=1, description="see stall_window_s")
     max_reprobes: int = Field(10, ge=0, description="at most this many re-probes per run")
     rate_factor: float = Field(1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
+    latency_compensation: bool = Field(True, description="the controller uses the latest features moved on by "
+                                       "J_hat (q_now - q_at_capture), so a frame's age does not act as a loop delay "
+                                       "(uvs's addition; false: the paper's law on the features as seen)")
+    os_priority: bool = Field(True, description="realtime: run the controller and arm threads at SCHED_FIFO priority "
+                              "when the OS allows it (root or CAP_SYS_NICE); the timing report says whether they got it")
     seed: int = Field(0, description="seed for everything random in a run")
 
 

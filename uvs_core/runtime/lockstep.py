@@ -52,7 +52,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             joints = session.arm.read_state()
             with loop.timer.section("controller"):
                 u, reason = control_command(session.controller, sample, loop.goal.f_star, loop.J_hat, joints,
-                                            limits, now, schedule.max_feature_age_s)
+                                            limits, now, schedule.max_feature_age_s, schedule.latency_compensation)
             sent = session.arm.send_velocity(u)
             loop.after_control(now, sample, joints, sent, reason)
             if loop.reprobe_requested:

@@ -57,6 +57,7 @@ class ThreadStats:
         self.compute = array("d")
         self.idle_ticks = 0
         self.deadline_misses = 0
+        self.os_priority = "normal"
 
     def pause(self) -> None:
         """The thread stops for a while (a re-probe): the gap is not a period."""
@@ -76,6 +77,7 @@ class ThreadStats:
             "jitter_p99_ms": float(np.percentile(np.abs(periods - period_ms), 99)) if periods.size else None,
             "deadline_misses": self.deadline_misses,
             "compute_ms": percentiles(compute),
+            "os_priority": self.os_priority,
         }
 
 

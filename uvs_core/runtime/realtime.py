@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..capabilities import RealtimeSimulation
+from ..capabilities import OffloadableRendering, RealtimeSimulation
 from ..config.model import PipelineConfig
 from ..errors import ConfigError, DeviceError, RunAborted
 from ..records import JacobianEstimate, JointState, VelocityCommand
@@ -43,6 +43,7 @@ from .realtime_report import LatencyLog, timing_report
 from .servo import FeatureSample, IncrementTracker, control_command
 from .session import RunSession
 from .shared_state import SharedState
+from .thread_priority import ARM_PRIORITY, CONTROLLER_PRIORITY, raise_to_fifo
 
 log = logging.getLogger("uvs")
 
@@ -84,6 +85,8 @@ class ControlStep:
 
 
 def run_realtime(session: RunSession, config: PipelineConfig, loop: ServoLoop) -> None:
+    if isinstance(session.camera, OffloadableRendering):
+        session.camera.offload_rendering()
     clock = start_data_clock(session, config.schedule.rate_factor)
     loop.prepare(clock)  # goal, start and probes before any thread starts
     RealtimeRun(session, config, loop, clock).run()
@@ -284,6 +287,7 @@ class RealtimeRun:
     def _arm_thread(self) -> None:
         """Send each new command as soon as it is published; sample the joint state periodically."""
         stats, state, port = self.stats["arm"], self.state, self.port
+        self._raise_priority(stats, ARM_PRIORITY)
         seen = _seq(state.command)  # commands from before a re-probe are not sent again
         # half a period off the grid: samples never fall on the controller's release
         next_sample = next_slot(self.epoch + stats.period_s / 2, time.perf_counter(), stats.period_s)
@@ -356,6 +360,7 @@ class RealtimeRun:
     def _controller_thread(self) -> None:
         """Algorithm 2: t0 = now; latest features and J_hat; u; send; wait T_c - elapsed."""
         session, loop, state, schedule = self.session, self.loop, self.state, self.config.schedule
+        self._raise_priority(self.stats["controller"], CONTROLLER_PRIORITY)
         ticker = PeriodicTicker(self.stats["controller"], self.stop, spin_s=CONTROLLER_SPIN_S, epoch=self.epoch)
         seq = _seq(state.command)
         for started in ticker:
@@ -364,13 +369,22 @@ class RealtimeRun:
             sample = features.value if features is not None else None
             with loop.timer.section("controller"):
                 u, reason = control_command(session.controller, sample, loop.goal.f_star, estimate.value.J,
-                                            joints.value, self.limits, now, schedule.max_feature_age_s)
+                                            joints.value, self.limits, now, schedule.max_feature_age_s,
+                                            schedule.latency_compensation)
             seq += 1  # the only publisher of commands: the record's seq equals the signal's
             command = state.command.publish(VelocityCommand(u, now, seq, reason), now)
             self.steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value.J, command.seq))
             if sample is not None:
                 self.latency.feature_use.append(now - sample.features.timestamp)
             ticker.done(started)
+
+    def _raise_priority(self, stats: ThreadStats, priority: int) -> None:
+        if not self.config.schedule.os_priority:
+            return
+        refused, first_time = raise_to_fifo(priority), stats.os_priority == "normal"
+        stats.os_priority = f"normal: {refused}" if refused else f"SCHED_FIFO {priority}"
+        if refused and first_time and stats.name == "controller":  # threads restart after each re-probe
+            log.warning("realtime: the controller thread runs at normal priority: %s", refused)
 
     # ----- report --------------------------------------------------------------------------------
     def report(self) -> dict:

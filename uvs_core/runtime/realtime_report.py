@@ -62,7 +62,8 @@ def format_timing(report: dict) -> list[str]:
         period, compute = s["achieved_period_ms"], s["compute_ms"]
         lines.append(f"    {name:<10} T {s['period_ms']:6.2f}  period {_f(period['p50'])}/{_f(period['p99'])}/"
                      f"{_f(period['max'])}  jitter {_f(s['jitter_p99_ms'])}  misses {s['deadline_misses']}/{s['ticks']}"
-                     f"  compute {_f(compute['p50'], 3)}/{_f(compute['p99'], 3)}/{_f(compute['max'], 3)}")
+                     f"  compute {_f(compute['p50'], 3)}/{_f(compute['p99'], 3)}/{_f(compute['max'], 3)}"
+                     + ("  [SCHED_FIFO]" if s.get("os_priority", "").startswith("SCHED_FIFO") else ""))
     use, pipeline, command = report["feature_latency_ms"], report["feature_pipeline_ms"], report["command_latency_ms"]
     lines.append(f"    feature latency capture -> controller p50/p99/max {_f(use['p50'], 1)}/{_f(use['p99'], 1)}/"
                  f"{_f(use['max'], 1)} ms (capture -> published {_f(pipeline['p50'], 1)}/{_f(pipeline['p99'], 1)}/"

@@ -42,8 +42,15 @@ class IncrementTracker:
 
 
 def control_command(controller: Controller, sample: FeatureSample | None, f_star: np.ndarray, J_hat: np.ndarray,
-                    joints: JointState, limits: np.ndarray, now: float, max_age_s: float) -> tuple[np.ndarray, str | None]:
-    """The command to send and, when it is zero for safety, why."""
+                    joints: JointState, limits: np.ndarray, now: float, max_age_s: float,
+                    compensate_latency: bool = False) -> tuple[np.ndarray, str | None]:
+    """The command to send and, when it is zero for safety, why.
+
+    compensate_latency: give the controller the features moved on to the present by the joint
+    motion since their frame was captured, f + J_hat (q_now - q_capture), instead of f as seen.
+    A frame's age then stops acting as a delay inside the loop (which is what destabilises a
+    proportional law on a slow camera); J_hat's error only scales the correction, which is small.
+    """
     zero = np.zeros_like(limits)
     if sample is None:
         return zero, "no features yet"
@@ -52,7 +59,10 @@ def control_command(controller: Controller, sample: FeatureSample | None, f_star
     age = now - sample.features.timestamp
     if age > max_age_s:
         return zero, f"features stale: {age * 1000:.0f} ms old (limit {max_age_s * 1000:.0f} ms)"
-    u = controller.command(sample.features.f, f_star, J_hat, joints, limits)
+    f = sample.features.f
+    if compensate_latency:
+        f = f + J_hat @ (joints.q - sample.joints.q)
+    u = controller.command(f, f_star, J_hat, joints, limits)
     if u.shape != zero.shape or not np.all(np.isfinite(u)):
         return zero, f"controller {controller.name!r} gave a non-finite or mis-shaped command {np.asarray(u).tolist()}"
     return u, None

@@ -1,0 +1,87 @@
+"""The eye-in-hand image, supersampled only where it matters.
+
+The trivial shader draws flat colours without anti-aliasing, so sub-pixel centroids need a
+supersampled render (k x k samples per pixel, box-filtered). Rendering the whole frame at k x
+costs k^2 as much (on a CPU at 640 x 480, k = 2: ~60 ms a frame on one thread against ~15 ms),
+yet only the white dots have edges whose sub-pixel position anyone measures: the rest of the
+image is dark, flat board, floor and robot.
+
+So each frame is rendered at 1x, the bright regions are found in it, and each is rendered again
+at k x through a small window camera: the same optical frame and focal length, its principal
+point shifted so that its pixels are exactly the full k x render's pixels there (same sample
+grid), then box-filtered and pasted over the 1x image. Inside the windows the image equals a
+full k x render; outside them it is the 1x render, which has no bright edge (a bright region
+too large or too many of them for the windows makes the frame fall back to one full k x render).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from . import scene_setup
+from .truth import Intrinsics
+
+BRIGHT_LEVEL = 128  # the dots are white (255); board, floor and robot stay below ~85
+WINDOW_PX = 80  # side of a window at 1x; a dot up to ~40 px in radius fits with the margin
+WINDOW_MARGIN_PX = 8  # around a bright region's box: its anti-aliased rim and a background ring
+MAX_WINDOWS = 8
+
+
+class EyeRenderer:
+    """Renders the grey (H, W) uint8 image of a camera mounted on `link_entity`."""
+
+    def __init__(self, sapien, scene, link_entity, intrinsics: Intrinsics, supersample: int, near: float, far: float):
+        self.scene, self.intrinsics, self.k = scene, intrinsics, supersample
+        mount = lambda size, k: scene_setup.mount_camera(sapien, link_entity, size, k, near, far, scene)  # noqa: E731
+        self.base = mount(intrinsics, 1)
+        self.full = mount(intrinsics, supersample) if supersample > 1 else None
+        self.window_size = Intrinsics(WINDOW_PX, WINDOW_PX, intrinsics.fx, intrinsics.fy)
+        fits = min(intrinsics.width, intrinsics.height) >= WINDOW_PX
+        self.windows = [mount(self.window_size, supersample) for _ in range(MAX_WINDOWS)] if supersample > 1 and fits else []
+        self.full_renders = 0  # frames that fell back to one full k x render
+
+    def render(self) -> np.ndarray:
+        """The current scene, already updated by the caller's physics or set_qpos."""
+        self.scene.update_render()
+        image = self._picture(self.base, 1, self.intrinsics)
+        if self.k == 1:
+            return image
+        corners = window_corners(image, self.intrinsics) if self.windows else None
+        if corners is None:
+            self.full_renders += 1
+            return self.render_full()
+        for camera, (x0, y0) in zip(self.windows, corners):
+            # full k x camera: cx = k W / 2; the window's pixel (0, 0) is the full one's (k x0, k y0)
+            camera.set_principal_point(self.k * (self.intrinsics.cx - x0), self.k * (self.intrinsics.cy - y0))
+            camera.take_picture()
+        for camera, (x0, y0) in zip(self.windows, corners):
+            image[y0:y0 + WINDOW_PX, x0:x0 + WINDOW_PX] = scene_setup.picture_to_grey(
+                camera.get_picture("Color"), self.k, self.window_size)
+        return image
+
+    def render_full(self) -> np.ndarray:
+        """The whole frame at k x, box-filtered: what the windows reproduce where they are."""
+        return self._picture(self.full, self.k, self.intrinsics) if self.full is not None else self.render()
+
+    @staticmethod
+    def _picture(camera, k: int, size: Intrinsics) -> np.ndarray:
+        camera.take_picture()
+        return scene_setup.picture_to_grey(camera.get_picture("Color"), k, size)
+
+
+def window_corners(image: np.ndarray, intrinsics: Intrinsics) -> list[tuple[int, int]] | None:
+    """Top-left corners (x0, y0) of windows covering every bright region with its margin, or
+    None if some region does not fit a window or there are more regions than windows."""
+    count, _, stats, _ = cv2.connectedComponentsWithStats((image >= BRIGHT_LEVEL).astype(np.uint8), connectivity=8)
+    if count - 1 > MAX_WINDOWS:
+        return None
+    corners = []
+    for x, y, w, h, _ in stats[1:]:
+        if max(w, h) + 2 * WINDOW_MARGIN_PX > WINDOW_PX:
+            return None
+        # centred on the region, kept inside the image (a window is never cut by the border)
+        x0 = int(np.clip(x + w // 2 - WINDOW_PX // 2, 0, intrinsics.width - WINDOW_PX))
+        y0 = int(np.clip(y + h // 2 - WINDOW_PX // 2, 0, intrinsics.height - WINDOW_PX))
+        corners.append((x0, y0))
+    return corners

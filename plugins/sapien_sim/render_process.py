@@ -1,0 +1,173 @@
+"""Rendering in a child process, for the realtime schedule.
+
+SAPIEN's take_picture keeps the GIL for the whole render (10-45 ms on a CPU), so a camera thread
+that renders in-process stalls the controller thread of the same process by as much: far over
+a 50 Hz loop's jitter budget. Here a child process builds its own copy of the scene (same
+WorldConfig, so the same robot, board and dots) and renders it at the joint positions the parent
+sends; the parent's camera thread waits on a socket, which releases the GIL, for the picture.
+
+The child is `python -m uvs_plugins.sapien_sim.render_process` (not multiprocessing's spawn,
+which re-imports the parent's __main__ and so breaks in scripts without a main guard). It talks
+over a socket pair with multiprocessing's length-prefixed messages, one request at a time: the
+parent sends the float32 joint positions, the child answers b"I" + the grey (H, W) uint8 image
+(300 kB at 640 x 480: a fraction of a millisecond to copy) or b"E" + a UTF-8 error message, after
+which the parent raises; b"R" once the scene is built. b"" from the parent (or the parent's end
+closing) stops the child.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+
+import numpy as np
+
+from uvs_core.errors import DeviceError
+
+from . import scene_setup
+from .eye_renderer import EyeRenderer
+from .truth import Intrinsics
+from .world_config import WorldConfig, WorldGeometry
+
+READY_TIMEOUT_S = 60.0  # spawn, import sapien, build the scene
+RENDER_TIMEOUT_S = 10.0
+STOP = b""
+# On a small machine the renderer would otherwise take the CPU from the control loop's threads; a
+# camera that delivers a frame a little later is the lesser harm. Measured on 2 vCPUs with the
+# kinematic test world: controller p99 jitter 0.1 ms alone, 0.5-0.7 ms beside one busy process at
+# nice 19, 2-3 ms beside two (at nice 19 or SCHED_IDLE alike: the host's scheduling), so software
+# rendering (Mesa lavapipe, one thread per core unless LP_NUM_THREADS says otherwise) gets one thread.
+RENDER_NICENESS = 19
+SOFTWARE_RENDER_THREADS = "1"
+READY, IMAGE, ERROR = b"R", b"I", b"E"  # tags of the child's answers
+
+
+class RenderProcess:
+    """A child process that renders `world_config`'s scene from its `camera_link` at any q."""
+
+    def __init__(self, world_config: WorldConfig, intrinsics: Intrinsics, supersample: int, near: float, far: float):
+        self.intrinsics = intrinsics
+        parent_end, child_end = socket.socketpair()
+        request = {"world": world_options(world_config), "width": intrinsics.width, "height": intrinsics.height,
+                   "fx": intrinsics.fx, "fy": intrinsics.fy, "supersample": supersample, "near": near, "far": far}
+        command = [sys.executable, "-m", __name__, "--fd", str(child_end.fileno()),
+                   "--scene", json.dumps(request)]
+        self._process = None
+        self._conn = Connection(parent_end.detach())
+        try:
+            env = {"LP_NUM_THREADS": SOFTWARE_RENDER_THREADS, **os.environ}  # the user's setting wins
+            self._process = subprocess.Popen(command, pass_fds=[child_end.fileno()], stdin=subprocess.DEVNULL,
+                                             stdout=subprocess.DEVNULL, env=env)
+            child_end.close()
+            self._answer(READY_TIMEOUT_S, "start", READY)
+        except BaseException:
+            child_end.close()
+            self.close()
+            raise
+
+    @property
+    def pid(self) -> int | None:
+        return self._process.pid if self._process is not None else None
+
+    def render(self, q: np.ndarray) -> np.ndarray:
+        """The grey image (H, W) uint8 of the scene with the arm at q (n,), rad."""
+        try:
+            self._conn.send_bytes(np.asarray(q, dtype=np.float32).tobytes())
+        except OSError:
+            raise self._died("render") from None
+        picture = self._answer(RENDER_TIMEOUT_S, "render", IMAGE)
+        shape = (self.intrinsics.height, self.intrinsics.width)
+        return np.frombuffer(picture, dtype=np.uint8).reshape(shape).copy()  # writable, like an inline render
+
+    def _answer(self, timeout_s: float, what: str, expected: bytes) -> bytes:
+        """The payload of the child's answer tagged `expected`; DeviceError for anything else."""
+        try:
+            message = self._conn.recv_bytes() if self._conn.poll(timeout_s) else None
+        except (EOFError, OSError):
+            raise self._died(what) from None
+        if message is None:
+            raise DeviceError(f"sapien_camera: the render process did not answer within {timeout_s:.0f} s ({what})")
+        tag, payload = message[:1], message[1:]
+        if tag == ERROR:
+            raise DeviceError(f"sapien_camera: render process: {payload.decode(errors='replace')}")
+        if tag != expected:
+            raise DeviceError(f"sapien_camera: render process: unexpected answer {message[:20]!r} to {what}")
+        return payload
+
+    def _died(self, what: str) -> DeviceError:
+        return DeviceError(f"sapien_camera: the render process died during {what} "
+                           f"(exit code {self._process.poll()}; its stderr is above)")
+
+    def close(self) -> None:
+        """Stop the child (politely, then by force); safe to call twice."""
+        if self._process is not None and self._process.poll() is None:
+            try:
+                self._conn.send_bytes(STOP)
+                self._process.wait(5.0)
+            except (OSError, subprocess.TimeoutExpired):
+                self._process.kill()
+                self._process.wait(5.0)
+        self._conn.close()
+
+
+def world_options(config: WorldConfig) -> dict:
+    """The world's own options (a sapien_arm's Config adds arm-only ones), as JSON."""
+    return WorldConfig(**{name: getattr(config, name) for name in WorldConfig.model_fields}).model_dump(mode="json")
+
+
+def serve(conn: Connection, scene: dict) -> None:
+    """The child's loop. Ctrl-C reaches the whole process group: the parent decides when to stop."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(RENDER_NICENESS)
+    intrinsics = Intrinsics(scene["width"], scene["height"], scene["fx"], scene["fy"])
+    supersample = scene["supersample"]
+    try:
+        robot, renderer = build_scene(WorldConfig(**scene["world"]), intrinsics, supersample,
+                                                  scene["near"], scene["far"])
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
+        conn.send_bytes(ERROR + f"cannot build the scene: {exc}".encode())
+        return
+    conn.send_bytes(READY)
+    while True:
+        try:
+            request = conn.recv_bytes()
+        except EOFError:  # the parent is gone
+            return
+        if request == STOP:
+            return
+        try:
+            robot.set_qpos(np.frombuffer(request, dtype=np.float32))
+            grey = renderer.render()
+        except Exception as exc:  # noqa: BLE001
+            conn.send_bytes(ERROR + f"{type(exc).__name__}: {exc}".encode())
+            continue
+        conn.send_bytes(IMAGE + np.ascontiguousarray(grey).tobytes())
+
+
+def build_scene(config: WorldConfig, intrinsics: Intrinsics, supersample: int, near: float, far: float):
+    """The robot and eye renderer of a kinematic copy of the world (physics never steps)."""
+    sapien = scene_setup.import_sapien()
+    geometry = WorldGeometry(config)
+    scene, _ = scene_setup.create_scene(sapien, config)
+    robot = scene_setup.load_robot(sapien, scene, geometry)
+    scene_setup.add_props(sapien, scene, geometry)
+    link = robot.find_link_by_name(config.camera_link)
+    return robot, EyeRenderer(sapien, scene, link.entity, intrinsics, supersample, near, far)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="uvs: render a SAPIEN scene for a parent process (internal)")
+    parser.add_argument("--fd", type=int, required=True, help="the socket to the parent")
+    parser.add_argument("--scene", required=True, help="JSON: world options, image size, focal, supersample, near, far")
+    args = parser.parse_args()
+    serve(Connection(args.fd), json.loads(args.scene))
+
+
+if __name__ == "__main__":
+    main()
