@@ -31,8 +31,8 @@ estimator:
 
 controller:
   type: proportional            # u = gain * pinv(J_hat) (f* - f), clamped to the joint limits
-  gain: 0.5                     # lambda, 1/s (1.0 is faster in lockstep, but in realtime on 2 CPU cores,
-                                # with frames every 35-50 ms and up to 200 ms old, it lost the dots in 3 of 8 runs)
+  gain: 0.5                     # lambda, 1/s; 1.0 converges in fewer steps, 0.5 halves the image motion per
+                                # frame: margin for a loaded machine whose frames come late (realtime)
 
 task:
   desired:                      # f* is taught from the image rendered here (camera 0.5 m above the board)

@@ -26,7 +26,8 @@ arm:
   retries: 2
   n_joints: 6                 # as the camera's URDF (camera.world.urdf)
   joint_velocity_limit_rad_s: 0.3   # below the emulator's 1 rad/s: at 1 rad/s, while J_hat is still
-                                    # poor, a dot moved > 20 px between two frames and white_blobs lost it
+                                    # poor, a dot moved > 20 px from where white_blobs expected it
+                                    # between two frames (measured before white_blobs predicted motion)
 
 camera:
   type: sapien_mirror_camera  # renders the simulated UR5-like arm at the joints serial_arm reports
@@ -50,8 +51,7 @@ estimator:
 
 controller:
   type: proportional
-  gain: 0.5                   # 1/s; as in the realtime simulation test: white_blobs tracks a dot only
-                              # within 20 px of its last position, and frames come every ~40-80 ms
+  gain: 0.5                   # 1/s; as in examples/four_dots.yaml: frames come every ~40-80 ms
 
 task:
   desired:

@@ -288,7 +288,7 @@ class TestWithSimulator:
 
     def test_realtime_mode_follows_the_wall_clock_and_delays_frames(self):
         resources = Resources()
-        arm, camera = SapienArm(), SapienCamera(SapienCamera.Config(supersample=1, latency_s=0.03))
+        arm, camera = SapienArm(), SapienCamera(SapienCamera.Config(supersample=1, latency_s=0.1))
         try:
             arm.connect(resources)
             camera.connect(resources)
@@ -298,9 +298,11 @@ class TestWithSimulator:
             arm.send_velocity(np.full(6, 0.05))
             commanded_at = arm.sim_time
             frames = []
-            for _ in range(5):
+            for _ in range(8):
                 frames.append(camera.read())
-                assert arm.sim_time >= frames[-1].timestamp + 0.03  # delivered latency_s after capture
+                assert arm.sim_time >= frames[-1].timestamp + 0.1  # delivered latency_s after capture
+            # streamed: frames keep coming at the render rate, not one per latency
+            assert np.median(np.diff([f.timestamp for f in frames])) < 0.05
             time.sleep(0.2)
             with pytest.raises(DeviceError, match="realtime"):
                 arm.advance(0.1)

@@ -12,6 +12,7 @@ from uvs_core.resources import Resources
 from uvs_core.stages import CameraDriver, StageConfig
 
 from .arm import WORLD_KEY
+from .frame_stream import FrameStream
 from .truth import Intrinsics
 
 
@@ -59,13 +60,15 @@ class SapienCamera(CameraDriver):
     name = "sapien_camera"
 
     class Config(RenderedImageConfig):
-        latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: a frame is delivered this "
-                                 "long (sim time) after its capture; its timestamp stays the capture time")
+        latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: frames stream from a capture "
+                                 "thread and each is delivered this long (sim time) after its capture, the frame rate "
+                                 "unchanged; its timestamp stays the capture time")
         timeout_s: float = Field(5.0, gt=0, description="realtime mode: how long read() waits for a delayed frame")
 
     def __init__(self, config=None):
         super().__init__(config)
         self.world = None
+        self._stream = None  # FrameStream, in realtime with latency
         self._seq = 0
 
     def _connect(self, resources: Resources) -> None:
@@ -77,7 +80,9 @@ class SapienCamera(CameraDriver):
         self.world = world
 
     def _close(self) -> None:
-        self.world = None
+        if self._stream is not None:
+            self._stream.close()
+        self.world, self._stream = None, None
 
     @property
     def intrinsics(self) -> Intrinsics:
@@ -96,13 +101,15 @@ class SapienCamera(CameraDriver):
     def read(self) -> Frame:
         """Render the current state: Frame(image (H, W) uint8 grey, timestamp = sim time of capture, seq).
 
-        In realtime mode the frame is returned once sim time reaches capture + latency_s.
+        In realtime mode with latency_s > 0: the newest frame captured at least latency_s ago
+        (see frame_stream.py).
         """
         world = self._require_world()
-        image, captured = world.render()
         if world.realtime.running and self.config.latency_s > 0:
-            if not world.realtime.wait_until(captured + self.config.latency_s, self.config.timeout_s):
-                raise DeviceError(f"sapien_camera: frame captured at sim time {captured:.3f} s not delivered "
-                                  f"within {self.config.timeout_s} s (realtime simulation stopped or too slow)")
+            if self._stream is None:
+                self._stream = FrameStream(world, self.config.latency_s, self.config.timeout_s)
+            image, captured = self._stream.read()
+        else:
+            image, captured = world.render()
         self._seq += 1
         return Frame(image=image, timestamp=captured, seq=self._seq)

@@ -22,7 +22,7 @@ import numpy as np
 from . import scene_setup
 from .truth import Intrinsics
 
-BRIGHT_LEVEL = 128  # the dots are white (255); board, floor and robot stay below ~85
+BRIGHT_LEVEL = 200  # the dots are white (255); the light-grey robot links (~165) and the rest stay below
 WINDOW_PX = 80  # side of a window at 1x; a dot up to ~40 px in radius fits with the margin
 WINDOW_MARGIN_PX = 8  # around a bright region's box: its anti-aliased rim and a background ring
 MAX_WINDOWS = 8

@@ -32,39 +32,41 @@ def plot_run(run_dir: Path) -> list[Path]:
     run_dir = Path(run_dir)
     rows = read_steps(run_dir)
     goal = json.loads((run_dir / "goal.json").read_text()) if (run_dir / "goal.json").exists() else {}
+    drawers = panel_drawers(rows, goal)
+    overview = plt.figure(figsize=(15, 9))
+    written = []
+    for index, (panel, draw) in enumerate(drawers.items()):
+        projection = "3d" if panel == "camera_path" else None
+        draw(overview.add_subplot(2, 3, index + 1, projection=projection))
+        single = plt.figure(figsize=(6, 4.5))
+        draw(single.add_subplot(1, 1, 1, projection=projection))
+        single.tight_layout()
+        path = run_dir / f"fig5_{'abcdef'[PANELS.index(panel)]}_{panel}.png"
+        single.savefig(path, dpi=100)
+        plt.close(single)
+        written.append(path)
+    overview.tight_layout()
+    overview.savefig(run_dir / "fig5.png", dpi=90)
+    plt.close(overview)
+    return [run_dir / "fig5.png", *written]
+
+
+def panel_drawers(rows: list[dict], goal: dict) -> dict:
+    """Panel name -> function drawing it into an axes, in PANELS order; the camera path and pose
+    error only where the run recorded ground truth."""
     steps = _column(rows, "step")
-    has_truth = "truth" in rows[0]
     drawers = {
         "image_trajectories": lambda ax: _image_trajectories(ax, _column(rows, "f"), np.asarray(goal.get("f_star", []), float)),
         "feature_error": lambda ax: _feature_error(ax, steps, _column(rows, "f_star") - _column(rows, "f")),
-        "camera_path": None,
+        "camera_path": lambda ax: _camera_path(ax, _column(rows, "truth", "cam2world"), goal),
         "pose_error": lambda ax: _pose_error(ax, steps, _column(rows, "truth", "translation_error_mm"),
                                              _column(rows, "truth", "rotation_error_deg")),
         "joint_angles": lambda ax: _per_joint(ax, steps, _column(rows, "q"), "joint angle (rad)", "(e) joint angles"),
         "joint_velocities": lambda ax: _per_joint(ax, steps, _column(rows, "u"), "command (rad/s)", "(f) joint velocity commands"),
     }
-    panels = [p for p in PANELS if has_truth or p not in ("camera_path", "pose_error")]
-    written = []
-    overview = plt.figure(figsize=(15, 9))
-    for index, panel in enumerate(panels):
-        for fig, ax in ((plt.figure(figsize=(6, 4.5)), None), (overview, None)):
-            three_d = panel == "camera_path"
-            target = fig.add_subplot(2, 3, index + 1, projection="3d" if three_d else None) if fig is overview \
-                else fig.add_subplot(1, 1, 1, projection="3d" if three_d else None)
-            if three_d:
-                _camera_path(target, _column(rows, "truth", "cam2world"), goal)
-            else:
-                drawers[panel](target)
-            if fig is not overview:
-                fig.tight_layout()
-                path = run_dir / f"fig5_{'abcdef'[PANELS.index(panel)]}_{panel}.png"
-                fig.savefig(path, dpi=100)
-                plt.close(fig)
-                written.append(path)
-    overview.tight_layout()
-    overview.savefig(run_dir / "fig5.png", dpi=90)
-    plt.close(overview)
-    return [run_dir / "fig5.png", *written]
+    if "truth" not in rows[0]:
+        del drawers["camera_path"], drawers["pose_error"]
+    return drawers
 
 
 def _image_trajectories(ax, f: np.ndarray, f_star: np.ndarray) -> None:

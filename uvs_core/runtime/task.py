@@ -19,6 +19,10 @@ class Goal:
     truth: GroundTruth | None  # the simulator's view of the goal pose, for scoring
 
 
+# A camera with latency delivers a few frames from before the arm came to rest (~15 at 30 Hz and
+# 0.5 s); many more means the frames and the joint states are not stamped on one clock.
+MAX_STALE_FRAMES = 200
+
 def _placeable(session: RunSession, key: str) -> Placeable:
     if not isinstance(session.arm, Placeable):
         raise ConfigError([f"{key}: arm type {session.arm.name!r} cannot be placed at joint positions "
@@ -27,11 +31,27 @@ def _placeable(session: RunSession, key: str) -> Placeable:
 
 
 def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
-    """One fresh frame's features with the joint state at capture, and the image size (w, h)."""
+    """The features of the next frame, the joint state read after it, and the image size (w, h).
+    The two agree only while the arm is still or the frame is fresh: see grab_at_rest."""
     frame = session.camera.read()
     state = session.arm.read_state()
     height, width = frame.image.shape[:2]
     return session.features.extract(frame), state, (width, height)
+
+
+def grab_at_rest(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
+    """Like grab_features, for an arm at rest: skips frames captured before now (a camera with
+    latency still delivers frames of the arm moving, or of where it was before a place()), so
+    that the frame shows the arm where the joint state says it is."""
+    since = session.arm.read_state().timestamp  # the data clock frames are stamped with
+    for _ in range(MAX_STALE_FRAMES):
+        frame = session.camera.read()
+        if frame.timestamp >= since:
+            state = session.arm.read_state()
+            height, width = frame.image.shape[:2]
+            return session.features.extract(frame), state, (width, height)
+    raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
+                     f"the arm came to rest (frame timestamps and joint-state timestamps on different clocks?)")
 
 
 def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
@@ -44,7 +64,7 @@ def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
     arm = _placeable(session, "task.desired.from_joints")
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
     session.features.reset()
-    features, _, _ = grab_features(session)
+    features, _, _ = grab_at_rest(session)
     if not features.all_valid:
         raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
     truth = session.truth.ground_truth() if session.truth else None
@@ -90,7 +110,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     """One exploratory move and back; (dq, df) measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
-    start, q0, size = grab_features(session)
+    start, q0, size = grab_at_rest(session)
     if not start.all_valid:
         raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
@@ -111,7 +131,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
     if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
-        rest, q_rest, _ = grab_features(session)
+        rest, q_rest, _ = grab_at_rest(session)
         if rest.all_valid:
             end, q1 = rest, q_rest
     session.arm.send_velocity(-velocity)
