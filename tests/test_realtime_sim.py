@@ -88,10 +88,10 @@ def test_sigint_during_uvs_run_stops_the_arm_and_exits_130(tmp_path):
                "--set", "record.name=sigint"] + [arg for o in REALTIME + GENTLE for arg in ("--set", o)]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run_dir = tmp_path / "sigint"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120  # teach + 6 probes take ~5 s alone, much longer on a loaded machine
     while not ((run_dir / "steps.jsonl").exists() and len(read_steps(run_dir)) >= 20):
         assert process.poll() is None, process.communicate()
-        assert time.monotonic() < deadline, "no servo steps within 60 s"
+        assert time.monotonic() < deadline, "no 20 servo steps within 120 s"
         time.sleep(0.1)
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=30)
