@@ -6,15 +6,8 @@ import numpy as np
 from pydantic import Field
 
 from uvs_core import hookimpl
-from uvs_core.records import JointState
+from uvs_core.records import JointState, clamp_preserving_direction
 from uvs_core.stages import Controller, StageConfig
-
-
-def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """Scale u as a whole so that |u_i| <= limits_i for every joint: the direction of motion in
-    joint space (and so the straight image path) is kept, unlike per-joint clipping."""
-    ratio = np.max(np.abs(u) / limits) if u.size else 0.0
-    return u / ratio if ratio > 1.0 else u
 
 
 def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float) -> np.ndarray:

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from uvs_core.records import JointState
-from uvs_plugins.proportional import Proportional, clamp_preserving_direction
+from uvs_core.records import JointState, clamp_preserving_direction
+from uvs_plugins.proportional import Proportional
 
 JOINTS = JointState(np.zeros(6), np.zeros(6), 0.0, 0)
 

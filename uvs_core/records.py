@@ -23,6 +23,14 @@ def as_vector(value, size: int, what: str) -> np.ndarray:
     return array
 
 
+def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Scale u (n,) down as a whole so that every |u_i| <= limits_i: the motion keeps its
+    direction in joint space (and so its straight image path), only slower, unlike per-joint
+    clipping. Shared by the controller and the arm drivers."""
+    worst = float(np.max(np.abs(u) / limits, initial=0.0))
+    return u / worst if worst > 1.0 else u
+
+
 @dataclass(frozen=True)
 class Frame:
     """One camera image.

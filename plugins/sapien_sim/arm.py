@@ -9,19 +9,13 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from uvs_core.errors import ConfigError, DeviceError
-from uvs_core.records import GroundTruth, JointState, as_vector
+from uvs_core.records import GroundTruth, JointState, as_vector, clamp_preserving_direction
 from uvs_core.resources import Resources
 from uvs_core.stages import ArmDriver
 
 from .world_config import WorldConfig
 
 WORLD_KEY = "sapien_world"
-
-
-def clamp_direction_preserving(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """Scale u (n,) by one factor so that |u_i| <= limits_i for all i (keeps its direction)."""
-    scale = np.max(np.abs(u) / limits)
-    return u / scale if scale > 1.0 else u
 
 
 class SapienArm(ArmDriver):
@@ -111,7 +105,7 @@ class SapienArm(ArmDriver):
         """
         world = self._require_world()
         u = as_vector(u, world.n, "sapien_arm.send_velocity(u)")
-        sent = clamp_direction_preserving(u, self._limits)
+        sent = clamp_preserving_direction(u, self._limits)
         world.set_command(sent)
         return sent.copy()
 

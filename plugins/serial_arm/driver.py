@@ -11,7 +11,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from uvs_core.errors import DeviceError
-from uvs_core.records import JointState, as_vector
+from uvs_core.records import JointState, as_vector, clamp_preserving_direction
 from uvs_core.resources import Resources
 from uvs_core.stages import ArmDriver, StageConfig
 
@@ -20,13 +20,6 @@ from . import protocol as proto
 from .link import CommandRejected, SerialLink
 
 log = logging.getLogger(__name__)
-
-
-def clamp_preserving_direction(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """Scale u down uniformly so every |u_i| <= limits_i: the arm moves the same way, only slower."""
-    ratios = np.abs(u) / limits
-    worst = float(np.max(ratios, initial=0.0))
-    return u / worst if worst > 1.0 else u
 
 
 def float32_at_most(values: np.ndarray) -> np.ndarray:
