@@ -32,7 +32,7 @@ class EyeRenderer:
     """Renders the grey (H, W) uint8 image of a camera mounted on `link_entity`."""
 
     def __init__(self, sapien, scene, link_entity, intrinsics: Intrinsics, supersample: int, near: float, far: float):
-        self.scene, self.intrinsics, self.k = scene, intrinsics, supersample
+        self.scene, self.intrinsics, self.k, self.near, self.far = scene, intrinsics, supersample, near, far
         mount = lambda size, k: scene_setup.mount_camera(sapien, link_entity, size, k, near, far, scene)  # noqa: E731
         self.base = mount(intrinsics, 1)
         self.full = mount(intrinsics, supersample) if supersample > 1 else None

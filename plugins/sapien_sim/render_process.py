@@ -30,10 +30,8 @@ import numpy as np
 
 from uvs_core.errors import DeviceError
 
-from . import scene_setup
-from .eye_renderer import EyeRenderer
 from .truth import Intrinsics
-from .world_config import WorldConfig, WorldGeometry
+from .world_config import WorldConfig
 
 READY_TIMEOUT_S = 60.0  # spawn, import sapien, build the scene
 RENDER_TIMEOUT_S = 10.0
@@ -125,11 +123,12 @@ def serve(conn: Connection, scene: dict) -> None:
     """The child's loop. Ctrl-C reaches the whole process group: the parent decides when to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(RENDER_NICENESS)
-    intrinsics = Intrinsics(scene["width"], scene["height"], scene["fx"], scene["fy"])
-    supersample = scene["supersample"]
-    try:
-        robot, renderer = build_scene(WorldConfig(**scene["world"]), intrinsics, supersample,
-                                                  scene["near"], scene["far"])
+    from .world import SimWorld  # here, not at the top: world.py imports this module
+
+    try:  # a kinematic copy of the parent's world: physics never steps, the robot is put at each q
+        world = SimWorld(WorldConfig(**scene["world"]))
+        world.mount_camera(Intrinsics(scene["width"], scene["height"], scene["fx"], scene["fy"]),
+                           scene["supersample"], scene["near"], scene["far"])
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
         conn.send_bytes(ERROR + f"cannot build the scene: {exc}".encode())
         return
@@ -142,23 +141,12 @@ def serve(conn: Connection, scene: dict) -> None:
         if request == STOP:
             return
         try:
-            robot.set_qpos(np.frombuffer(request, dtype=np.float32))
-            grey = renderer.render()
+            world.robot.set_qpos(np.frombuffer(request, dtype=np.float32))  # as the parent's articulation holds it
+            grey, _ = world.render()
         except Exception as exc:  # noqa: BLE001
             conn.send_bytes(ERROR + f"{type(exc).__name__}: {exc}".encode())
             continue
         conn.send_bytes(IMAGE + np.ascontiguousarray(grey).tobytes())
-
-
-def build_scene(config: WorldConfig, intrinsics: Intrinsics, supersample: int, near: float, far: float):
-    """The robot and eye renderer of a kinematic copy of the world (physics never steps)."""
-    sapien = scene_setup.import_sapien()
-    geometry = WorldGeometry(config)
-    scene, _ = scene_setup.create_scene(sapien, config)
-    robot = scene_setup.load_robot(sapien, scene, geometry)
-    scene_setup.add_props(sapien, scene, geometry)
-    link = robot.find_link_by_name(config.camera_link)
-    return robot, EyeRenderer(sapien, scene, link.entity, intrinsics, supersample, near, far)
 
 
 def main() -> None:

@@ -45,8 +45,7 @@ class SimWorld:
         self.n = len(self._joints)
         self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
         self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
-        self._camera = None
-        self._camera_options: tuple | None = None  # (intrinsics, supersample, near, far) once mounted
+        self._renderer: EyeRenderer | None = None
         self._render_process: RenderProcess | None = None
         self._steps = 0
         self._command = np.zeros(self.n)
@@ -134,17 +133,16 @@ class SimWorld:
     def mount_camera(self, intrinsics: Intrinsics, supersample: int, near: float, far: float) -> None:
         """Mount the eye-in-hand camera on the optical-frame link (one camera per world)."""
         with self.lock:
-            if self._camera is not None:
+            if self._renderer is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
-            self._camera = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, intrinsics,
-                                       supersample, near, far)
-            self._camera_options = (intrinsics, supersample, near, far)
+            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, intrinsics,
+                                         supersample, near, far)
             self.truth.intrinsics = intrinsics
 
     @property
     def renderer(self) -> EyeRenderer | None:
         """This process's renderer of the mounted camera (None before one mounts)."""
-        return self._camera
+        return self._renderer
 
     @property
     def rendering_offloaded(self) -> bool:
@@ -152,19 +150,20 @@ class SimWorld:
 
     def offload_rendering(self) -> None:
         """Render in a child process from now on (see render_process.py); a no-op if already."""
-        if self._camera is None:
+        renderer = self._renderer
+        if renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         if self._render_process is None:
-            self._render_process = RenderProcess(self.config, *self._camera_options)
+            self._render_process = RenderProcess(self.config, renderer.intrinsics, renderer.k, renderer.near, renderer.far)
 
     def render(self) -> tuple[np.ndarray, float]:
         """Render the current state: (grey image (H, W) uint8, sim time of capture, s)."""
-        if self._camera is None:
+        if self._renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         with self.lock:
             self._check_open()
             if self._render_process is None:
-                return self._camera.render(), self.sim_time
+                return self._renderer.render(), self.sim_time
             q, captured = self.robot.get_qpos(), self.sim_time
         return self._render_process.render(q), captured  # outside the lock: physics goes on meanwhile
 
@@ -196,7 +195,7 @@ class SimWorld:
             self._render_process = None
         with self.lock:
             self.closed = True
-            self._camera = None
+            self._renderer = None
             self.scene = None
             self.robot = None
             self._joints = []
