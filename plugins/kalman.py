@@ -85,11 +85,13 @@ class KalmanJacobian(JacobianEstimator):
         P_prior = self.P_row + self.config.state_noise**2 * np.eye(self.n)
         P_dq = P_prior @ dq
         k = P_dq / (dq @ P_dq + self.config.measurement_noise_px**2)
-        J = self.J + np.outer(df - self.J @ dq, k)
+        J = self.J
+        J = J + np.outer(df - J @ dq, k)
         P_row = P_prior - np.outer(k, P_dq)
         if not (np.all(np.isfinite(J)) and np.all(np.isfinite(P_row))):
             raise FloatingPointError(f"kalman: update with dq={dq.tolist()} made the estimate non-finite")
         self.x, self.P_row = J.reshape(-1), 0.5 * (P_row + P_row.T)  # symmetrise: round-off would accumulate
+
 
 def jacobian_from_probes(m: int, n: int, probes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """Least-squares J0 with J0 dq_k ~= df_k over the probes; every joint must have been moved."""

@@ -17,7 +17,6 @@ from .joint_history import JointHistory
 from .session import stop_safely
 
 
-
 class ArmPort:
     def __init__(self, arm: ArmDriver, history: JointHistory):
         self.arm = arm

@@ -6,7 +6,6 @@ from __future__ import annotations
 import logging
 import signal
 
-
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..errors import RunAborted

@@ -23,6 +23,7 @@ class Goal:
 # 0.5 s); many more means the frames and the joint states are not stamped on one clock.
 MAX_STALE_FRAMES = 200
 
+
 def _placeable(session: RunSession, key: str) -> Placeable:
     if not isinstance(session.arm, Placeable):
         raise ConfigError([f"{key}: arm type {session.arm.name!r} cannot be placed at joint positions "
@@ -33,10 +34,7 @@ def _placeable(session: RunSession, key: str) -> Placeable:
 def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
     """The features of the next frame, the joint state read after it, and the image size (w, h).
     The two agree only while the arm is still or the frame is fresh: see grab_at_rest."""
-    frame = session.camera.read()
-    state = session.arm.read_state()
-    height, width = frame.image.shape[:2]
-    return session.features.extract(frame), state, (width, height)
+    return _measure(session, session.camera.read())
 
 
 def grab_at_rest(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
@@ -47,11 +45,16 @@ def grab_at_rest(session: RunSession) -> tuple[Features, JointState, tuple[int, 
     for _ in range(MAX_STALE_FRAMES):
         frame = session.camera.read()
         if frame.timestamp >= since:
-            state = session.arm.read_state()
-            height, width = frame.image.shape[:2]
-            return session.features.extract(frame), state, (width, height)
+            return _measure(session, frame)
     raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
                      f"the arm came to rest (frame timestamps and joint-state timestamps on different clocks?)")
+
+
+def _measure(session: RunSession, frame) -> tuple[Features, JointState, tuple[int, int]]:
+    """The frame's features, the joint state read now, and the image size (w, h)."""
+    state = session.arm.read_state()
+    height, width = frame.image.shape[:2]
+    return session.features.extract(frame), state, (width, height)
 
 
 def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
