@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "four_dots.yaml"
 BASE = ["schedule.mode=realtime", "record.plots=false", "record.progress=false"]
 FAST_PROBES = ["schedule.probe_duration_s=0.2"]  # same probe size, less time before servoing
+sys.path.insert(0, str(ROOT / "tests"))  # the tests' paper-form filter and kinematic world serve as baselines
 
 
 def uvs_run(overrides: list[str], run_dir: Path, timeout_s: float = 600) -> dict:
@@ -61,15 +62,6 @@ def load() -> str:
 
 
 # ----- compute per step, isolated -----------------------------------------------------------------
-def paper_form_kalman(x, P, dq, df, q_std=1.0, r_std=0.1):
-    """The baseline: Algorithm 1 over all m*n states, as the paper writes it (np.kron H)."""
-    m, mn = df.size, x.size
-    H = np.kron(np.eye(m), dq[None, :])
-    P_prior = P + q_std**2 * np.eye(mn)
-    K = np.linalg.solve(H @ P_prior @ H.T + r_std**2 * np.eye(m), H @ P_prior).T
-    return x + K @ (df - H @ x), (np.eye(mn) - K @ H) @ P_prior
-
-
 def isolated_compute(iterations: int = 1500) -> list[dict]:
     """The Kalman update and the proportional command alone, one thread, on paper-sized data
     (m = 8, n = 6), against the paper-form filter and numpy's pinv: back to back ("hot") and
@@ -78,6 +70,7 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
     from uvs_core.records import JointState
     from uvs_plugins.kalman import KalmanJacobian
     from uvs_plugins.proportional import Proportional
+    from test_kalman import paper_form_update  # the test's reference: Algorithm 1 over all m*n states
 
     rng = np.random.default_rng(0)
     estimator, controller = KalmanJacobian(), Proportional()
@@ -93,7 +86,7 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
 
     def baseline_step(dq, df):
         nonlocal x, P
-        x, P = paper_form_kalman(x, P, dq, df)
+        x, P = paper_form_update(x, P, dq, df, q_std=1.0, r_std=0.1)
         u = 0.5 * np.linalg.pinv(x.reshape(8, 6), rcond=1e-3) @ (f_star - f)
         np.clip(u, -limits, limits)
 
@@ -148,7 +141,6 @@ def timing_row(name: str, summary: dict) -> dict:
 def fake_world_summary(work: Path, steps: int) -> dict:
     """The same threads and stages (Kalman, proportional) on tests/realtime_fakes.py's kinematic
     world, whose 8 ms 'render' sleeps without the GIL: what the schedule itself achieves."""
-    sys.path.insert(0, str(ROOT / "tests"))
     import realtime_fakes
     from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
