@@ -18,7 +18,7 @@ import numpy as np
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, random_start
+from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, random_start, scenario_truth
 from uvs_plugins.white_blobs import WhiteBlobs
 
 
@@ -62,14 +62,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=30)
     args = parser.parse_args()
-    import types
-    from uvs_plugins.sapien_sim.truth import Intrinsics, TruthModel
-    from uvs_plugins.sapien_sim.world_config import WorldConfig, WorldGeometry
-    geometry = WorldGeometry(WorldConfig())
-    world = types.SimpleNamespace(geometry=geometry, truth=TruthModel(geometry.chain, geometry.robot_base,
-                                                                      geometry.target, Intrinsics(640, 480, 600.0, 600.0)))
+    geometry, truth = scenario_truth()
     joints = [PAPER_DESIRED_JOINTS, PAPER_START_JOINTS]
-    joints += [random_start(np.random.default_rng(seed), PAPER_DESIRED_JOINTS, world) for seed in range(args.poses - 2)]
+    joints += [random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS) for seed in range(args.poses - 2)]
     print(f"{len(joints)} poses x 4 dots: centroid error against the true projection of each dot centre (px)\n")
     print("| supersample | white_blobs mean | max | binary-centroid baseline mean | max | baseline / white_blobs | render ms (median) |")
     print("|---|---|---|---|---|---|---|")

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import types
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -25,13 +24,9 @@ OUT = Path("bench-out")
 
 
 def start_for(seed: int) -> list[float]:
-    from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, random_start
-    from uvs_plugins.sapien_sim.truth import Intrinsics, TruthModel
-    from uvs_plugins.sapien_sim.world_config import WorldConfig, WorldGeometry
-    geometry = WorldGeometry(WorldConfig())
-    truth = TruthModel(geometry.chain, geometry.robot_base, geometry.target, Intrinsics(640, 480, 600.0, 600.0))
-    world = types.SimpleNamespace(geometry=geometry, truth=truth)
-    return random_start(np.random.default_rng(seed), PAPER_DESIRED_JOINTS, world).tolist()
+    from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, random_start, scenario_truth
+    geometry, truth = scenario_truth()
+    return random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS).tolist()
 
 
 def trial(args: tuple[int, str, list[str]]) -> dict:

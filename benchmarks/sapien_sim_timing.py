@@ -45,7 +45,7 @@ def per_call_ms(fn, repeats: int) -> str:
 def centroid_noise(arm, camera) -> str:
     rng, errors = np.random.default_rng(5), []
     for k in range(30):
-        q = random_start(rng, PAPER_DESIRED_JOINTS, arm.world) if k % 2 else PAPER_DESIRED_JOINTS + rng.normal(0, 0.01, 6)
+        q = random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS) if k % 2 else PAPER_DESIRED_JOINTS + rng.normal(0, 0.01, 6)
         arm.place(q)
         blobs = blob_centroids(camera.read().image)
         for u, v in arm.ground_truth().features.reshape(-1, 2):
@@ -92,7 +92,8 @@ def main() -> None:
             stats: dict = {}
             rng = np.random.default_rng(0)
             t = time.perf_counter()
-            starts = [random_start(rng, PAPER_DESIRED_JOINTS, arm.world, stats) for _ in range(args.starts)]
+            starts = [random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS, stats=stats)
+                      for _ in range(args.starts)]
             rejected = stats["draws"] - len(starts)
             print(f"random_start: {len(starts)} starts from {stats['draws']} draws, rejected {rejected} "
                   f"({100 * rejected / stats['draws']:.1f}%): {stats}; {(time.perf_counter() - t) / len(starts) * 1e3:.1f} ms each")

@@ -1,41 +1,114 @@
-"""The paper's proportional law (Algorithm 2): u = lambda * pinv(J_hat) * (f* - f), clamped."""
+"""The paper's proportional law (Algorithm 2), u = lambda * pinv(J) * (f* - f), clamped, with the
+levers the field uses around an estimated Jacobian (each off by default, so the default is the
+paper's law):
+
+- `jacobian`: which J the law inverts: the estimate J_hat (the paper), the goal Jacobian J*
+  probed at the taught goal pose, or their mean (J_hat + J*) / 2 (as in ViSP's "mean" IBVS;
+  it also removes most of the camera retreat of large rotations about the optical axis).
+- `adaptive_gain`: ViSP's vpAdaptiveGain, lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf
+  with x = ||e||_inf in px: the gain is l0 at zero error and falls to linf far from the goal, so
+  the last pixels close quickly while large errors do not command large speeds.
+- `damping`: damped least squares, u = lambda J^T (J J^T + mu^2 I)^-1 e, with mu^2 =
+  max_px_rad^2 (1 - (s_min / threshold_px_rad)^2) once the smallest singular value s_min of J
+  falls below the threshold (0 above it): bounds the step when J is near singular.
+
+Units: gains 1/s, slope 1/(s px), singular values and mu px/rad, u rad/s.
+"""
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from uvs_core import hookimpl
-from uvs_core.records import JointState, clamp_preserving_direction
+from uvs_core.records import ControlInput, clamp_preserving_direction
 from uvs_core.stages import Controller, StageConfig
 
 
-def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float) -> np.ndarray:
+class AdaptiveGain(StageConfig):
+    gain_at_zero: float = Field(2.0, gt=0, description="l0: the gain at zero error, 1/s")
+    gain_at_infinity: float = Field(0.5, gt=0, description="linf: the gain far from the goal, 1/s")
+    slope_at_zero: float = Field(0.1, gt=0, description="l0': minus the slope of the gain at zero error, 1/(s px)")
+
+    @model_validator(mode="after")
+    def _falls(self):
+        if self.gain_at_infinity > self.gain_at_zero:
+            raise ValueError(f"gain_at_infinity ({self.gain_at_infinity}) must not exceed gain_at_zero ({self.gain_at_zero})")
+        return self
+
+    def at(self, error_inf_px: float) -> float:
+        span = self.gain_at_zero - self.gain_at_infinity
+        if span == 0:
+            return self.gain_at_zero
+        return span * float(np.exp(-self.slope_at_zero * error_inf_px / span)) + self.gain_at_infinity
+
+
+class Damping(StageConfig):
+    max_px_rad: float = Field(10.0, gt=0, description="mu at a singular J, px/rad")
+    threshold_px_rad: float = Field(20.0, gt=0, description="damping starts when the smallest singular value "
+                                    "of J falls below this, px/rad")
+
+    def mu2(self, s_min: float) -> float:
+        ratio = s_min / self.threshold_px_rad
+        return self.max_px_rad**2 * (1 - ratio**2) if ratio < 1 else 0.0
+
+
+class ProportionalConfig(StageConfig):
+    gain: float = Field(0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t) "
+                        "(ignored when adaptive_gain is set)")
+    adaptive_gain: AdaptiveGain | None = Field(None, description="ViSP's adaptive gain instead of a constant one "
+                                               "(null: constant `gain`)")
+    jacobian: Literal["estimate", "goal", "mean"] = Field("estimate", description="the J the law inverts: J_hat, "
+                                                          "J* probed at the goal pose, or (J_hat + J*) / 2")
+    damping: Damping | None = Field(None, description="damped least squares instead of the plain pseudo-inverse "
+                                    "(null: off)")
+    rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J below rcond * the largest are ignored "
+                         "in the pseudo-inverse")
+    max_joint_velocity_rad_s: float | None = Field(None, gt=0, description="extra clamp below the arm's own limits, rad/s")
+
+
+def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float, damping: Damping | None = None) -> np.ndarray:
     """pinv(J, rcond) @ e from one thin SVD, without forming pinv(J) (half np.linalg.pinv's time
     on 8 x 6; this runs every control period). Singular values <= rcond * the largest count as 0,
-    as in numpy's pinv."""
+    as in numpy's pinv. With `damping`, each 1 / s becomes s / (s^2 + mu^2)."""
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     keep = s > rcond * s[0]
-    return Vt[keep].T @ ((U[:, keep].T @ e) / s[keep])
+    s_kept = s[keep]
+    factors = s_kept if damping is None else (s_kept**2 + damping.mu2(float(s[-1]))) / s_kept
+    return Vt[keep].T @ ((U[:, keep].T @ e) / factors)
 
 
-class Proportional(Controller):
-    """u = gain * pinv(J_hat, rcond) * (f* - f), then a direction-preserving clamp."""
+class Proportional(Controller[ProportionalConfig]):
+    """u = gain * pinv(J) * (f* - f), then a direction-preserving clamp; J the estimate, the goal
+    Jacobian or their mean; optional adaptive gain and damped least squares."""
 
     name = "proportional"
 
-    class Config(StageConfig):
-        gain: float = Field(0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t)")
-        rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J_hat below rcond * the largest are ignored in the pseudo-inverse")
-        max_joint_velocity_rad_s: float | None = Field(None, gt=0, description="extra clamp below the arm's own limits, rad/s")
+    @property
+    def uses_goal_jacobian(self) -> bool:
+        return self.config.jacobian != "estimate"
 
-    def command(self, f: np.ndarray, f_star: np.ndarray, J_hat: np.ndarray,
-                joints: JointState, velocity_limits: np.ndarray) -> np.ndarray:
-        error = np.asarray(f_star, float) - np.asarray(f, float)
-        u = self.config.gain * pinv_apply(J_hat, error, self.config.rcond)
-        limits = np.asarray(velocity_limits, float)
-        if self.config.max_joint_velocity_rad_s is not None:
-            limits = np.minimum(limits, self.config.max_joint_velocity_rad_s)
+    def jacobian(self, inputs: ControlInput) -> np.ndarray:
+        J_hat, J_star = inputs.estimate.J, inputs.goal_jacobian
+        if self.config.jacobian == "estimate":
+            return J_hat
+        if J_star is None:
+            raise ValueError(f"proportional: jacobian {self.config.jacobian!r} needs the goal Jacobian, "
+                             "and the schedule gave none")
+        return J_star if self.config.jacobian == "goal" else 0.5 * (J_hat + J_star)
+
+    def gain(self, error: np.ndarray) -> float:
+        c = self.config
+        return c.gain if c.adaptive_gain is None else c.adaptive_gain.at(float(np.max(np.abs(error), initial=0.0)))
+
+    def command(self, inputs: ControlInput) -> np.ndarray:
+        c, error = self.config, inputs.error
+        u = self.gain(error) * pinv_apply(self.jacobian(inputs), error, c.rcond, c.damping)
+        limits = np.asarray(inputs.velocity_limits, float)
+        if c.max_joint_velocity_rad_s is not None:
+            limits = np.minimum(limits, c.max_joint_velocity_rad_s)
         return clamp_preserving_direction(u, limits)
 
 

@@ -127,6 +127,10 @@ class FakeArm(ArmDriver):
     def velocity_limits(self) -> np.ndarray:
         return np.full(N_JOINTS, self.config.velocity_limit_rad_s)
 
+    @property
+    def position_limits(self) -> np.ndarray:
+        return np.tile([-np.pi, np.pi], (N_JOINTS, 1))
+
     def read_state(self) -> JointState:
         with self.world.lock:
             q, u, t = self.world.q.copy(), self.world.u.copy(), self.world.sim_time
@@ -246,18 +250,19 @@ class FailingController(Proportional):
         super().__init__(config)
         self.calls = 0
 
-    def command(self, f, f_star, J_hat, joints, velocity_limits):
+    def command(self, inputs):
         self.calls += 1
+        n = len(inputs.velocity_limits)
         if self.config.failure == "freeze" and self.calls >= self.config.fail_at_step:
             if self.calls < self.config.fail_at_step + self.config.freeze_steps:
-                return np.zeros(len(velocity_limits))
+                return np.zeros(n)
         elif self.calls >= self.config.fail_at_step:
             FAILURE_TIMES.append(time.monotonic())
-            FAILURE_JOINT_TIMES.append(joints.timestamp)
+            FAILURE_JOINT_TIMES.append(inputs.joints.timestamp)
             if self.config.failure == "raise":
                 raise RuntimeError(f"injected failure at step {self.calls}")
-            return np.full(len(velocity_limits), np.nan)
-        return super().command(f, f_star, J_hat, joints, velocity_limits)
+            return np.full(n, np.nan)
+        return super().command(inputs)
 
 
 @hookimpl

@@ -76,6 +76,10 @@ class StillArm(ArmDriver):
     def velocity_limits(self):
         return np.ones(self.q.size)
 
+    @property
+    def position_limits(self):
+        return np.tile([-np.pi, np.pi], (self.q.size, 1))
+
     def read_state(self):
         self.reads += 1
         return JointState(self.q.copy(), np.zeros(self.q.size), self.timestamp + self.reads, self.reads)

@@ -9,7 +9,7 @@ import pytest
 from uvs_core import hookimpl
 from uvs_core.errors import PluginError
 from uvs_core.host import PluginHost
-from uvs_plugins.kalman import KalmanJacobian
+from uvs_plugins.estimators import KalmanJacobian
 
 
 def plugin_module(name, *classes, fail=False):
@@ -43,7 +43,7 @@ def test_duplicate_name_names_both_providers(uvs_host):
     with pytest.raises(PluginError) as caught:
         uvs_host.registry
     assert "'kalman'" in str(caught.value) and "'kalman'" in str(caught.value)
-    assert "by plugin 'kalman'" in str(caught.value) and "by plugin 'my_plugin'" in str(caught.value)
+    assert "by plugin 'estimators'" in str(caught.value) and "by plugin 'my_plugin'" in str(caught.value)
 
 
 def test_registering_a_non_stage_is_an_error(bare_uvs_host):
@@ -60,14 +60,14 @@ def test_failing_plugin_is_reported_and_others_still_work(uvs_host):
 
 
 def test_disabled_plugins_are_not_loaded():
-    host = PluginHost(discover="builtin", disabled={"kalman"})
-    assert host.plugins["kalman"].status == "disabled"
+    host = PluginHost(discover="builtin", disabled={"estimators"})
+    assert host.plugins["estimators"].status == "disabled"
     assert "kalman" not in host.registry.names("estimator")
     assert "proportional" in host.registry.names("controller")
 
 
 def test_disable_by_environment_variable_shows_in_uvs_plugins():
     out = subprocess.run([sys.executable, "-m", "uvs_core.cli", "plugins"], capture_output=True, text=True,
-                         env={"UVS_DISABLE_PLUGINS": "kalman, proportional", "PATH": ""}, check=True).stdout
-    assert any(line.startswith("kalman") and "disabled" in line for line in out.splitlines())
+                         env={"UVS_DISABLE_PLUGINS": "estimators, proportional", "PATH": ""}, check=True).stdout
+    assert any(line.startswith("estimators") and "disabled" in line for line in out.splitlines())
     assert any(line.startswith("proportional") and "disabled" in line for line in out.splitlines())

@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from uvs_plugins.kalman import KalmanJacobian
+from uvs_core.records import Increment
+from uvs_plugins.estimators import KalmanJacobian
+
+
+def step(dq, df):
+    return Increment.from_deltas(dq, df, 0.04, 0.04)
 
 
 def make(**options):
@@ -17,7 +22,7 @@ def test_one_update_matches_hand_computation():
     # (2 / 0.11) * (df_i - j_i . dq) * dq.
     kf = make()
     kf.initialize(2, 2, [])
-    J = kf.update(np.array([0.1, 0.2]), np.array([0.3, -0.1]), 0.04).J
+    J = kf.update(step(np.array([0.1, 0.2]), np.array([0.3, -0.1]))).J
     np.testing.assert_allclose(J, [[1.363636, 0.727273], [-0.545455, -0.090909]], atol=1e-6)
     block = [[1.636364, -0.727273], [-0.727273, 0.545455]]  # 2 (I - (2 / 0.11) dq dq^T)
     np.testing.assert_allclose(kf.P[:2, :2], block, atol=1e-6)
@@ -39,7 +44,7 @@ def test_converges_to_a_constant_jacobian():
     kf.initialize(8, 6, [])
     for _ in range(200):
         dq = rng.normal(scale=0.01, size=6)
-        kf.update(dq, J_true @ dq + rng.normal(scale=0.1, size=8), 0.0)
+        kf.update(step(dq, J_true @ dq + rng.normal(scale=0.1, size=8)))
     assert np.linalg.norm(kf.J - J_true) / np.linalg.norm(J_true) < 0.01
 
 
@@ -48,22 +53,22 @@ def test_explore_init_solves_the_probes():
     kf = make(init="explore", explore_step_rad=0.01)
     moves = kf.probe_moves(6)
     assert len(moves) == 6 and np.allclose(moves[2], 0.01 * np.eye(6)[2])
-    J0 = kf.initialize(8, 6, [(dq, J_true @ dq) for dq in moves]).J
+    J0 = kf.initialize(8, 6, [step(dq, J_true @ dq) for dq in moves]).J
     np.testing.assert_allclose(J0, J_true, atol=1e-9)
     with pytest.raises(ValueError, match="do not move all 6 joints"):
-        kf.initialize(8, 6, [(dq, J_true @ dq) for dq in moves[:5]])
+        kf.initialize(8, 6, [step(dq, J_true @ dq) for dq in moves[:5]])
 
 
 def test_tiny_moves_are_skipped_and_bad_numbers_rejected():
     kf = make(min_dq_rad=1e-3)
     kf.initialize(8, 6, [])
-    estimate = kf.update(np.full(6, 1e-5), np.ones(8), 0.0)
+    estimate = kf.update(step(np.full(6, 1e-5), np.ones(8)))
     assert estimate.updates == 0 and kf.skipped == 1
     np.testing.assert_array_equal(kf.P, np.eye(48))  # no predict either
-    with pytest.raises(ValueError, match="df: contains non-finite"):
-        kf.update(np.full(6, 0.01), np.full(8, np.inf), 0.0)
+    with pytest.raises(ValueError, match="f1: contains non-finite"):
+        kf.update(step(np.full(6, 0.01), np.full(8, np.inf)))
     with pytest.raises(ValueError, match=r"dq: expected shape \(6,\)"):
-        kf.update(np.zeros(5), np.zeros(8), 0.0)
+        kf.update(step(np.zeros(5), np.zeros(8)))
 
 
 def paper_form_update(x, P, dq, df, q_std, r_std):
@@ -79,12 +84,12 @@ def test_the_block_form_equals_the_paper_form_over_many_updates():
     rng = np.random.default_rng(7)
     kf = make(init="explore", state_noise=0.7, measurement_noise_px=0.2, initial_std=5.0)
     J_true = rng.normal(scale=300.0, size=(8, 6))
-    kf.initialize(8, 6, [(dq, J_true @ dq) for dq in kf.probe_moves(6)])
+    kf.initialize(8, 6, [step(dq, J_true @ dq) for dq in kf.probe_moves(6)])
     x, P = kf.x.copy(), kf.P.copy()
     for _ in range(300):
         dq = rng.normal(scale=0.01, size=6)
         df = J_true @ dq + rng.normal(scale=0.2, size=8)
-        kf.update(dq, df, 0.0)
+        kf.update(step(dq, df))
         x, P = paper_form_update(x, P, dq, df, 0.7, 0.2)
     np.testing.assert_allclose(kf.x, x, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(kf.P, P, rtol=1e-7, atol=1e-9)

@@ -2,17 +2,23 @@
 
 import numpy as np
 
-from uvs_core.records import JointState, clamp_preserving_direction
+from uvs_core.records import ControlInput, JacobianEstimate, JointState, clamp_preserving_direction
 from uvs_plugins.proportional import Proportional
 
 JOINTS = JointState(np.zeros(6), np.zeros(6), 0.0, 0)
+RANGE = np.tile([-np.pi, np.pi], (6, 1))
+
+
+def inputs(f, f_star, J, limits, goal_jacobian=None):
+    return ControlInput(np.asarray(f, float), np.asarray(f_star, float), JacobianEstimate(J, 0.0, 0), JOINTS,
+                        limits, RANGE, 0.02, goal_jacobian)
 
 
 def test_law_is_gain_times_pseudo_inverse_times_error():
     rng = np.random.default_rng(0)
     J = rng.normal(size=(8, 6))
     f, f_star = rng.normal(size=8), rng.normal(size=8)
-    u = Proportional.from_options(gain=0.7).command(f, f_star, J, JOINTS, np.full(6, 1e9))
+    u = Proportional.from_options(gain=0.7).command(inputs(f, f_star, J, np.full(6, 1e9)))
     np.testing.assert_allclose(u, 0.7 * np.linalg.pinv(J) @ (f_star - f))
 
 
@@ -28,7 +34,7 @@ def test_clamp_keeps_direction_and_respects_every_limit():
 def test_small_singular_values_are_ignored():
     J = np.diag([100.0, 1e-6, 0, 0, 0, 0])[:, :6]
     J = np.vstack([J, np.zeros((2, 6))])
-    u = Proportional.from_options(gain=1.0, rcond=1e-3).command(np.zeros(8), np.ones(8), J, JOINTS, np.full(6, 10.0))
+    u = Proportional.from_options(gain=1.0, rcond=1e-3).command(inputs(np.zeros(8), np.ones(8), J, np.full(6, 10.0)))
     assert abs(u[1]) < 1e-12 and np.isclose(u[0], 0.01)
 
 

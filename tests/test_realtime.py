@@ -10,9 +10,9 @@ import pytest
 import realtime_fakes
 from realtime_fakes import FAILURE_TIMES, WORLDS, fake_pipeline
 from uvs_core.records import JointState
-from uvs_core.runtime import realtime
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime import loop as servo_loop
 from uvs_core.runtime.servo import FeatureSample
 
 CONTROL_PERIOD_S = 0.02
@@ -69,7 +69,7 @@ def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_
             # publishing builds a frozen copy through __init__ again: keep the first, made on arrival
             pairs.setdefault(features.frame_seq, (joints.q.copy(), WORLDS[-1].q.copy()))
 
-    monkeypatch.setattr(realtime, "FeatureSample", RecordingSample)
+    monkeypatch.setattr(servo_loop, "FeatureSample", RecordingSample)  # the feature tick builds the samples
     result, rows, world = _run(host, tmp_path, camera="latency_s: 0.06", schedule="max_feature_age_s: 0.3")
     assert result.exit_code == 0, result.summary["end_reason"]
     moving = [(world.captures[seq], paired, at_delivery) for seq, (paired, at_delivery) in pairs.items()
@@ -163,16 +163,16 @@ def test_a_stall_pauses_the_threads_reprobes_and_resumes(host, tmp_path):
 
 
 def test_latency_compensation_moves_the_features_on_by_the_joint_motion_since_capture():
-    from uvs_core.records import Features
-    from uvs_core.runtime.servo import control_command
+    from uvs_core.records import Features, JacobianEstimate
+    from uvs_core.runtime.servo import Commander
 
     seen = []
 
     class Recording:
         name = "recording"
 
-        def command(self, f, f_star, J_hat, joints, limits):
-            seen.append(np.array(f))
+        def command(self, inputs):
+            seen.append(np.array(inputs.f))
             return np.zeros(2)
 
     J = np.array([[100.0, 0.0], [0.0, 50.0]])
@@ -180,7 +180,8 @@ def test_latency_compensation_moves_the_features_on_by_the_joint_motion_since_ca
     sample = FeatureSample(features, JointState(np.array([0.1, 0.2]), np.zeros(2), 1.0, 1))
     now = JointState(np.array([0.15, 0.1]), np.zeros(2), 1.08, 2)
     for compensate in (False, True):
-        u, reason = control_command(Recording(), sample, np.zeros(2), J, now, np.ones(2), 1.08, 0.25, compensate)
+        commander = Commander(Recording(), np.zeros(2), np.ones(2), np.tile([-3.0, 3.0], (2, 1)), 0.02, 0.25, compensate)
+        u, reason = commander.command(sample, JacobianEstimate(J, 1.0, 1), now, 1.08)
         assert reason is None
     np.testing.assert_allclose(seen[0], [10.0, 20.0])  # the paper's law: the features as seen
     np.testing.assert_allclose(seen[1], [10.0 + 100 * 0.05, 20.0 - 50 * 0.1])

@@ -282,7 +282,7 @@ class TestWithSimulator:
         stats = {}
         rng = np.random.default_rng(3)
         for _ in range(5):
-            q = random_start(rng, PAPER_DESIRED_JOINTS, arm.world, stats)
+            q = random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS, stats=stats)
             assert arm.world.truth.inside_image(q, 30.0)
         assert stats["draws"] >= 5
 

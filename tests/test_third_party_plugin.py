@@ -67,5 +67,6 @@ def test_a_run_executes_the_plugin_code(plugin_site, tmp_path):
     assert len(goal["probes"]) == 6  # the plugin's probe_moves ran
     rows = [json.loads(line) for line in (run_dir / "steps.jsonl").read_text().splitlines()]
     assert len(rows) == 25
-    assert rows[-1]["J_hat"] != rows[0]["J_hat"]  # its update changed the estimate
+    assert rows[-1]["estimator_info"]["broyden_example_updates"] > 0  # the plugin's own update ran
+    assert rows[-1]["J_hat"] != rows[0]["J_hat"]  # and changed the estimate
     assert rows[-1]["error_px"] < rows[0]["error_px"]

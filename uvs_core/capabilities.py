@@ -34,6 +34,9 @@ class GroundTruthSource(Protocol):
     def ground_truth(self) -> GroundTruth:
         """The true camera pose, feature projections and joint-image Jacobian now."""
 
+    def true_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The true joint-image Jacobian (m, n), px/rad, at joint positions q (n,), rad."""
+
 
 @runtime_checkable
 class RealtimeSimulation(Protocol):

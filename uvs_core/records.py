@@ -80,13 +80,71 @@ class JointState:
 
 
 @dataclass(frozen=True)
+class Increment:
+    """One step of joint and image motion between two feature samples: what an estimator learns
+    from. Built with `Increment.between`, which checks shapes and finiteness.
+
+    q0, q1 : ndarray, shape (n,), rad, joint positions when the two frames were captured
+    f0, f1 : ndarray, shape (m,), px, the features of the two frames
+    t0, t1 : float, s, capture times on the pipeline clock
+    after_gap : True when samples were lost (or the run paused to re-probe) since the previous
+        increment: time passed that the estimator did not see
+    dq, df, dt : q1 - q0 (rad), f1 - f0 (px), t1 - t0 (s)
+    """
+
+    q0: np.ndarray
+    q1: np.ndarray
+    f0: np.ndarray
+    f1: np.ndarray
+    t0: float
+    t1: float
+    after_gap: bool = False
+    dq: np.ndarray = field(init=False, repr=False)
+    df: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "dq", self.q1 - self.q0)
+        object.__setattr__(self, "df", self.f1 - self.f0)
+
+    @classmethod
+    def between(cls, q0, f0, t0: float, q1, f1, t1: float, after_gap: bool = False) -> "Increment":
+        """The increment from sample (q0, f0, t0) to sample (q1, f1, t1); ValueError naming the
+        field when a shape differs or a value is not finite."""
+        q0 = as_vector(q0, np.size(q0), "increment q0")
+        f0 = as_vector(f0, np.size(f0), "increment f0")
+        return cls(q0, as_vector(q1, q0.size, "increment q1"), f0, as_vector(f1, f0.size, "increment f1"),
+                   float(t0), float(t1), bool(after_gap))
+
+    @classmethod
+    def from_deltas(cls, dq, df, t1: float = 0.0, dt: float = 0.0) -> "Increment":
+        """An increment from the origin: q0 = 0, f0 = 0 (for tests and offline use, where only
+        dq and df are known)."""
+        dq, df = np.asarray(dq, float), np.asarray(df, float)
+        return cls.between(np.zeros(dq.size), np.zeros(df.size), t1 - dt, dq, df, t1)
+
+    @property
+    def dt(self) -> float:
+        return self.t1 - self.t0
+
+
+@dataclass(frozen=True)
 class JacobianEstimate:
-    """Estimated joint-image Jacobian J_hat, shape (m, n), px/rad: df ~= J_hat dq."""
+    """Estimated joint-image Jacobian J_hat, shape (m, n), px/rad: df ~= J_hat dq.
+
+    seq : set by the schedule: the number of increments taken since the estimate was initialised
+    updates : increments that changed the estimate (the others were skipped, e.g. too small)
+    covariance : optional, shape (m, n, n), (px/rad)^2: the covariance of each row of J_hat
+        (rows taken as uncorrelated, as in every built-in filter); None for estimators without one
+    info : small diagnostics (scalars or short lists) that the record keeps per step, e.g. the
+        innovation size or an adapted noise level
+    """
 
     J: np.ndarray
     timestamp: float
     seq: int
     updates: int = 0
+    covariance: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -100,6 +158,36 @@ class VelocityCommand:
     timestamp: float
     seq: int
     reason: str | None = None
+
+
+@dataclass(frozen=True)
+class ControlInput:
+    """Everything a controller may use for one command.
+
+    f, f_star : ndarray, shape (m,), px: features (moved on to the present when the schedule
+        compensates latency) and the goal
+    estimate : the current JacobianEstimate (J_hat with its covariance and info)
+    goal_jacobian : ndarray, shape (m, n), px/rad, or None: J* probed at the taught goal pose,
+        when the controller asked for one (Controller.uses_goal_jacobian)
+    joints : the joint state now
+    velocity_limits : ndarray, shape (n,), rad/s
+    position_limits : ndarray, shape (n, 2), rad: [lower, upper] per joint
+    dt : the control period, s
+    """
+
+    f: np.ndarray
+    f_star: np.ndarray
+    estimate: JacobianEstimate
+    joints: JointState
+    velocity_limits: np.ndarray
+    position_limits: np.ndarray
+    dt: float
+    goal_jacobian: np.ndarray | None = None
+
+    @property
+    def error(self) -> np.ndarray:
+        """e = f* - f, shape (m,), px."""
+        return self.f_star - self.f
 
 
 @dataclass(frozen=True)

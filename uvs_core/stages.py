@@ -1,5 +1,14 @@
-"""The five stage interfaces. Plugins subclass one of them, set a unique `name`, and nest a
-pydantic `Config` (extra keys forbidden) holding their options.
+"""The five stage interfaces. Plugins subclass one of them, set a unique `name`, and give a
+pydantic `Config` (a StageConfig: extra keys forbidden) holding their options, either as the
+generic parameter, which also types `self.config` in an editor:
+
+    class MyEstimatorConfig(StageConfig):
+        gain: float = Field(0.5, description="...")
+
+    class MyEstimator(JacobianEstimator[MyEstimatorConfig]):
+        name = "my_estimator"          # Config is MyEstimatorConfig
+
+or nested as `class Config(StageConfig)` inside the stage class.
 
 A stage never calls another stage: the schedules in uvs_core.runtime move the values of
 uvs_core.records between them.
@@ -7,13 +16,15 @@ uvs_core.records between them.
 
 from __future__ import annotations
 
+import typing
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import ClassVar, Generic, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from .records import Features, Frame, JacobianEstimate, JointState
+from .context import RunContext, context_for
+from .records import ControlInput, Features, Frame, Increment, JacobianEstimate, JointState
 from .resources import Resources
 
 
@@ -23,19 +34,56 @@ class StageConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class Stage(ABC):
+ConfigT = TypeVar("ConfigT", bound=StageConfig)
+
+
+class Stage(ABC, Generic[ConfigT]):
     """Common part of all stages.
 
     Subclasses set `name` (the `type:` used in YAML) and `Config`. `kind` is set by the five
-    stage bases below and is the YAML block the stage goes in.
+    stage bases below and is the YAML block the stage goes in. `context` is the run context
+    (seeded generator, ground truth in simulation) handed over by `start_run`; before a run it
+    is a context with seed 0 and no ground truth.
     """
 
     kind: ClassVar[str]
     name: ClassVar[str]
     Config: ClassVar[type[StageConfig]] = StageConfig
 
-    def __init__(self, config: StageConfig | None = None):
-        self.config = config if config is not None else self.Config()
+    def __init__(self, config: ConfigT | None = None):
+        self.config: ConfigT = config if config is not None else self.Config()  # type: ignore[assignment]
+        self.context: RunContext = context_for(getattr(self, "kind", "stage"))
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        generic = _config_parameter(cls)
+        if generic is None:
+            return
+        nested = cls.__dict__.get("Config")
+        if nested is not None and nested is not generic:
+            raise TypeError(f"{cls.__qualname__}: Config {nested.__qualname__} differs from the generic "
+                            f"parameter {generic.__qualname__}; give only one")
+        cls.Config = generic
+
+    @classmethod
+    def from_options(cls, **options):
+        """Build the stage from plain options, validated by its Config."""
+        return cls(cls.Config(**options))
+
+    def start_run(self, context: RunContext) -> None:
+        """Called once at the start of every run, before anything moves. Stages that draw random
+        numbers use context.rng, so that schedule.seed fixes the run; override to check what the
+        stage needs (call super())."""
+        self.context = context
+
+
+def _config_parameter(cls) -> type[StageConfig] | None:
+    """The StageConfig class given as the generic parameter in cls's own bases, if any."""
+    for base in cls.__dict__.get("__orig_bases__", ()):
+        for arg in typing.get_args(base):
+            if isinstance(arg, type) and issubclass(arg, StageConfig):
+                return arg
+    return None
 
     @classmethod
     def from_options(cls, **options):
@@ -43,7 +91,7 @@ class Stage(ABC):
         return cls(cls.Config(**options))
 
 
-class Driver(Stage):
+class Driver(Stage[ConfigT]):
     """A stage that owns a device: explicit connect/close lifecycle, usable as a context manager.
 
     `connect(resources)` receives the pipeline's shared resources (e.g. one simulated world used
@@ -51,7 +99,7 @@ class Driver(Stage):
     connect.
     """
 
-    def __init__(self, config: StageConfig | None = None):
+    def __init__(self, config: ConfigT | None = None):
         super().__init__(config)
         self._connected = False
 
@@ -83,7 +131,7 @@ class Driver(Stage):
         self.close()
 
 
-class CameraDriver(Driver):
+class CameraDriver(Driver[ConfigT]):
     """Produces image frames."""
 
     kind = "camera"
@@ -96,7 +144,7 @@ class CameraDriver(Driver):
         """
 
 
-class ArmDriver(Driver):
+class ArmDriver(Driver[ConfigT]):
     """Takes joint velocity commands, reports joint state."""
 
     kind = "arm"
@@ -109,6 +157,12 @@ class ArmDriver(Driver):
     @abstractmethod
     def velocity_limits(self) -> np.ndarray:
         """Per-joint speed limits, shape (n,), rad/s."""
+
+    @property
+    @abstractmethod
+    def position_limits(self) -> np.ndarray:
+        """Per-joint position range, shape (n, 2), rad: [lower, upper] (+-inf for a joint
+        without one)."""
 
     @abstractmethod
     def read_state(self) -> JointState:
@@ -123,7 +177,7 @@ class ArmDriver(Driver):
         self.send_velocity(np.zeros(self.n_joints))
 
 
-class FeatureExtractor(Stage):
+class FeatureExtractor(Stage[ConfigT]):
     """Turns a frame into a labelled feature vector."""
 
     kind = "features"
@@ -141,36 +195,42 @@ class FeatureExtractor(Stage):
         """Forget any tracking state (e.g. before a new run)."""
 
 
-class JacobianEstimator(Stage):
+class JacobianEstimator(Stage[ConfigT]):
     """Estimates the joint-image Jacobian online from feature and joint increments."""
 
     kind = "estimator"
 
     def probe_moves(self, n_joints: int) -> list[np.ndarray]:
         """Joint increments (n,), rad, the schedule should execute before servoing, one at a
-        time, reporting each measured (dq, df) to `initialize`. Empty when none are needed."""
+        time, reporting each measured increment to `initialize`. Empty when none are needed."""
         return []
 
     @abstractmethod
-    def initialize(self, m: int, n: int, probes: list[tuple[np.ndarray, np.ndarray]]) -> JacobianEstimate:
-        """Start a new estimate for m features and n joints from the executed probes. Raise
-        ValueError, leaving any current estimate unchanged, when the probes are insufficient."""
+    def initialize(self, m: int, n: int, probes: list[Increment]) -> JacobianEstimate:
+        """Start a new estimate for m features and n joints from the executed probes (each an
+        Increment from rest to rest). Raise ValueError, leaving any current estimate unchanged,
+        when the probes are insufficient."""
 
     @abstractmethod
-    def update(self, dq: np.ndarray, df: np.ndarray, timestamp: float) -> JacobianEstimate:
-        """Take one increment: dq (n,) rad, df (m,) px over the same interval; return J_hat."""
+    def update(self, increment: Increment) -> JacobianEstimate:
+        """Take one increment (dq (n,) rad, df (m,) px, both ends, times, gap flag); return the
+        new estimate. Raise ValueError for an increment of the wrong shape."""
 
 
-class Controller(Stage):
+class Controller(Stage[ConfigT]):
     """Computes joint velocity commands from the feature error and the Jacobian estimate."""
 
     kind = "controller"
 
+    @property
+    def uses_goal_jacobian(self) -> bool:
+        """True when the controller wants J* probed at the taught goal pose (given to it as
+        ControlInput.goal_jacobian)."""
+        return False
+
     @abstractmethod
-    def command(self, f: np.ndarray, f_star: np.ndarray, J_hat: np.ndarray,
-                joints: JointState, velocity_limits: np.ndarray) -> np.ndarray:
-        """Joint velocity command u (n,), rad/s, for features f (m,), goal f_star (m,) and
-        J_hat (m, n), respecting velocity_limits (n,)."""
+    def command(self, inputs: ControlInput) -> np.ndarray:
+        """Joint velocity command u (n,), rad/s, respecting inputs.velocity_limits."""
 
     def error_norm(self, f: np.ndarray, f_star: np.ndarray) -> float:
         """The number compared with the task tolerance: ||f* - f||_2 over the whole vector, px,
@@ -178,7 +238,7 @@ class Controller(Stage):
         return float(np.linalg.norm(np.asarray(f_star) - np.asarray(f)))
 
 
-STAGE_BASES: dict[str, type[Stage]] = {
+STAGE_BASES: dict[str, type[Stage]] = {  # type: ignore[type-arg]
     base.kind: base
     for base in (ArmDriver, CameraDriver, FeatureExtractor, JacobianEstimator, Controller)
 }

@@ -84,6 +84,12 @@ class SapienArm(ArmDriver):
         self._require_world()
         return self._limits.copy()
 
+    @property
+    def position_limits(self) -> np.ndarray:
+        """The URDF's joint ranges, shape (n, 2), rad."""
+        world = self._require_world()
+        return np.column_stack([world.lower, world.upper])
+
     def read_state(self) -> JointState:
         """q (n,) rad and q_dot (n,) rad/s from the articulation; timestamp = sim time.
 
@@ -134,6 +140,11 @@ class SapienArm(ArmDriver):
     def ground_truth(self) -> GroundTruth:
         """True optical-frame pose (4, 4), projections (8,) px and joint-image Jacobian (8, n) px/rad."""
         return self._require_world().ground_truth()
+
+    def true_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The true joint-image Jacobian (8, n), px/rad, at joint positions q (n,), rad."""
+        world = self._require_world()
+        return world.truth.jacobian(as_vector(q, world.n, "sapien_arm.true_jacobian(q)"))
 
     def start_realtime(self, rate_factor: float = 1.0) -> None:
         """Advance physics in a daemon thread so sim time follows wall time x rate_factor, until close()."""

@@ -17,8 +17,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .ik import solve_pose
+from .truth import Intrinsics, TruthModel
 from .world_config import WorldConfig, WorldGeometry
 
 DESIRED_DISTANCE_M, START_DISTANCE_M, START_ROLL_DEG = 0.5, 0.8, 90.0
@@ -26,14 +28,6 @@ DESIRED_SEED = np.array([-0.3, -1.5, 2.3, -2.4, -1.57, -0.3])  # elbow up, wrist
 
 PAPER_DESIRED_JOINTS = np.array([-0.272880, -1.495515, 2.330066, -2.405347, -1.570796, -0.272880])
 PAPER_START_JOINTS = np.array([-0.144090, -1.683683, 1.656028, -1.543142, -1.570796, 1.426706])
-
-# random_start's distribution, relative to the desired optical frame.
-ROLL_RANGE_DEG = (-100.0, 100.0)     # roll about the optical axis, uniform
-EXTRA_DISTANCE_M = (0.10, 0.35)      # moved back along the optical axis, uniform
-LATERAL_M = 0.05                     # offset along optical x and y, each uniform in +-this
-TILT_MAX_DEG = 10.0                  # optical axis tilted by U(0, this) about a random axis in the image plane
-MARGIN_PX = 30.0                     # every dot's rim at least this far inside the image
-
 
 def _solve(geometry: WorldGeometry, target: np.ndarray, seed: np.ndarray) -> np.ndarray:
     q, converged = solve_pose(geometry.chain, geometry.robot_base, target, seed)
@@ -58,13 +52,47 @@ def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
 
 
-def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray) -> tuple[np.ndarray, float]:
-    """One draw of the start optical-frame pose (4, 4) from the distribution above, and its roll (rad)."""
-    roll = math.radians(rng.uniform(*ROLL_RANGE_DEG))
-    back = rng.uniform(*EXTRA_DISTANCE_M)
-    dx, dy = rng.uniform(-LATERAL_M, LATERAL_M, size=2)
+class StartDistribution(BaseModel):
+    """Where random starts are drawn, relative to the desired optical frame (all uniform):
+    a roll about the optical axis, a tilt of the optical axis about a random axis in the image
+    plane, a lateral shift along optical x and y, and the camera's distance to the board along
+    the desired optical axis. Every dot's rim must then be at least margin_px inside the image."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    roll_deg: tuple[float, float] = Field((-100.0, 100.0), description="roll about the optical axis, deg")
+    tilt_deg: float = Field(10.0, ge=0, lt=90, description="largest tilt of the optical axis, deg")
+    lateral_m: float = Field(0.05, ge=0, description="largest shift along optical x and y, each, m")
+    distance_m: tuple[float, float] = Field((0.6, 0.85), description="camera-to-board distance along the "
+                                            "desired optical axis, m")
+    margin_px: float = Field(30.0, ge=0, description="every dot's rim at least this far inside the image, px")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for name in ("roll_deg", "distance_m"):
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name}: the lower bound {low} exceeds the upper bound {high}")
+        if self.distance_m[0] <= 0:
+            raise ValueError(f"distance_m must be positive, got {self.distance_m}")
+        return self
+
+
+# The distribution of benchmarks/random_starts.py (and the README's first table).
+DEFAULT_STARTS = StartDistribution()
+# Wider, as a new user tries: rolls to +-120 deg, tilts to 20 deg, 0.1 m lateral, 0.35-1.0 m away.
+WIDE_STARTS = StartDistribution(roll_deg=(-120.0, 120.0), tilt_deg=20.0, lateral_m=0.10, distance_m=(0.35, 1.0))
+
+
+def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray, desired_distance_m: float,
+                      distribution: StartDistribution = DEFAULT_STARTS) -> tuple[np.ndarray, float]:
+    """One draw of the start optical-frame pose (4, 4) and its roll (rad); desired_distance_m is
+    the desired camera's distance to the board along its optical axis."""
+    d = distribution
+    roll = math.radians(rng.uniform(*d.roll_deg))
+    back = rng.uniform(*d.distance_m) - desired_distance_m
+    dx, dy = rng.uniform(-d.lateral_m, d.lateral_m, size=2)
     heading = rng.uniform(0, 2 * math.pi)
-    tilt = math.radians(rng.uniform(0, TILT_MAX_DEG))
+    tilt = math.radians(rng.uniform(0, d.tilt_deg))
     offset = np.eye(4)
     offset[:3, 3] = [dx, dy, -back]
     offset[:3, :3] = _rotation(np.array([0, 0, 1.0]), roll) @ _rotation(
@@ -72,26 +100,26 @@ def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray) -> tup
     return desired_pose @ offset, roll
 
 
-def random_start(rng: np.random.Generator, desired_joints: np.ndarray, world, stats: dict | None = None,
+def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Generator, desired_joints: np.ndarray,
+                 distribution: StartDistribution = DEFAULT_STARTS, stats: dict | None = None,
                  max_draws: int = 1000) -> np.ndarray:
-    """A random start q (n,), rad, for a benchmark trial that servos to `desired_joints` (n,).
+    """A random start q (n,), rad, for a trial that servos to `desired_joints` (n,).
 
-    Draws a start optical-frame pose relative to the desired one: roll U(-100, 100) deg about
-    the optical axis, moved back U(0.10, 0.35) m along it, shifted U(-0.05, 0.05) m along
-    optical x and y, tilted U(0, 10) deg about a random axis in the image plane. Solves IK from
-    desired_joints with joint 6 turned by the roll, and redraws unless the solution converged,
-    stays on the desired's elbow/wrist branch within the joint limits, and shows every dot's
-    rim >= 30 px inside the image. `world` is a SimWorld with a camera mounted (its geometry
-    and true intrinsics are used; the arm is not moved). `stats`, if given, accumulates
-    'draws' and rejections per reason ('ik', 'branch', 'image').
+    Draws a start optical-frame pose from `distribution` relative to the desired one, solves IK
+    from desired_joints with joint 6 turned by the roll, and redraws unless the solution
+    converged, stays on the desired's elbow/wrist branch within the joint limits, and shows
+    every dot's rim >= margin_px inside the image. `geometry` and `truth` (a TruthModel with the
+    camera's intrinsics) need no simulator. `stats`, if given, accumulates 'draws' and
+    rejections per reason ('ik', 'branch', 'image').
     """
-    geometry, truth = world.geometry, world.truth
     desired_joints = np.asarray(desired_joints, dtype=float)
     desired_pose = truth.cam2world(desired_joints)
+    board_normal = geometry.board_pose[:3, 2]
+    desired_distance = float((desired_pose[:3, 3] - geometry.board_pose[:3, 3]) @ board_normal)
     stats = stats if stats is not None else {}
     for _ in range(max_draws):
         stats["draws"] = stats.get("draws", 0) + 1
-        pose, roll = sample_start_pose(rng, desired_pose)
+        pose, roll = sample_start_pose(rng, desired_pose, desired_distance, distribution)
         seed = desired_joints.copy()
         seed[-1] += roll
         q, converged = solve_pose(geometry.chain, geometry.robot_base, pose, seed)
@@ -99,9 +127,18 @@ def random_start(rng: np.random.Generator, desired_joints: np.ndarray, world, st
             reason = "ik"
         elif np.sign(q[2]) != np.sign(desired_joints[2]) or np.sign(math.sin(q[4])) != np.sign(math.sin(desired_joints[4])):
             reason = "branch"
-        elif not truth.inside_image(q, MARGIN_PX):
+        elif not truth.inside_image(q, distribution.margin_px):
             reason = "image"
         else:
             return q
         stats[reason] = stats.get(reason, 0) + 1
     raise RuntimeError(f"random_start: no acceptable start in {max_draws} draws ({stats})")
+
+
+def scenario_truth(world: WorldConfig | None = None, intrinsics: Intrinsics | None = None) -> tuple[WorldGeometry, TruthModel]:
+    """The SAPIEN-free geometry and ground truth of a world (default: the default WorldConfig)
+    seen by a camera with `intrinsics` (default: sapien_camera's defaults), for drawing starts."""
+    from .camera import RenderedImageConfig
+    geometry = WorldGeometry(world if world is not None else WorldConfig())
+    intrinsics = intrinsics if intrinsics is not None else RenderedImageConfig().intrinsics
+    return geometry, TruthModel(geometry.chain, geometry.robot_base, geometry.target, intrinsics)

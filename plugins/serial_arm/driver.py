@@ -142,6 +142,13 @@ class SerialArm(ArmDriver):
         return self._limits.copy()
 
     @property
+    def position_limits(self) -> np.ndarray:
+        """The joint ranges the arm reported in its HELLO_REPLY, shape (n, 2), rad."""
+        if self.device_info is None:
+            raise DeviceError(f"serial arm on {self.config.port}: position limits unknown before connect()")
+        return np.column_stack([self.device_info.q_min, self.device_info.q_max]).astype(float)
+
+    @property
     def link_stats(self):
         """Retries, timeouts and the frame parser's counters (CRC failures, garbage bytes)."""
         link = self._require_link()

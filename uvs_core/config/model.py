@@ -51,6 +51,8 @@ class TaskConfig(Strict):
     tolerance_px: float = Field(0.1, gt=0, description="stop when ||f* - f||_2 over all coordinates is below this, px")
     hold_steps: int = Field(3, ge=1, description="consecutive control steps the error must stay below tolerance")
     max_steps: int = Field(4000, ge=1, description="control steps before giving up")
+    goal_probe_step_rad: float = Field(0.01, gt=0, le=0.2, description="when the controller uses the goal Jacobian "
+                                       "J*: the move of each joint that probes it at task.desired.from_joints, rad")
 
 
 class ScheduleConfig(Strict):
@@ -75,6 +77,38 @@ class ScheduleConfig(Strict):
     seed: int = Field(0, description="seed for everything random in a run")
 
 
+class ExcitationConfig(Strict):
+    """A dither at right angles to the commanded joint motion, for the estimator (see
+    uvs_core/runtime/excitation.py). Off by default: the paper's method has none."""
+
+    amplitude: float = Field(0.0, ge=0, le=2, description="dither speed as a fraction of the commanded speed "
+                             "||u|| (dimensionless; 0: off)")
+    period_s: float = Field(0.08, gt=0, description="each random dither direction lasts this long, s: the first "
+                            "half one way, the second half back")
+    fade_below_px: float = Field(5.0, ge=0, description="below this feature error the dither shrinks in "
+                                 "proportion to the error, px (0: never)")
+
+
+class OutlierFaults(Strict):
+    """Impulsive feature outliers: in a fraction of frames one point is displaced."""
+
+    rate: float = Field(0.0, ge=0, le=1, description="fraction of frames with one displaced point (0: off)")
+    min_px: float = Field(5.0, ge=0, description="smallest displacement, px")
+    max_px: float = Field(20.0, ge=0, description="largest displacement, px")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.max_px < self.min_px:
+            raise ValueError(f"max_px ({self.max_px}) must be >= min_px ({self.min_px})")
+        return self
+
+
+class FaultsConfig(Strict):
+    """Faults injected into a run on purpose (tests, benchmarks), drawn from schedule.seed."""
+
+    feature_outliers: OutlierFaults = OutlierFaults()
+
+
 class RecordConfig(Strict):
     dir: str = Field("runs", description="parent folder of run directories")
     name: str | None = Field(None, description="run directory name; default: a timestamp")
@@ -91,4 +125,6 @@ class PipelineConfig(Strict):
     controller: StageBlock
     task: TaskConfig
     schedule: ScheduleConfig = ScheduleConfig()
+    excitation: ExcitationConfig = ExcitationConfig()
+    faults: FaultsConfig = FaultsConfig()
     record: RecordConfig = RecordConfig()

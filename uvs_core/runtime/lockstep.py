@@ -7,7 +7,7 @@ from ..capabilities import Steppable
 from ..config.model import PipelineConfig
 from ..errors import ConfigError
 from .loop import ServoLoop
-from .servo import FeatureSample, IncrementTracker, control_command
+from .servo import FeatureSample
 from .session import RunSession
 from .timebase import SimulatedTime
 
@@ -21,13 +21,11 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
     clock = SimulatedTime(session.arm)
     schedule = config.schedule
     loop.prepare(clock)
-    tracker = IncrementTracker(session.estimator)
     periods = {"features": schedule.feature_period_s, "estimator": schedule.estimator_period_s,
                "controller": schedule.control_period_s}
     t0 = clock.now()
     ticks = dict.fromkeys(periods, 0)
     sample: FeatureSample | None = None
-    limits = session.arm.velocity_limits
     while not loop.finished:
         due_at = {stage: t0 + ticks[stage] * period for stage, period in periods.items()}
         now = min(due_at.values())
@@ -37,25 +35,20 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             ticks["features"] += 1
             with loop.timer.section("render"):
                 frame = session.camera.read()
-            loop.on_frame(frame)
-            joints = session.arm.read_state()
-            with loop.timer.section("features"):
-                sample = FeatureSample(session.features.extract(frame), joints)
+            sample = loop.measure(frame, session.arm.read_state())
         if due_at["estimator"] <= now + EPS:
             ticks["estimator"] += 1
-            with loop.timer.section("estimator"):
-                estimate = tracker.offer(sample, now)
+            estimate = loop.estimator_tick(sample)
             if estimate is not None:
-                loop.J_hat = estimate.J
+                loop.estimate = estimate
         if due_at["controller"] <= now + EPS:
             ticks["controller"] += 1
             joints = session.arm.read_state()
             with loop.timer.section("controller"):
-                u, reason = control_command(session.controller, sample, loop.goal.f_star, loop.J_hat, joints,
-                                            limits, now, schedule.max_feature_age_s, schedule.latency_compensation)
+                u, reason = loop.commander.command(sample, loop.estimate, joints, now)
             sent = session.arm.send_velocity(u)
-            loop.after_control(now, sample, joints, sent, reason)
+            loop.after_control(now, sample, joints, sent, reason, loop.estimate)
             if loop.reprobe_requested:
                 loop.reprobe(clock)
-                tracker, sample = IncrementTracker(session.estimator), None
+                sample = None
                 t0, ticks = clock.now(), dict.fromkeys(periods, 0)

@@ -1,15 +1,22 @@
-"""Per-run bookkeeping shared by both schedules: the goal, the current J_hat, the record of each
-control step, the stop test and the reasons a run ends."""
+"""Per-run bookkeeping shared by both schedules: the goal, the current estimate, the feature and
+estimator ticks, the record of each control step, the stop test and the reasons a run ends."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
 from ..config.model import PipelineConfig
+from ..context import seeded_rng
 from ..errors import RunAborted
+from ..jacobian import relative_error
+from ..records import Frame, Increment, JacobianEstimate, JointState
+from .excitation import Excitation
+from .faults import FeatureFaults
 from .progress import Progress
 from .record import RunRecorder
-from .servo import FeatureSample
+from .servo import Commander, FeatureSample, IncrementTracker
 from .session import RunSession
 from .task import Goal, execute_probes, go_to_start, teach_goal
 from .timing import SectionTimer
@@ -22,7 +29,12 @@ class ServoLoop:
         self.session, self.config, self.recorder, self.progress = session, config, recorder, progress
         self.timer = SectionTimer()
         self.goal: Goal | None = None
-        self.J_hat: np.ndarray | None = None
+        self.estimate: JacobianEstimate | None = None
+        self.tracker: IncrementTracker | None = None
+        self.commander: Commander | None = None
+        self.faults = FeatureFaults(config.faults, seeded_rng(config.schedule.seed, "faults"))
+        self.t_start: float | None = None  # clock time of the first exploratory move at the start pose
+        self._pending_init: list[Increment] | None = None  # probes of an (re)initialisation, for the next row
         self.steps = 0
         self.below_tolerance = 0
         self.zero_since: float | None = None
@@ -41,32 +53,61 @@ class ServoLoop:
         self.video = FrameVideo(recorder.run_dir / "camera.avi", 1.0 / config.schedule.feature_period_s) \
             if config.record.video else None
 
-    def on_frame(self, frame) -> None:
-        """Every frame the feature stage sees (schedules call this)."""
-        if self.video is not None:
-            self.video.write(frame.image)
+    @property
+    def J_hat(self) -> np.ndarray:
+        return self.estimate.J
 
     def close(self) -> None:
         if self.video is not None:
             self.video.close()
 
     def prepare(self, clock) -> None:
-        """Teach f*, go to the start, run the estimator's probes and initialise it."""
-        session = self.session
-        self.goal = teach_goal(session, self.config.task)
-        go_to_start(session, self.config.task)
+        """Hand every stage the run context, teach f* (and J*), go to the start, run the
+        estimator's probes and initialise it."""
+        session, config = self.session, self.config
+        session.start_run(config.schedule.seed)
+        self.goal = teach_goal(session, config.task, clock, config.schedule)
+        go_to_start(session, config.task)
+        self.t_start = clock.now()
         probes = self._probe_and_initialize(clock)
+        excitation = config.excitation
+        self.commander = Commander(
+            session.controller, self.goal.f_star, session.arm.velocity_limits, session.arm.position_limits,
+            config.schedule.control_period_s, config.schedule.max_feature_age_s, config.schedule.latency_compensation,
+            self.goal.jacobian,
+            Excitation(excitation, seeded_rng(config.schedule.seed, "excitation")) if excitation.amplitude > 0 else None)
         self.recorder.write_json("goal.json", {
-            "f_star": self.goal.f_star, "probes": [{"dq": dq, "df": df} for dq, df in probes], "J0": self.J_hat,
+            "f_star": self.goal.f_star, "probes": [increment_row(p) for p in probes], "J0": self.J_hat,
+            "goal_jacobian": self.goal.jacobian, "goal_probes": [increment_row(p) for p in self.goal.probes],
+            "goal_probe_time_s": self.goal.probe_time_s,
             "truth": truth_row(self.goal.truth, None) if self.goal.truth else None})
         self.progress.start()
 
-    def _probe_and_initialize(self, clock) -> list:
+    def _probe_and_initialize(self, clock) -> list[Increment]:
         session = self.session
         m, n = self.goal.f_star.size, session.arm.n_joints
         probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
-        self.J_hat = session.estimator.initialize(m, n, probes).J
+        self.estimate = dataclasses.replace(session.estimator.initialize(m, n, probes), seq=0)
+        self.tracker = IncrementTracker(session.estimator)
+        self._pending_init = probes
         return probes
+
+    # ----- the ticks both schedules run ----------------------------------------------------------
+    def measure(self, frame: Frame, joints: JointState) -> FeatureSample:
+        """Feature tick: the frame's features (with any injected faults), paired with the joint
+        state at its capture."""
+        if self.video is not None:
+            self.video.write(frame.image)
+        with self.timer.section("features"):
+            features = self.session.features.extract(frame)
+        if self.faults.active:
+            features = self.faults.apply(features)
+        return FeatureSample(features, joints)
+
+    def estimator_tick(self, sample: FeatureSample | None) -> JacobianEstimate | None:
+        """Estimator tick: the new estimate from the latest sample, or None when there was none."""
+        with self.timer.section("estimator"):
+            return self.tracker.offer(sample)
 
     def reprobe(self, clock) -> None:
         """Stall recovery: the estimate has gone wrong along the error direction (the error sits
@@ -89,8 +130,10 @@ class ServoLoop:
                 and len(self.error_history) > window and error > schedule.stall_ratio * self.error_history[-window - 1]
                 and bool(self.session.estimator.probe_moves(self.session.arm.n_joints)))
 
-    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
-        """Record the step just commanded; decide whether the run is over."""
+    # ----- recording and judging ------------------------------------------------------------------
+    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None,
+                      estimate: JacobianEstimate) -> None:
+        """Record the step just commanded (with the estimate it used); decide whether the run is over."""
         task = self.config.task
         self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
@@ -99,11 +142,18 @@ class ServoLoop:
         row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
                "f_star": self.goal.f_star, "error_px": error, "valid": None if sample is None else sample.features.valid,
                "feature_age_s": None if sample is None else now - sample.features.timestamp,
-               "J_hat": self.J_hat, "cond_J_hat": float(np.linalg.cond(self.J_hat)), "zero_reason": reason}
+               "J_hat": estimate.J, "J_hat_seq": estimate.seq, "cond_J_hat": float(np.linalg.cond(estimate.J)),
+               "J_std": None if estimate.covariance is None else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2)),
+               "estimator_info": estimate.info, "zero_reason": reason}
+        if self._pending_init is not None:
+            row["estimator_init"] = {"probes": [increment_row(p) for p in self._pending_init]}
+            self._pending_init = None
+        row["increments"] = [increment_row(i) for i in self.tracker.take_fed()]
         truth = self.session.truth
         if truth is not None:
             with self.timer.section("truth"):
                 row["truth"] = truth_row(truth.ground_truth(), self.goal.truth)
+                row["truth"]["J_hat_error"] = relative_error(estimate.J, row["truth"]["J"])
         self.recorder.step(row)
         self.last_row = row
         self.progress.update(self.steps, now, error, row.get("truth", {}).get("error_px"), reason)
@@ -127,3 +177,9 @@ class ServoLoop:
     def finish(self, converged: bool, reason: str) -> None:
         self.finished, self.converged, self.end_reason = True, converged, reason
         self.stop_arm()
+
+
+def increment_row(increment: Increment) -> dict:
+    """An Increment as the record keeps it (see docs/record-format.md)."""
+    return {"q0": increment.q0, "q1": increment.q1, "f0": increment.f0, "f1": increment.f1,
+            "t0": increment.t0, "t1": increment.t1, "after_gap": increment.after_gap}

@@ -3,7 +3,7 @@ shared memory, each at its own fixed period on the wall clock.
 
     arm thread        sends each new command, samples the joint state (a few per control period)
     features thread   frame -> features, paired with the joint state at the frame's capture time
-    estimator thread  (dq, df) between the latest feature samples -> J_hat
+    estimator thread  the Increment between the latest feature samples -> J_hat
     controller thread Algorithm 2: read the latest features and J_hat, compute u, publish it
     main thread       records each control step, decides convergence, handles signals
 
@@ -40,7 +40,7 @@ from .loop import ServoLoop
 from .periodic import CONTROLLER_SPIN_S, PeriodicTicker, ThreadStats, next_slot
 from .realtime_clock import MonotonicClock, SimulatorClock
 from .realtime_report import LatencyLog, timing_report
-from .servo import FeatureSample, IncrementTracker, control_command
+from .servo import FeatureSample
 from .session import RunSession
 from .shared_state import SharedState
 from .thread_priority import ARM_PRIORITY, CONTROLLER_PRIORITY, raise_to_fifo
@@ -80,7 +80,7 @@ class ControlStep:
     joints: JointState
     u: np.ndarray
     reason: str | None
-    J_hat: np.ndarray
+    estimate: JacobianEstimate
     command_seq: int
 
 
@@ -128,7 +128,6 @@ class RealtimeRun:
         self.stop = threading.Event()
         self.latency = LatencyLog()
         self.pairing: dict[str, int] = {}
-        self.limits = session.arm.velocity_limits
         self.steps: queue.Queue[ControlStep] = queue.Queue()
         self.steps_after_finish = 0
         self.last_sent_seq = 0
@@ -176,7 +175,7 @@ class RealtimeRun:
         if not self._await_newer(self.state.joints, "a joint state from the arm"):
             return
         now = self.clock.now()
-        self.state.estimate.publish(JacobianEstimate(self.loop.J_hat, now, 0), now)
+        self.state.estimate.publish(self.loop.estimate, now)
         self._spawn("features", self._features_thread)
         if not self._await_newer(self.state.features, "features of a first frame"):
             return
@@ -270,7 +269,7 @@ class RealtimeRun:
                 return
             if step.command_seq > self.last_sent_seq:
                 step = ControlStep(step.now, step.sample, step.joints, np.zeros_like(step.u),
-                                   unsent_reason, step.J_hat, step.command_seq)
+                                   unsent_reason, step.estimate, step.command_seq)
             try:
                 self._record(step)
             except RunAborted:
@@ -280,8 +279,8 @@ class RealtimeRun:
         if self.loop.finished:
             self.steps_after_finish += 1  # computed before the stop decision reached the controller
             return
-        self.loop.J_hat = step.J_hat
-        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason)
+        self.loop.estimate = step.estimate
+        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason, step.estimate)
 
     # ----- threads -------------------------------------------------------------------------------
     def _arm_thread(self) -> None:
@@ -317,12 +316,9 @@ class RealtimeRun:
         for started in ticker:
             with loop.timer.section("render"):
                 frame = session.camera.read()
-            loop.on_frame(frame)
             state.frames.publish(frame, frame.timestamp)
-            with loop.timer.section("features"):
-                features = session.features.extract(frame)
-            joints = self._joints_at(frame.timestamp)
-            state.features.publish(FeatureSample(features, joints), frame.timestamp)
+            sample = loop.measure(frame, self._joints_at(frame.timestamp))
+            state.features.publish(sample, frame.timestamp)
             self.latency.publish.append(self.clock.now() - frame.timestamp)
             ticker.done(started)
 
@@ -341,7 +337,6 @@ class RealtimeRun:
 
     def _estimator_thread(self) -> None:
         loop, state = self.loop, self.state
-        tracker = IncrementTracker(self.session.estimator)
         ticker = PeriodicTicker(self.stats["estimator"], self.stop, epoch=self.epoch,
                                 phase_s=self.stats["controller"].period_s / 2)
         seen = _seq(state.features)  # no increment across a re-probe
@@ -351,15 +346,14 @@ class RealtimeRun:
                 ticker.done(started, worked=False)
                 continue
             seen = latest.seq
-            with loop.timer.section("estimator"):
-                estimate = tracker.offer(latest.value, self.clock.now())
+            estimate = loop.estimator_tick(latest.value)
             if estimate is not None:
                 state.estimate.publish(estimate, estimate.timestamp)
             ticker.done(started)
 
     def _controller_thread(self) -> None:
         """Algorithm 2: t0 = now; latest features and J_hat; u; send; wait T_c - elapsed."""
-        session, loop, state, schedule = self.session, self.loop, self.state, self.config.schedule
+        loop, state = self.loop, self.state
         self._raise_priority(self.stats["controller"], CONTROLLER_PRIORITY)
         ticker = PeriodicTicker(self.stats["controller"], self.stop, spin_s=CONTROLLER_SPIN_S, epoch=self.epoch)
         seq = _seq(state.command)
@@ -368,12 +362,10 @@ class RealtimeRun:
             features, estimate, joints = state.features.latest(), state.estimate.latest(), state.joints.latest()
             sample = features.value if features is not None else None
             with loop.timer.section("controller"):
-                u, reason = control_command(session.controller, sample, loop.goal.f_star, estimate.value.J,
-                                            joints.value, self.limits, now, schedule.max_feature_age_s,
-                                            schedule.latency_compensation)
+                u, reason = loop.commander.command(sample, estimate.value, joints.value, now)
             seq += 1  # the only publisher of commands: the record's seq equals the signal's
             command = state.command.publish(VelocityCommand(u, now, seq, reason), now)
-            self.steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value.J, command.seq))
+            self.steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value, command.seq))
             if sample is not None:
                 self.latency.feature_use.append(now - sample.features.timestamp)
             ticker.done(started)

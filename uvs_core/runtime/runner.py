@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 
 from ..config.load import ValidatedPipeline
-from ..errors import RunAborted, UvsError
+from ..errors import ConfigError, RunAborted, UvsError
 from .lockstep import run_lockstep
 from .loop import ServoLoop
 from .progress import Progress
@@ -20,6 +20,7 @@ from .session import RunSession, TerminationSignals
 SCHEDULES = {"lockstep": run_lockstep, "realtime": run_realtime}
 
 EXIT_NOT_CONVERGED = 1
+EXIT_CONFIG = 2  # = cli.EXIT_CONFIG: a pipeline problem found only once the stages are connected
 EXIT_STAGE_FAILED = 4
 
 
@@ -47,6 +48,8 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult
             # the session's exit stops the arm on every path out of this block
     except RunAborted as exc:
         error, exit_code = exc, exc.exit_code
+    except ConfigError as exc:
+        error, exit_code = exc, EXIT_CONFIG
     except UvsError as exc:
         error, exit_code = exc, EXIT_STAGE_FAILED
     except Exception as exc:  # a plugin bug: still record and stop safely, then report
@@ -84,6 +87,10 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "exit_code": exit_code,
         "steps": steps,
         "sim_time_s": row.get("t"),
+        "start_time_s": loop.t_start if loop is not None else None,
+        "time_to_converge_s": row["t"] - loop.t_start if loop is not None and loop.converged and error is None else None,
+        "goal_probe_time_s": loop.goal.probe_time_s if loop is not None and loop.goal is not None else None,
+        "faults_injected": loop.faults.injected if loop is not None else 0,
         "final_error_px": row.get("error_px"),
         "final_true_error_px": truth.get("error_px"),
         "final_translation_error_mm": truth.get("translation_error_mm"),

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..records import Features, JointState
+from ..records import ControlInput, Features, Increment, JacobianEstimate, JointState
 from ..stages import Controller, JacobianEstimator
+from .excitation import Excitation
 
 
 @dataclass(frozen=True)
@@ -19,50 +22,90 @@ class FeatureSample:
 
 
 class IncrementTracker:
-    """Feeds the estimator (dq, df) between consecutive valid feature samples. A lost sample breaks
-    the chain: the next increment starts from the next valid sample, never across the gap."""
+    """Feeds the estimator one Increment between consecutive valid feature samples. A lost
+    sample breaks the chain: the next increment starts from the next valid sample, never across
+    the gap, and carries after_gap=True.
+
+    The estimates it returns have seq = the number of increments taken since the estimator was
+    initialised (what the record and `uvs replay` pair estimates by). Every increment fed waits
+    in `fed` until the recorder takes it (safe across threads: deque append/popleft are atomic).
+    """
 
     def __init__(self, estimator: JacobianEstimator):
         self.estimator = estimator
         self.previous: FeatureSample | None = None
+        self.gap = False
+        self.count = 0
+        self.fed: collections.deque[Increment] = collections.deque()
 
-    def offer(self, sample: FeatureSample | None, timestamp: float):
-        """Update with `sample` if it is new; return the new JacobianEstimate or None."""
+    def offer(self, sample: FeatureSample | None) -> JacobianEstimate | None:
+        """Update with `sample` if it is new; return the new estimate or None."""
         if sample is None or sample is self.previous:
             return None
         if not sample.features.all_valid:
+            self.gap = self.gap or self.previous is not None
             self.previous = None
             return None
         previous, self.previous = self.previous, sample
         if previous is None:
             return None
-        dq = sample.joints.q - previous.joints.q
-        df = sample.features.f - previous.features.f
-        return self.estimator.update(dq, df, timestamp)
+        increment = Increment.between(previous.joints.q, previous.features.f, previous.features.timestamp,
+                                      sample.joints.q, sample.features.f, sample.features.timestamp, self.gap)
+        self.gap = False
+        estimate = self.estimator.update(increment)
+        self.count += 1
+        self.fed.append(increment)
+        return dataclasses.replace(estimate, seq=self.count)
+
+    def take_fed(self) -> list[Increment]:
+        """The increments fed since the last call, oldest first."""
+        taken = []
+        while self.fed:
+            taken.append(self.fed.popleft())
+        return taken
 
 
-def control_command(controller: Controller, sample: FeatureSample | None, f_star: np.ndarray, J_hat: np.ndarray,
-                    joints: JointState, limits: np.ndarray, now: float, max_age_s: float,
-                    compensate_latency: bool = False) -> tuple[np.ndarray, str | None]:
-    """The command to send and, when it is zero for safety, why.
+@dataclass
+class Commander:
+    """Turns the latest features, estimate and joint state into the command to send, the same
+    way in both schedules: the controller's law, then the excitation dither, with a zero command
+    and its reason whenever the inputs cannot be trusted.
 
     compensate_latency: give the controller the features moved on to the present by the joint
     motion since their frame was captured, f + J_hat (q_now - q_capture), instead of f as seen.
     A frame's age then stops acting as a delay inside the loop (which is what destabilises a
     proportional law on a slow camera); J_hat's error only scales the correction, which is small.
     """
-    zero = np.zeros_like(limits)
-    if sample is None:
-        return zero, "no features yet"
-    if not sample.features.all_valid:
-        return zero, f"features lost: {sample.features.lost_reason}"
-    age = now - sample.features.timestamp
-    if age > max_age_s:
-        return zero, f"features stale: {age * 1000:.0f} ms old (limit {max_age_s * 1000:.0f} ms)"
-    f = sample.features.f
-    if compensate_latency:
-        f = f + J_hat @ (joints.q - sample.joints.q)
-    u = controller.command(f, f_star, J_hat, joints, limits)
-    if u.shape != zero.shape or not np.all(np.isfinite(u)):
-        return zero, f"controller {controller.name!r} gave a non-finite or mis-shaped command {np.asarray(u).tolist()}"
-    return u, None
+
+    controller: Controller
+    f_star: np.ndarray
+    velocity_limits: np.ndarray
+    position_limits: np.ndarray
+    dt: float
+    max_feature_age_s: float
+    compensate_latency: bool = False
+    goal_jacobian: np.ndarray | None = None
+    excitation: Excitation | None = None
+
+    def command(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,
+                now: float) -> tuple[np.ndarray, str | None]:
+        """The command to send and, when it is zero for safety, why."""
+        zero = np.zeros_like(self.velocity_limits)
+        if sample is None:
+            return zero, "no features yet"
+        if not sample.features.all_valid:
+            return zero, f"features lost: {sample.features.lost_reason}"
+        age = now - sample.features.timestamp
+        if age > self.max_feature_age_s:
+            return zero, f"features stale: {age * 1000:.0f} ms old (limit {self.max_feature_age_s * 1000:.0f} ms)"
+        f = sample.features.f
+        if self.compensate_latency:
+            f = f + estimate.J @ (joints.q - sample.joints.q)
+        inputs = ControlInput(f, self.f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
+                              self.goal_jacobian)
+        u = np.asarray(self.controller.command(inputs), dtype=float)
+        if u.shape != zero.shape or not np.all(np.isfinite(u)):
+            return zero, f"controller {self.controller.name!r} gave a non-finite or mis-shaped command {u.tolist()}"
+        if self.excitation is not None:
+            u = self.excitation.apply(u, self.controller.error_norm(f, self.f_star), now)
+        return u, None

@@ -8,6 +8,7 @@ import signal
 
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
+from ..context import RunContext, seeded_rng
 from ..errors import RunAborted
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
@@ -19,6 +20,7 @@ class RunSession:
     def __init__(self, pipeline: ValidatedPipeline):
         stages = pipeline.build_stages()
         self.pipeline = pipeline
+        self.stages = stages
         self.arm: ArmDriver = stages["arm"]
         self.camera: CameraDriver = stages["camera"]
         self.features: FeatureExtractor = stages["features"]
@@ -31,6 +33,12 @@ class RunSession:
     def truth(self) -> GroundTruthSource | None:
         """The simulator's ground truth, for the record only."""
         return self.arm if isinstance(self.arm, GroundTruthSource) else None
+
+    def start_run(self, seed: int) -> None:
+        """Hand every stage its run context: its own generator drawn from `seed` and, with a
+        simulated arm, the ground truth (for calibrated baselines such as the oracle estimator)."""
+        for block, stage in self.stages.items():
+            stage.start_run(RunContext(seed, seeded_rng(seed, block), self.truth))
 
     def __enter__(self) -> "RunSession":
         try:

@@ -9,7 +9,7 @@ import numpy as np
 from ..capabilities import Placeable
 from ..config.model import ScheduleConfig, TaskConfig
 from ..errors import ConfigError, RunAborted
-from ..records import Features, GroundTruth, JointState
+from ..records import Features, GroundTruth, Increment, JointState
 from .session import RunSession
 
 
@@ -17,6 +17,9 @@ from .session import RunSession
 class Goal:
     f_star: np.ndarray  # (m,) px
     truth: GroundTruth | None  # the simulator's view of the goal pose, for scoring
+    jacobian: np.ndarray | None = None  # J* (m, n) px/rad probed at the goal pose, when the controller uses it
+    probes: tuple[Increment, ...] = ()  # the moves J* was measured from
+    probe_time_s: float = 0.0  # time spent probing at the goal (reported apart from the servo time)
 
 
 # A camera with latency delivers a few frames from before the arm came to rest (~15 at 30 Hz and
@@ -57,9 +60,15 @@ def _measure(session: RunSession, frame) -> tuple[Features, JointState, tuple[in
     return session.features.extract(frame), state, (width, height)
 
 
-def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
+def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleConfig) -> Goal:
+    """f* from task.desired; with `from_joints`, also J* probed there when the controller uses it
+    (teach-by-showing puts the arm at the goal anyway)."""
     m = 2 * session.features.n_points
+    wants_jacobian = session.controller.uses_goal_jacobian
     if task.desired.features is not None:
+        if wants_jacobian:
+            raise ConfigError([f"controller: {session.controller.name!r} uses the goal Jacobian, which is probed at "
+                               "the goal pose: give task.desired.from_joints instead of task.desired.features"])
         f_star = np.asarray(task.desired.features, float)
         if f_star.shape != (m,):
             raise ConfigError([f"task.desired.features: expected {m} numbers (u, v of {m // 2} points), got {f_star.size}"])
@@ -71,8 +80,23 @@ def teach_goal(session: RunSession, task: TaskConfig) -> Goal:
     if not features.all_valid:
         raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
     truth = session.truth.ground_truth() if session.truth else None
+    goal = Goal(features.f.copy(), truth)
+    if wants_jacobian:
+        goal = _probe_goal_jacobian(session, clock, schedule, task, goal)
     session.features.reset()
-    return Goal(features.f.copy(), truth)
+    return goal
+
+
+def _probe_goal_jacobian(session: RunSession, clock, schedule: ScheduleConfig, task: TaskConfig, goal: Goal) -> Goal:
+    from ..jacobian import least_squares_jacobian
+    n = session.arm.n_joints
+    started = clock.now()
+    probes = execute_probes(session, clock, list(task.goal_probe_step_rad * np.eye(n)), schedule)
+    try:
+        J_star = least_squares_jacobian(goal.f_star.size, n, probes, "goal Jacobian")
+    except ValueError as exc:
+        raise RunAborted(f"probing the goal Jacobian at task.desired.from_joints: {exc}") from None
+    return Goal(goal.f_star, goal.truth, J_star, tuple(probes), clock.now() - started)
 
 
 def go_to_start(session: RunSession, task: TaskConfig) -> None:
@@ -95,8 +119,8 @@ def _border_distance(features: Features, size: tuple[int, int]) -> float:
     return float(min(points.min(), (width - points[:, 0]).min(), (height - points[:, 1]).min()))
 
 
-def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Move by each dq in turn and back, measuring (dq, df). A move is cut short, safely, as soon
+def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[Increment]:
+    """Move by each dq in turn and back, measuring the Increment from rest to rest. A move is cut short, safely, as soon
     as a point is lost or comes within schedule.probe_margin_px of the border (closer than it
     started); a move that cannot start at all is tried in the opposite direction."""
     probes = []
@@ -110,7 +134,7 @@ def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule
 
 
 def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig, index: int):
-    """One exploratory move and back; (dq, df) measured, or None if no step could be taken."""
+    """One exploratory move and back; the Increment measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
     start, q0, size = grab_at_rest(session)
@@ -141,4 +165,6 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     clock.wait(moved_s)  # back for as long as it went
     session.arm.stop()
     clock.wait(period)
-    return None if q1 is q0 else (q1.q - q0.q, end.f - start.f)
+    if q1 is q0:
+        return None
+    return Increment.between(q0.q, start.f, start.timestamp, q1.q, end.f, end.timestamp)

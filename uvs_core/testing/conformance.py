@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel
 
+from ..context import RunContext, seeded_rng
 from ..host import PluginHost
-from ..records import Frame, Features, JointState
+from ..records import ControlInput, Features, Frame, GroundTruth, Increment, JacobianEstimate, JointState
 from ..stages import (ArmDriver, CameraDriver, Controller, Driver, FeatureExtractor, JacobianEstimator, Stage)
 
 M, N = 8, 6
@@ -42,42 +43,78 @@ def _base_of(cls):
     return next(base for base in (JacobianEstimator, Controller, FeatureExtractor) if issubclass(cls, base))
 
 
+class LinearWorld:
+    """A ground truth for the checks: f = J_true q, so the true Jacobian is J_true everywhere
+    (lets simulation-only stages such as a calibrated baseline be checked too)."""
+
+    def __init__(self, J_true: np.ndarray):
+        self.J_true = J_true
+
+    def ground_truth(self) -> GroundTruth:
+        return GroundTruth(np.eye(4), np.zeros(self.J_true.shape[0]), self.J_true.copy())
+
+    def true_jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self.J_true.copy()
+
+
+def _started(cls, instance: Stage, truth=None) -> Stage:
+    try:
+        instance.start_run(RunContext(0, seeded_rng(0, cls.kind), truth))
+    except Exception as exc:  # noqa: BLE001 - reported as a broken rule
+        _fail(cls, f"start_run must accept a run context, raised {type(exc).__name__}: {exc}")
+    return instance
+
+
 def _check_estimator(cls, estimator: JacobianEstimator) -> None:
     rng = np.random.default_rng(0)
     J_true = rng.normal(scale=100.0, size=(M, N))
-    probes = [(dq, J_true @ dq) for dq in estimator.probe_moves(N)]
-    J0 = estimator.initialize(M, N, probes).J
-    if np.shape(J0) != (M, N) or not np.all(np.isfinite(J0)):
-        _fail(cls, f"initialize must give a finite J of shape ({M}, {N}), got {np.shape(J0)}")
+    _started(cls, estimator, LinearWorld(J_true))
+    q = rng.normal(size=N)
+    probes = [Increment.between(q, J_true @ q, 0.0, q + dq, J_true @ (q + dq), 0.5) for dq in estimator.probe_moves(N)]
+    J0 = estimator.initialize(M, N, probes)
+    if not isinstance(J0, JacobianEstimate) or np.shape(J0.J) != (M, N) or not np.all(np.isfinite(J0.J)):
+        _fail(cls, f"initialize must give a JacobianEstimate with a finite J of shape ({M}, {N})")
     for step in range(20):
-        dq = rng.normal(scale=0.01, size=N)
-        J = estimator.update(dq, J_true @ dq, 0.04 * (step + 1)).J
-        if np.shape(J) != (M, N) or not np.all(np.isfinite(J)):
-            _fail(cls, "update must give a finite J of shape (m, n)")
-    for bad in (np.full(M, np.nan), np.zeros(M + 1)):
+        q1 = q + rng.normal(scale=0.01, size=N)
+        estimate = estimator.update(Increment.between(q, J_true @ q, 0.04 * step, q1, J_true @ q1, 0.04 * (step + 1)))
+        q = q1
+        if not isinstance(estimate, JacobianEstimate) or np.shape(estimate.J) != (M, N) or not np.all(np.isfinite(estimate.J)):
+            _fail(cls, "update must give a JacobianEstimate with a finite J of shape (m, n)")
+        if estimate.covariance is not None and np.shape(estimate.covariance) != (M, N, N):
+            _fail(cls, f"a covariance must have shape (m, n, n) = ({M}, {N}, {N}), got {np.shape(estimate.covariance)}")
+        if not isinstance(estimate.info, dict):
+            _fail(cls, "JacobianEstimate.info must be a dict")
+    for bad_f1 in (np.zeros(M + 1),):
         try:
-            estimator.update(np.full(N, 0.01), bad, 1.0)
+            estimator.update(Increment(q, q + 0.01, np.zeros(M), bad_f1, 0.0, 0.04))
         except ValueError:
             continue
-        _fail(cls, f"update must raise ValueError for df={bad.tolist()}")
+        _fail(cls, f"update must raise ValueError for an increment whose df has shape {bad_f1.shape}")
 
 
 def _check_controller(cls, controller: Controller) -> None:
+    _started(cls, controller)
     rng = np.random.default_rng(1)
     J = rng.normal(scale=100.0, size=(M, N))
     joints = JointState(np.zeros(N), np.zeros(N), 0.0, 0)
-    limits = np.full(N, 0.5)
+    limits, ranges = np.full(N, 0.5), np.tile([-np.pi, np.pi], (N, 1))
     f_star = rng.uniform(100, 400, size=M)
-    u = controller.command(f_star + rng.normal(scale=50, size=M), f_star, J, joints, limits)
+    goal = J * 1.1 if controller.uses_goal_jacobian else None
+
+    def command(f):
+        return controller.command(ControlInput(f, f_star, JacobianEstimate(J, 0.0, 0), joints, limits, ranges, 0.02, goal))
+
+    u = command(f_star + rng.normal(scale=50, size=M))
     if np.shape(u) != (N,) or not np.all(np.isfinite(u)):
         _fail(cls, f"command must give a finite vector of shape ({N},)")
     if np.any(np.abs(u) > limits + 1e-12):
         _fail(cls, f"command must respect the velocity limits, got {u.tolist()}")
-    if np.any(np.abs(controller.command(f_star, f_star, J, joints, limits)) > 1e-12):
+    if np.any(np.abs(command(f_star.copy())) > 1e-12):
         _fail(cls, "command must be zero when the error is zero")
 
 
 def _check_features(cls, extractor: FeatureExtractor) -> None:
+    _started(cls, extractor)
     features = extractor.extract(Frame(np.zeros((48, 64), np.uint8), 0.0, 0))
     if not isinstance(features, Features) or features.f.shape != (2 * extractor.n_points,):
         _fail(cls, "extract must return Features with f of shape (2 * n_points,)")
@@ -105,6 +142,9 @@ def check_arm_driver(arm: ArmDriver) -> None:
     if not arm.is_connected:
         _fail(cls, "check_arm_driver needs a connected arm")
     n, limits = arm.n_joints, np.asarray(arm.velocity_limits, float)
+    ranges = np.asarray(arm.position_limits, float)
+    if ranges.shape != (n, 2) or np.any(np.isnan(ranges)) or np.any(ranges[:, 0] >= ranges[:, 1]):
+        _fail(cls, f"position_limits must be (n, 2) = ({n}, 2) [lower, upper] with lower < upper, got {ranges.tolist()}")
     state = arm.read_state()
     if state.q.shape != (n,) or state.q_dot.shape != (n,):
         _fail(cls, f"read_state must give q and q_dot of shape ({n},)")
