@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
 # Install uvs from this checkout: system packages (Vulkan CPU driver for SAPIEN), then a virtual
-# environment .venv with uvs, its built-in plugins and the test tools.
+# environment .venv with uvs and its built-in plugins; with --test also the test tools and the
+# optional extras the tests exercise (Ray for `uvs bench --engine ray`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+extras="sim"
+case "${1:-}" in
+  --test) extras="sim,dev,ray" ;;
+  "") ;;
+  *) echo "usage: scripts/install.sh [--test]" >&2; exit 2 ;;
+esac
 bash scripts/install-system.sh
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q -e ".[sim,dev]"
+.venv/bin/python -m pip install -q -e ".[$extras]"
 # sapien's wheel requires opencv-python, which installs the same cv2 files as the
 # opencv-python-headless uvs uses; installing it without deps keeps one cv2 (its other
 # requirements are in the `sim` extra).

@@ -3,7 +3,7 @@
 import tomllib
 from pathlib import Path
 
-from uvs_core.schema import pipeline_schema_text
+from uvs_core.schema import schema_files
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -18,7 +18,8 @@ def test_every_package_folder_is_listed_in_pyproject():
     assert found == listed
 
 
-def test_committed_schema_matches_the_builtin_plugins(uvs_host):
-    committed = (ROOT / "schemas" / "pipeline.schema.json").read_text()
-    assert committed == pipeline_schema_text(uvs_host), "run `uvs schema` and commit schemas/pipeline.schema.json"
+def test_committed_schemas_match_the_builtin_plugins(uvs_host):
+    for name, text in schema_files(uvs_host).items():
+        committed = (ROOT / "schemas" / name).read_text()
+        assert committed == text, f"run `uvs schema` and commit schemas/{name}"
 

@@ -39,6 +39,21 @@ class GroundTruthSource(Protocol):
 
 
 @runtime_checkable
+class RandomStarts(Protocol):
+    """An arm stage class (a simulator) that can draw random start joint positions for its world,
+    for benchmark scenarios. `StartDistribution` is the pydantic model of the distribution's
+    options (a suite's `start: {random: {...}}` block is validated against it)."""
+
+    StartDistribution: type
+
+    @classmethod
+    def random_start(cls, configs: dict, desired_joints: np.ndarray, rng: np.random.Generator,
+                     distribution) -> np.ndarray:
+        """A start q (n,), rad, for a trial that servos to desired_joints; `configs` holds the
+        pipeline's validated stage configs by block ("arm", "camera", ...)."""
+
+
+@runtime_checkable
 class RealtimeSimulation(Protocol):
     def start_realtime(self, rate_factor: float = 1.0) -> None:
         """Advance the world with the wall clock in a thread of its own, until close()."""

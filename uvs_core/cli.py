@@ -34,14 +34,25 @@ def build_parser(host) -> argparse.ArgumentParser:
     plugins.add_argument("--json", action="store_true", help="machine-readable output")
     plugins.set_defaults(handler=cmd_plugins)
 
-    schema = commands.add_parser("schema", help="write the pipeline JSON Schema (with every installed plugin)")
-    schema.add_argument("--output", type=Path, default=Path("schemas/pipeline.schema.json"))
-    schema.add_argument("--check", action="store_true", help="fail if the file on disk is out of date")
+    schema = commands.add_parser("schema", help="write the JSON Schemas of pipeline (with every installed plugin) "
+                                 "and suite files")
+    schema.add_argument("--dir", type=Path, default=Path("schemas"), help="where to write them (default: schemas/)")
+    schema.add_argument("--check", action="store_true", help="fail if the files on disk are out of date")
     schema.set_defaults(handler=cmd_schema)
 
     plot = commands.add_parser("plot", help="(re)draw the Fig. 5 panels of a run directory")
     plot.add_argument("run_dir", type=Path)
     plot.set_defaults(handler=cmd_plot)
+
+    from .bench import command as bench_command
+    from . import replay as replay_command
+    bench = commands.add_parser("bench", help="run a benchmark suite (or `uvs bench report RESULTS`)")
+    bench_command.add_arguments(bench)
+    bench.set_defaults(handler=bench_command.cmd_bench)
+
+    replay = commands.add_parser("replay", help="feed a recorded run's increments through an estimator, offline")
+    replay_command.add_arguments(replay)
+    replay.set_defaults(handler=replay_command.cmd_replay)
 
     for name, help_text, add_arguments, run_command in host.commands():
         sub = commands.add_parser(name, help=help_text)
@@ -84,17 +95,17 @@ def cmd_plugins(args, host) -> int:
 
 
 def cmd_schema(args, host) -> int:
-    from .schema import pipeline_schema_text
-    text = pipeline_schema_text(host)
-    if args.check:
-        current = args.output.read_text() if args.output.exists() else ""
-        if current != text:
-            raise UvsError(f"{args.output} is out of date with the installed plugins: run `uvs schema` and commit it")
-        print(f"{args.output}: up to date")
-        return 0
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(text)
-    print(f"wrote {args.output}")
+    from .schema import schema_files
+    args.dir.mkdir(parents=True, exist_ok=True)
+    for name, text in schema_files(host).items():
+        path = args.dir / name
+        if args.check:
+            if not path.exists() or path.read_text() != text:
+                raise UvsError(f"{path} is out of date with the installed plugins: run `uvs schema` and commit it")
+            print(f"{path}: up to date")
+        else:
+            path.write_text(text)
+            print(f"wrote {path}")
     return 0
 
 

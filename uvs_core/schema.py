@@ -36,3 +36,18 @@ def pipeline_schema(host: PluginHost) -> dict:
 
 def pipeline_schema_text(host: PluginHost) -> str:
     return json.dumps(pipeline_schema(host), indent=2, sort_keys=True) + "\n"
+
+
+def suite_schema_text() -> str:
+    """JSON Schema of `uvs bench` suite files (a random start's options are the arm's, checked
+    when the suite is loaded)."""
+    from .bench.suite import Suite
+    schema = Suite.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "uvs benchmark suite"
+    return json.dumps(schema, indent=2, sort_keys=True) + "\n"
+
+
+def schema_files(host: PluginHost) -> dict[str, str]:
+    """The files `uvs schema` writes into schemas/, by name."""
+    return {"pipeline.schema.json": pipeline_schema_text(host), "suite.schema.json": suite_schema_text()}

@@ -13,6 +13,7 @@ from uvs_core.records import GroundTruth, JointState, as_vector, clamp_preservin
 from uvs_core.resources import Resources
 from uvs_core.stages import ArmDriver
 
+from .scenario import StartDistribution, random_start, scenario_truth
 from .world_config import WorldConfig
 
 WORLD_KEY = "sapien_world"
@@ -116,6 +117,19 @@ class SapienArm(ArmDriver):
         return sent.copy()
 
     # ----- simulator capabilities -------------------------------------------------------------
+    StartDistribution = StartDistribution
+
+    @classmethod
+    def random_start(cls, configs: dict, desired_joints: np.ndarray, rng: np.random.Generator,
+                     distribution: StartDistribution) -> np.ndarray:
+        """A random start q (n,), rad, for the world of configs["arm"] seen by configs["camera"]
+        (scenario.random_start; needs no simulator)."""
+        from .camera import RenderedImageConfig
+        camera = configs.get("camera")
+        intrinsics = camera.intrinsics if isinstance(camera, RenderedImageConfig) else None
+        geometry, truth = scenario_truth(configs["arm"], intrinsics)
+        return random_start(geometry, truth, rng, desired_joints, distribution)
+
     @property
     def sim_time(self) -> float:
         """Simulated seconds since the world was created."""

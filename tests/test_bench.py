@@ -1,0 +1,128 @@
+"""`uvs bench` and `uvs replay` on the real pipeline (SAPIEN), with short tasks."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uvs_core.bench.results import read_results
+from uvs_core.bench.suite import load_suite
+from uvs_core.config import load_pipeline
+from uvs_core.errors import ConfigError
+from uvs_core.replay import replay
+from uvs_core.runtime.runner import run_pipeline
+
+ROOT = Path(__file__).resolve().parent.parent
+FAST = ROOT / "examples" / "four_dots_fast.yaml"
+
+
+def suite_text(extra_variant: str = "", scenarios: str = "") -> str:
+    return f"""\
+name: small
+pipeline: {FAST}
+set: [task.max_steps=15]
+trials: 2
+baseline: oracle
+variants:
+  - name: fast
+  - name: oracle
+    set: ["estimator={{type: oracle}}"]
+{extra_variant}
+scenarios:
+  - name: wide
+    start: {{random: {{roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.1, distance_m: [0.35, 1.0]}}}}
+{scenarios}
+"""
+
+
+def uvs(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "uvs_core.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+class TestSuiteValidation:
+    def test_unknown_key_names_its_line(self, uvs_host, tmp_path):
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text().replace("trials: 2", "trails: 2"))
+        with pytest.raises(ConfigError) as caught:
+            load_suite(path, uvs_host)
+        assert any(p.startswith(f"trails at {path}:4:1: unknown key") and "did you mean 'trials'" in p
+                   for p in caught.value.problems), caught.value.problems
+
+    def test_a_bad_start_distribution_key_is_checked_against_the_arm(self, uvs_host, tmp_path):
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text().replace("tilt_deg: 20", "tilt: 20"))
+        with pytest.raises(ConfigError) as caught:
+            load_suite(path, uvs_host)
+        assert any(p.startswith("scenarios.0.start.random.tilt at") and ":13:" in p and "did you mean 'tilt_deg'" in p
+                   for p in caught.value.problems), caught.value.problems
+
+    def test_a_variant_whose_pipeline_does_not_validate_is_named(self, uvs_host, tmp_path):
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text("  - name: bad\n    set: [controller.gain=-1]"))
+        with pytest.raises(ConfigError) as caught:
+            load_suite(path, uvs_host)
+        assert any("variants.2 (bad)" in p and "controller.gain" in p for p in caught.value.problems)
+
+    def test_unknown_baseline_and_duplicate_names(self, uvs_host, tmp_path):
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text("  - name: fast").replace("baseline: oracle", "baseline: nope"))
+        with pytest.raises(ConfigError, match="name 'fast' is used twice"):
+            load_suite(path, uvs_host)
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+class TestRunningSuites:
+    def test_local_engine_runs_resumes_and_reports(self, tmp_path):
+        (tmp_path / "suite.yaml").write_text(suite_text(
+            extra_variant="",
+            scenarios="  - {name: impossible, start: {random: {margin_px: 1000}}, trials: 1, variants: [fast]}"))
+        first = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
+        rows = read_results(tmp_path / "bench-out" / "small.jsonl")
+        assert len(rows) == 5, first.stderr
+        ok = [r for r in rows if r["scenario"] == "wide"]
+        assert all(r["status"] == "ok" and r["steps"] == 15 for r in ok), ok
+        # the same seed draws the same start for every variant (paired comparisons)
+        by_seed = {}
+        for r in ok:
+            by_seed.setdefault(r["seed"], []).append(r["start_joints"])
+        assert all(np.allclose(a, b) for a, b in by_seed.values()) and len(by_seed) == 2
+        crashed = next(r for r in rows if r["scenario"] == "impossible")
+        assert crashed["status"] == "failed" and "no acceptable start" in crashed["error"]
+        assert first.returncode == 1  # a failed trial: the suite finished, the exit code says so
+        assert "### scenario `wide`" in first.stdout and "| oracle | 2 |" in first.stdout
+        report = tmp_path / "bench-out" / "small-report"
+        assert (report / "report.csv").exists() and (report / "wide.png").stat().st_size > 10_000
+
+        again = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
+        assert "5 already in" in again.stderr and "0 to run" in again.stderr
+        assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 5
+
+    def test_ray_engine_runs_the_same_trials(self, tmp_path):
+        pytest.importorskip("ray", reason="the `ray` extra is not installed (pip install 'uvs[ray]')")
+        (tmp_path / "suite.yaml").write_text(suite_text())
+        result = uvs("bench", "suite.yaml", "--jobs", "2", "--engine", "ray", cwd=tmp_path)
+        rows = read_results(tmp_path / "bench-out" / "small.jsonl")
+        assert result.returncode == 0, result.stderr[-2000:]
+        assert sorted(r["key"] for r in rows) == ["fast/wide/0", "fast/wide/1", "oracle/wide/0", "oracle/wide/1"]
+        assert all(r["status"] == "ok" for r in rows) and "Ray start-up" in result.stderr
+
+
+@pytest.mark.sim
+def test_replay_of_a_recorded_run_reproduces_its_kalman_estimates(uvs_host, tmp_path):
+    overrides = [f"record.dir={tmp_path}", "record.name=paper", "record.progress=false", "record.plots=false",
+                 "task.max_steps=60"]
+    run_pipeline(load_pipeline(ROOT / "examples" / "four_dots.yaml", uvs_host, overrides))
+    result = replay(tmp_path / "paper", uvs_host)
+    assert result.estimator == "kalman" and result.increments >= 25
+    assert max(s["max_abs_diff"] for s in result.steps) <= 1e-9
+    other = replay(tmp_path / "paper", uvs_host, "rls", ["estimator.forgetting=0.9"])
+    assert max(s["max_abs_diff"] for s in other.steps) > 1e-3  # another estimator, another estimate
+    assert all(s["error_replayed"] is not None for s in other.steps)
+    with pytest.raises(ConfigError, match="estimator options"):
+        replay(tmp_path / "paper", uvs_host, "rls", ["controller.gain=1"])
+    summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
+    assert summary["steps"] == 60

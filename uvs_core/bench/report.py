@@ -1,0 +1,155 @@
+"""The report of a results file: a markdown table per scenario, a CSV with the same numbers, and
+plots (success per variant, CDF of the time to converge, J_hat error along the path).
+
+Ratios to the baseline variant are paired: over the seeds where both the variant and the
+baseline succeeded, median(time of the variant) / median(time of the baseline)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from .results import latest_by_key, read_results
+from .trials import PATH_FRACTIONS
+
+COLUMNS = ("variant", "trials", "failed", "success_pct", "time_median_s", "time_p90_s", "ratio_to_baseline",
+           "true_error_median_px", "reprobes_median", "J_hat_error_median", "J_hat_error_max", "compute_ms_median")
+HEADER = ("| variant | trials | success | median time s | p90 time s | ratio to baseline | median true error px "
+          "| median re-probes | median ‖Ĵ−J‖/‖J‖ | max ‖Ĵ−J‖/‖J‖ | est+ctrl ms/step |")
+
+
+def report_dir(results: Path) -> Path:
+    return Path(results).with_suffix("").parent / f"{Path(results).stem}-report"
+
+
+def summarize(rows: list[dict], baseline: str | None = None) -> dict[str, list[dict]]:
+    """Per scenario, one dict per variant with the COLUMNS (in first-seen order)."""
+    rows = list(latest_by_key(rows).values())
+    baseline = baseline or next((r.get("baseline") for r in rows if r.get("baseline")), None)
+    tables: dict[str, list[dict]] = {}
+    for scenario in dict.fromkeys(r["scenario"] for r in rows):
+        mine = [r for r in rows if r["scenario"] == scenario]
+        base_times = {r["seed"]: r["time_to_converge_s"] for r in mine if r["variant"] == baseline and r.get("success")}
+        table = []
+        for variant in dict.fromkeys(r["variant"] for r in mine):
+            table.append(_variant_row(variant, [r for r in mine if r["variant"] == variant], base_times))
+        tables[scenario] = table
+    return tables
+
+
+def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
+    ok = [r for r in rows if r.get("status") == "ok"]
+    won = [r for r in ok if r.get("success")]
+    times = [r["time_to_converge_s"] for r in won]
+    paired = [(r["time_to_converge_s"], base_times[r["seed"]]) for r in won if r["seed"] in base_times]
+    return {
+        "variant": variant, "trials": len(rows), "failed": len(rows) - len(ok),
+        "success_pct": 100.0 * len(won) / len(rows) if rows else float("nan"),
+        "time_median_s": _median(times), "time_p90_s": _quantile(times, 0.9),
+        "ratio_to_baseline": (_median([a for a, _ in paired]) / _median([b for _, b in paired])) if paired else None,
+        "true_error_median_px": _median([r["final_true_error_px"] for r in won]),
+        "reprobes_median": _median([r["reprobes"] for r in ok]),
+        "J_hat_error_median": _median([r["J_hat_error_median"] for r in ok]),
+        "J_hat_error_max": max((r["J_hat_error_max"] for r in ok if r.get("J_hat_error_max") is not None), default=None),
+        "compute_ms_median": _median([r["compute_ms"] for r in ok]),
+    }
+
+
+def _clean(values) -> list[float]:
+    return [float(v) for v in values if v is not None and np.isfinite(v)]
+
+
+def _median(values) -> float | None:
+    values = _clean(values)
+    return float(np.median(values)) if values else None
+
+
+def _quantile(values, q: float) -> float | None:
+    values = _clean(values)
+    return float(np.quantile(values, q)) if values else None
+
+
+def _fmt(value, digits: int = 2, suffix: str = "") -> str:
+    if value is None:
+        return "-"
+    return f"{value:.{digits}f}{suffix}"
+
+
+def markdown(tables: dict[str, list[dict]]) -> str:
+    parts = []
+    for scenario, table in tables.items():
+        parts += [f"### scenario `{scenario}`", "", HEADER, "|" + "|".join(["---"] * (HEADER.count("|") - 1)) + "|"]
+        for row in table:
+            failed = f" ({row['failed']} crashed)" if row["failed"] else ""
+            parts.append(
+                f"| {row['variant']} | {row['trials']}{failed} | {_fmt(row['success_pct'], 0, ' %')} | "
+                f"{_fmt(row['time_median_s'])} | {_fmt(row['time_p90_s'])} | {_fmt(row['ratio_to_baseline'])} | "
+                f"{_fmt(row['true_error_median_px'], 3)} | {_fmt(row['reprobes_median'], 0)} | "
+                f"{_fmt(row['J_hat_error_median'], 3)} | {_fmt(row['J_hat_error_max'], 3)} | "
+                f"{_fmt(row['compute_ms_median'], 3)} |")
+        parts.append("")
+    return "\n".join(parts)
+
+
+def write_report(results: Path, baseline: str | None = None) -> str:
+    """Write <results>-report/{report.md, report.csv, *.png}; return the markdown."""
+    results = Path(results)
+    rows = read_results(results)
+    if not rows:
+        return f"{results}: no results yet"
+    tables = summarize(rows, baseline)
+    out = report_dir(results)
+    out.mkdir(parents=True, exist_ok=True)
+    text = markdown(tables)
+    (out / "report.md").write_text(text)
+    with open(out / "report.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=("scenario", *COLUMNS))
+        writer.writeheader()
+        for scenario, table in tables.items():
+            for row in table:
+                writer.writerow({"scenario": scenario, **row})
+    plots = plot_report(list(latest_by_key(rows).values()), out)
+    return text + f"\nreport files: {out / 'report.md'}, {out / 'report.csv'}, " + ", ".join(str(p) for p in plots)
+
+
+def plot_report(rows: list[dict], out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for scenario in dict.fromkeys(r["scenario"] for r in rows):
+        mine = [r for r in rows if r["scenario"] == scenario]
+        variants = list(dict.fromkeys(r["variant"] for r in mine))
+        figure, (success, cdf, path) = plt.subplots(1, 3, figsize=(17, 4.8))
+        rates = [100 * np.mean([bool(r.get("success")) for r in mine if r["variant"] == v]) for v in variants]
+        success.bar(range(len(variants)), rates, color="tab:blue")
+        success.set_xticks(range(len(variants)), variants, rotation=30, ha="right")
+        success.set(ylabel="success %", ylim=(0, 105), title=f"{scenario}: success (converged, true error < tol)")
+        for v in variants:
+            times = np.sort(_clean(r["time_to_converge_s"] for r in mine if r["variant"] == v and r.get("success")))
+            trials = sum(r["variant"] == v for r in mine)
+            if times.size:
+                cdf.step(times, np.arange(1, times.size + 1) / trials, where="post", label=v)
+            curves = np.array([r["J_hat_error_path"] for r in mine
+                               if r["variant"] == v and r.get("J_hat_error_path") is not None], dtype=float)
+            if curves.size:
+                line, = path.plot(PATH_FRACTIONS, np.median(curves, axis=0), label=v)
+                path.fill_between(PATH_FRACTIONS, np.quantile(curves, 0.1, axis=0), np.quantile(curves, 0.9, axis=0),
+                                  color=line.get_color(), alpha=0.15)
+        cdf.set(xlabel="simulated time to converge, s", ylabel="fraction of trials converged",
+                title="CDF of the time to converge", ylim=(0, 1.02))
+        path.set(xlabel="fraction of the run's control steps", ylabel="‖Ĵ−J‖_F / ‖J‖_F",
+                 title="J_hat error along the path (median, 10-90 %)", yscale="log")
+        for axis in (cdf, path):
+            if axis.lines:
+                axis.legend(fontsize=8)
+            axis.grid(alpha=0.3)
+        figure.tight_layout()
+        target = out / f"{scenario}.png"
+        figure.savefig(target, dpi=110)
+        plt.close(figure)
+        written.append(target)
+    return written

@@ -1,0 +1,154 @@
+"""The suite file: a base pipeline, variants (overrides of it), scenarios (start poses, faults)
+and how many seeded trials each. Validated like pipelines: every problem as
+`key.path at file:line:col`.
+
+    name: wide_starts                      # results go to bench-out/<name>.jsonl
+    pipeline: ../examples/four_dots_fast.yaml
+    trials: 50                             # seeds first_seed .. first_seed + trials - 1
+    baseline: oracle                       # ratios are taken against this variant
+    variants:
+      - {name: fast}
+      - {name: oracle, set: ["estimator={type: oracle}"]}
+      - {name: paper, pipeline: ../examples/four_dots.yaml, set: [schedule.reprobe_on_stall=false]}
+    scenarios:
+      - {name: paper, start: pipeline, trials: 1}
+      - name: wide
+        start: {random: {roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.1, distance_m: [0.35, 1.0]}}
+      - {name: outliers, start: {random: {}}, set: [faults.feature_outliers.rate=0.02]}
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..config.load import describe, load_pipeline
+from ..config.yaml_positions import PositionedYaml, parse_yaml
+from ..errors import ConfigError
+from ..host import PluginHost
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Variant(Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the variant's name in tables and paths")
+    pipeline: str | None = Field(None, description="pipeline file, relative to the suite file (default: the suite's)")
+    set: list[str] = Field(default_factory=list, description="--set style overrides, KEY.PATH=VALUE")
+
+
+class RandomStart(Strict):
+    random: dict = Field(default_factory=dict, description="options of the arm's start distribution "
+                         "(sapien_arm: roll_deg, tilt_deg, lateral_m, distance_m, margin_px), drawn from each seed")
+
+
+class Scenario(Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the scenario's name in tables and paths")
+    start: Literal["pipeline"] | RandomStart = Field("pipeline", description="'pipeline': the pipeline's own "
+                                                     "task.start; or {random: {...}}: a start drawn from each seed")
+    trials: int | None = Field(None, ge=1, description="trials of this scenario (default: the suite's)")
+    set: list[str] = Field(default_factory=list, description="overrides for every trial of this scenario "
+                           "(e.g. faults), applied after the variant's")
+    variants: list[str] | None = Field(None, description="run only these variants in this scenario (default: all)")
+
+
+METRICS = ("success", "time_to_converge_s", "final_true_error_px", "reprobes", "J_hat_error", "compute_ms")
+
+
+class Suite(Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the suite's name: its results file")
+    pipeline: str = Field(description="base pipeline file, relative to the suite file")
+    set: list[str] = Field(default_factory=list, description="overrides for every trial")
+    trials: int = Field(10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
+    first_seed: int = Field(0, ge=0, description="seed of the first trial")
+    baseline: str | None = Field(None, description="variant the time ratios are taken against")
+    variants: list[Variant] = Field(min_length=1)
+    scenarios: list[Scenario] = Field(min_length=1)
+    metrics: list[Literal[METRICS]] = Field(list(METRICS), description="columns of the report")  # type: ignore[valid-type]
+    keep_runs: Literal["none", "failed", "all"] = Field("failed", description="which trials' run directories to "
+                                                        "keep next to the results (all: ~5 MB a trial)")
+
+    @model_validator(mode="after")
+    def _names(self):
+        for what, items in (("variant", self.variants), ("scenario", self.scenarios)):
+            names = [item.name for item in items]
+            duplicate = next((name for name in names if names.count(name) > 1), None)
+            if duplicate:
+                raise ValueError(f"{what} name {duplicate!r} is used twice")
+        known = {v.name for v in self.variants}
+        for scenario in self.scenarios:
+            unknown = sorted(set(scenario.variants or ()) - known)
+            if unknown:
+                raise ValueError(f"scenario {scenario.name!r} names unknown variants {unknown}; variants: {sorted(known)}")
+        if self.baseline is not None and self.baseline not in known:
+            raise ValueError(f"baseline {self.baseline!r} is not a variant; variants: "
+                             + ", ".join(v.name for v in self.variants))
+        return self
+
+
+class LoadedSuite:
+    """A validated suite with its file's location (pipelines are relative to it)."""
+
+    def __init__(self, suite: Suite, path: Path, text: str):
+        self.suite, self.path, self.text = suite, path, text
+
+    def pipeline_path(self, variant: Variant) -> Path:
+        return (self.path.parent / (variant.pipeline or self.suite.pipeline)).resolve()
+
+    def digest(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()[:12]
+
+
+def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError([f"cannot read suite file {path}: {exc}"]) from None
+    doc = parse_yaml(text, str(path))
+    if not isinstance(doc.data, dict):
+        raise ConfigError([f"{path}:1:1: a suite file must be a mapping"])
+    try:
+        suite = Suite.model_validate(doc.data)
+    except ValidationError as exc:
+        raise ConfigError(sorted(describe(doc, tuple(err["loc"]), err, Suite) for err in exc.errors())) from None
+    loaded = LoadedSuite(suite, path, text)
+    _check_variants_and_starts(loaded, doc, host)
+    return loaded
+
+
+def _check_variants_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
+    """Second phase: every variant's pipeline validates with its overrides, and every random
+    start validates against that pipeline's arm's start distribution."""
+    from ..capabilities import RandomStarts
+    suite, problems = loaded.suite, []
+    for index, variant in enumerate(suite.variants):
+        where = f"variants.{index} ({variant.name}) at {doc.where(('variants', index))}"
+        try:
+            pipeline = load_pipeline(loaded.pipeline_path(variant), host, [*suite.set, *variant.set])
+        except ConfigError as exc:
+            problems += [f"{where}: {problem}" for problem in exc.problems]
+            continue
+        arm = pipeline.stage_classes["arm"]
+        for s_index, scenario in enumerate(suite.scenarios):
+            if not isinstance(scenario.start, RandomStart):
+                continue
+            key = ("scenarios", s_index, "start", "random")
+            if not isinstance(arm, RandomStarts):
+                problems.append(f"{'.'.join(map(str, key))} at {doc.where(key)}: arm type {arm.name!r} of variant "
+                                f"{variant.name!r} cannot draw random starts (a simulated arm such as sapien_arm can)")
+                continue
+            if pipeline.config.task.desired.from_joints is None:
+                problems.append(f"{'.'.join(map(str, key))} at {doc.where(key)}: random starts need the goal pose: "
+                                f"variant {variant.name!r} gives task.desired.features, not from_joints")
+            try:
+                arm.StartDistribution.model_validate(scenario.start.random)
+            except ValidationError as exc:
+                problems += [describe(doc, (*key, *err["loc"]), err, arm.StartDistribution, skip=len(key))
+                             for err in exc.errors()]
+    if problems:
+        raise ConfigError(list(dict.fromkeys(problems)))

@@ -1,0 +1,181 @@
+"""`uvs replay RUN_DIR --estimator TYPE [--set estimator.KEY=VALUE ...]`: feed the increments a
+run recorded (steps.jsonl) through any estimator, offline, and score its J_hat against the
+recorded true Jacobian step by step. Open loop: the same motion, another estimator; what the
+estimate would have been, not where it would have driven the arm. Thousands of times faster
+than re-rendering, so it is the tool for tuning an estimator's knobs.
+
+Pairing: each row records the estimate the controller used by its seq (increments taken since
+the estimator was initialised), and the probes of every (re)initialisation; the replay keeps
+the estimate after each increment and scores the one with the row's seq. Replaying the recorded
+estimator with its recorded options therefore reproduces the recorded J_hat exactly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydantic import ValidationError
+
+from .context import RunContext, seeded_rng
+from .errors import ConfigError, UvsError
+from .host import PluginHost
+from .jacobian import relative_error
+from .records import GroundTruth, Increment
+from .runtime.record import read_steps, to_jsonable
+
+
+def increment_from_row(row: dict) -> Increment:
+    return Increment(*(np.asarray(row[k], float) for k in ("q0", "q1", "f0", "f1")), float(row["t0"]), float(row["t1"]),
+                     bool(row["after_gap"]))
+
+
+class RecordedTruth:
+    """The run's recorded ground truth, for estimators that read it (the oracle): the true
+    Jacobian of the recorded step nearest in joint space."""
+
+    def __init__(self, rows: list[dict]):
+        self.rows = [r for r in rows if r.get("truth")]
+        self.q = np.array([r["q"] for r in self.rows], float) if self.rows else np.zeros((0, 0))
+        self.current: dict | None = self.rows[0] if self.rows else None
+
+    def ground_truth(self) -> GroundTruth:
+        truth = self.current["truth"]
+        return GroundTruth(np.asarray(truth["cam2world"], float), np.asarray(truth["f"], float),
+                           np.asarray(truth["J"], float))
+
+    def true_jacobian(self, q: np.ndarray) -> np.ndarray:
+        nearest = int(np.argmin(np.linalg.norm(self.q - np.asarray(q, float), axis=1)))
+        return np.asarray(self.rows[nearest]["truth"]["J"], float)
+
+
+@dataclass
+class ReplayResult:
+    steps: list[dict]  # per recorded control step: step, t, error_recorded, error_replayed, max_abs_diff
+    increments: int
+    update_wall_s: float
+    estimator: str
+
+    @property
+    def ms_per_increment(self) -> float:
+        return 1000.0 * self.update_wall_s / max(self.increments, 1)
+
+    def summary(self) -> dict:
+        def stats(key):
+            values = [s[key] for s in self.steps if s[key] is not None]
+            return {"median": float(np.median(values)), "max": float(np.max(values))} if values else None
+        diffs = [s["max_abs_diff"] for s in self.steps]
+        return {"estimator": self.estimator, "steps": len(self.steps), "increments": self.increments,
+                "ms_per_increment": self.ms_per_increment, "J_hat_error_recorded": stats("error_recorded"),
+                "J_hat_error_replayed": stats("error_replayed"),
+                "max_abs_diff_to_recorded": float(max(diffs)) if diffs else None}
+
+
+def estimator_block(run_dir: Path, estimator_type: str | None, overrides: list[str]) -> tuple[dict, int]:
+    """The estimator block to replay (recorded, or `estimator_type` with its defaults) with the
+    overrides applied, and the run's seed."""
+    pipeline = yaml.safe_load((run_dir / "pipeline.yaml").read_text())
+    block = dict(pipeline["estimator"]) if estimator_type is None else {"type": estimator_type}
+    for override in overrides:
+        key, sep, value = override.partition("=")
+        parts = key.split(".")
+        if not sep or parts[0] != "estimator" or len(parts) < 2:
+            raise ConfigError([f"--set {override!r}: replay takes estimator options, e.g. --set estimator.forgetting=0.9"])
+        node = block
+        for part in parts[1:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = yaml.safe_load(value)
+    return block, int((pipeline.get("schedule") or {}).get("seed", 0))
+
+
+def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, overrides: list[str] = ()) -> ReplayResult:
+    run_dir = Path(run_dir)
+    if not (run_dir / "steps.jsonl").exists() or not (run_dir / "pipeline.yaml").exists():
+        raise UvsError(f"{run_dir}: not a run directory (needs steps.jsonl and pipeline.yaml)")
+    block, seed = estimator_block(run_dir, estimator_type, list(overrides))
+    options = {k: v for k, v in block.items() if k != "type"}
+    try:
+        cls = host.registry.get("estimator", block["type"])
+        estimator = cls(cls.Config.model_validate(options))
+    except KeyError as exc:
+        raise ConfigError([f"--estimator: {exc.args[0]}"]) from None
+    except ValidationError as exc:
+        raise ConfigError([f"estimator.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()]) from None
+    rows = read_steps(run_dir)
+    if not rows or "increments" not in rows[0]:
+        raise UvsError(f"{run_dir}: the record has no increments (recorded by a uvs before 0.2?): nothing to replay")
+    truth = RecordedTruth(rows)
+    estimator.start_run(RunContext(seed, seeded_rng(seed, "estimator"), truth if truth.rows else None))
+    m, n = len(rows[0]["f_star"]), len(rows[0]["q"])
+    history: dict[int, np.ndarray] = {}
+    steps, count, spent = [], 0, 0.0
+    for row in rows:
+        truth.current = row if row.get("truth") else truth.current
+        init = row.get("estimator_init")
+        started = time.perf_counter()
+        if init is not None:
+            history = {0: estimator.initialize(m, n, [increment_from_row(p) for p in init["probes"]]).J}
+            count = 0
+        for increment in row["increments"]:
+            count += 1
+            history[count] = estimator.update(increment_from_row(increment)).J
+        spent += time.perf_counter() - started if row["increments"] else 0.0
+        J_replayed, J_recorded = history.get(row["J_hat_seq"]), np.asarray(row["J_hat"], float)
+        J_true = (row.get("truth") or {}).get("J")
+        steps.append({"step": row["step"], "t": row["t"],
+                      "error_recorded": relative_error(J_recorded, J_true) if J_true is not None else None,
+                      "error_replayed": relative_error(J_replayed, J_true) if J_true is not None and J_replayed is not None else None,
+                      "max_abs_diff": float(np.max(np.abs(J_replayed - J_recorded))) if J_replayed is not None else None})
+    increments = sum(len(r["increments"]) for r in rows)
+    return ReplayResult(steps, increments, spent, block["type"])
+
+
+def plot_replay(result: ReplayResult, target: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = [s["t"] for s in result.steps]
+    figure, axis = plt.subplots(figsize=(8, 4.5))
+    for key, label in (("error_recorded", "recorded run"), ("error_replayed", f"replayed: {result.estimator}")):
+        axis.plot(t, [np.nan if s[key] is None else s[key] for s in result.steps], label=label)
+    axis.set(xlabel="t, s", ylabel="‖Ĵ−J‖_F / ‖J‖_F", yscale="log", title="J_hat against the recorded true Jacobian")
+    axis.grid(alpha=0.3)
+    axis.legend()
+    figure.tight_layout()
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--estimator", help="estimator type to replay (default: the one the run recorded)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="estimator.KEY=VALUE",
+                        help="estimator option, e.g. --set estimator.forgetting=0.9 (repeatable)")
+    parser.add_argument("--out", type=Path, help="folder for replay.jsonl and replay.png (default: RUN_DIR/replay-TYPE)")
+
+
+def cmd_replay(args, host: PluginHost) -> int:
+    import json
+    result = replay(args.run_dir, host, args.estimator, args.overrides)
+    out = args.out or args.run_dir / f"replay-{result.estimator}"
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "replay.jsonl", "w") as lines:
+        for step in result.steps:
+            lines.write(json.dumps(to_jsonable(step)) + "\n")
+    summary = result.summary()
+    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
+    plot = plot_replay(result, out / "replay.png")
+
+    def err(stats):
+        return "-" if stats is None else f"median {stats['median']:.4f}, max {stats['max']:.4f}"
+    print(f"replayed {result.increments} increments of {len(result.steps)} steps through {result.estimator}: "
+          f"{result.ms_per_increment:.4f} ms per increment")
+    print(f"  ||J_hat - J||/||J||  recorded: {err(summary['J_hat_error_recorded'])}")
+    print(f"                       replayed: {err(summary['J_hat_error_replayed'])}")
+    print(f"  max |J_replayed - J_recorded| = {summary['max_abs_diff_to_recorded']:.3g} px/rad")
+    print(f"  {out / 'replay.jsonl'}, {plot}")
+    return 0
