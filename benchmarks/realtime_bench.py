@@ -67,22 +67,24 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
     (m = 8, n = 6), against the paper-form filter and numpy's pinv: back to back ("hot") and
     after a 20 ms busy gap, as once per control period in the loop ("cold": on this VM a call
     after any gap runs several times slower, caches being shared with other tenants)."""
-    from uvs_core.records import JointState
-    from uvs_plugins.kalman import KalmanJacobian
+    from uvs_core.records import ControlInput, Increment, JointState
+    from uvs_plugins.estimators import KalmanJacobian
     from uvs_plugins.proportional import Proportional
     from test_kalman import paper_form_update  # the test's reference: Algorithm 1 over all m*n states
 
     rng = np.random.default_rng(0)
     estimator, controller = KalmanJacobian(), Proportional()
     J0 = rng.normal(0, 300, (8, 6))
-    estimator.initialize(8, 6, [(0.01 * np.eye(6)[i], J0[:, i] * 0.01) for i in range(6)])
+    estimator.initialize(8, 6, [Increment.from_deltas(0.01 * np.eye(6)[i], J0[:, i] * 0.01) for i in range(6)])
     joints, limits = JointState(np.zeros(6), np.zeros(6), 0.0, 1), np.full(6, 3.15)
     x, P = estimator.x.copy(), estimator.P.copy()
     f, f_star = rng.normal(300, 50, 8), np.full(8, 300.0)
 
+    ranges = np.tile([-np.pi, np.pi], (6, 1))
+
     def uvs_step(dq, df):
-        J = estimator.update(dq, df, 0.0).J
-        controller.command(f, f_star, J, joints, limits)
+        estimate = estimator.update(Increment.from_deltas(dq, df))
+        controller.command(ControlInput(f, f_star, estimate, joints, limits, ranges, 0.02))
 
     def baseline_step(dq, df):
         nonlocal x, P

@@ -37,3 +37,34 @@ def test_lockstep_is_deterministic(uvs_host, tmp_path):
     assert len(first) == len(second) == 30
     for a, b in zip(first, second):
         assert (a["t"], a["q"], a["f"], a["u"], a["J_hat"]) == (b["t"], b["q"], b["f"], b["u"], b["J_hat"])
+
+
+def test_the_fast_example_converges_without_re_probing(uvs_host, tmp_path):
+    """uvs's best uncalibrated pipeline on the paper's task: no stall re-probe, below 0.1 px true."""
+    pipeline = load_pipeline("examples/four_dots_fast.yaml", uvs_host,
+                             [f"record.dir={tmp_path}", "record.name=fast", "record.progress=false",
+                              "record.plots=false"])
+    result = run_pipeline(pipeline)
+    summary = result.summary
+    assert result.exit_code == 0, summary["end_reason"]
+    assert summary["reprobes"] == [] and summary["final_true_error_px"] < 0.1
+    # the paper's filter needs ~50 s here (with re-probes); the true Jacobian ~18 s (README)
+    assert summary["time_to_converge_s"] < 25.0
+    rows = [json.loads(line) for line in (tmp_path / "fast" / "steps.jsonl").read_text().splitlines()]
+    errors = sorted(row["truth"]["J_hat_error"] for row in rows)
+    assert errors[len(errors) // 2] < 0.15  # J_hat keeps up: median relative error along the path
+
+
+def test_a_run_is_fixed_by_its_seed_including_dither_and_faults(uvs_host, tmp_path):
+    def run(name, seed):
+        overrides = [f"record.dir={tmp_path}", f"record.name={name}", "record.progress=false", "record.plots=false",
+                     "task.max_steps=40", f"schedule.seed={seed}", "faults.feature_outliers.rate=0.2"]
+        result = run_pipeline(load_pipeline("examples/four_dots_fast.yaml", uvs_host, overrides))
+        rows = [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
+        return result.summary, rows
+
+    (first, a), (second, b), (other, c) = run("a", 5), run("b", 5), run("c", 6)
+    assert len(a) == len(b) == 40 and first["faults_injected"] == second["faults_injected"] > 0
+    for x, y in zip(a, b):
+        assert (x["t"], x["q"], x["f"], x["u"], x["J_hat"]) == (y["t"], y["q"], y["f"], y["u"], y["J_hat"])
+    assert any(x["u"] != z["u"] for x, z in zip(a, c))  # another seed: another dither and other faults

@@ -78,3 +78,16 @@ def test_overrides_are_validated_like_the_file(uvs_host):
 def test_desired_needs_exactly_one_source(uvs_host):
     text = GOOD.replace("desired: {features: [1, 2, 3, 4, 5, 6, 7, 8]}", "desired: {}")
     assert any("exactly one of from_joints or features" in p for p in problems_of(text, uvs_host))
+
+
+def test_a_calibrated_baseline_on_an_arm_without_ground_truth_is_refused_at_its_line(uvs_host):
+    text = GOOD.replace("arm: {type: sapien_arm}", "arm: {type: serial_arm, port: /dev/ttyUSB0}") \
+        .replace("estimator: {type: kalman, init: identity}", "estimator: {type: oracle}")
+    problems = problems_of(text, uvs_host)
+    assert len(problems) == 1 and problems[0].startswith("estimator.type at p.yaml:4:")
+    assert "'oracle' is a calibrated baseline" in problems[0] and "'serial_arm' has none" in problems[0]
+
+
+def test_an_override_of_a_whole_block_is_located_at_the_override(uvs_host):
+    problems = problems_of(GOOD, uvs_host, ["estimator={type: kalmann}"])
+    assert problems[0].startswith("estimator.type at --set estimator={type: kalmann}: unknown estimator type")

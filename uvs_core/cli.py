@@ -88,7 +88,9 @@ def cmd_plugins(args, host) -> int:
         print(json.dumps(rows, indent=2))
         return 0
     for row in rows:
-        stages = ", ".join(f"{s['kind']}:{s['name']}" for s in row["stages"]) or "-"
+        stages = ", ".join(f"{s['kind']}:{s['name']}" + (" (calibrated baseline, simulation only)"
+                                                         if s.get("calibrated_baseline") else "")
+                           for s in row["stages"]) or "-"
         status = row["status"] + (f" ({row['error']})" if row["error"] else "")
         print(f"{row['name']:<16} {row['package']} {row['version']:<8} {status:<8} {stages}")
     return 0

@@ -12,7 +12,10 @@ def plugin_rows(host: PluginHost) -> list[dict]:
         stages = []
         for kind, name in info.stages:
             cls = registry.get(kind, name)
-            stages.append({"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"})
+            stage = {"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"}
+            if getattr(cls, "calibrated", False):  # uses ground truth: a baseline, not an uncalibrated method
+                stage["calibrated_baseline"] = True
+            stages.append(stage)
         rows.append({"name": info.name, "package": info.package, "version": info.version,
                      "status": info.status, "error": info.error, "stages": stages})
     return rows

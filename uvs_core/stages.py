@@ -49,6 +49,7 @@ class Stage(ABC, Generic[ConfigT]):
     kind: ClassVar[str]
     name: ClassVar[str]
     Config: ClassVar[type[StageConfig]] = StageConfig
+    calibrated: ClassVar[bool] = False  # True: uses the simulator's ground truth (a baseline); `uvs plugins` says so
 
     def __init__(self, config: ConfigT | None = None):
         self.config: ConfigT = config if config is not None else self.Config()  # type: ignore[assignment]

@@ -39,9 +39,11 @@ class Broyden(ProbedEstimator[BroydenConfig]):
     def _info(self) -> dict:
         return {"reverted": self.reverted, "capped": self.capped}
 
-    def _correct(self, increment: Increment) -> None:
+    def _correct(self, increment: Increment) -> bool:
         c, dq = self.config, increment.dq
         change = c.alpha * np.outer(increment.df - self.J @ dq, dq) / (dq @ dq)
+        if not np.all(np.isfinite(change)):
+            raise FloatingPointError("the update overflowed")  # the base undoes it and reports
         if c.max_change_ratio is not None:
             limit = c.max_change_ratio * np.linalg.norm(self.J)
             size = np.linalg.norm(change)
@@ -51,5 +53,6 @@ class Broyden(ProbedEstimator[BroydenConfig]):
         candidate = self.J + change
         if c.max_condition is not None and np.linalg.cond(candidate) > c.max_condition:
             self.reverted += 1
-            return
+            return False
         self.J = candidate
+        return True

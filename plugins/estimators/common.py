@@ -2,12 +2,15 @@
 against increments too small to learn from, shape and finiteness checks, and the estimate
 record with its diagnostics.
 
-A subclass implements `_start(J0)` (reset its own state) and `_correct(increment)` (update
-self.J from one increment that passed the guard), and may override `covariance()` and `_info()`.
+A subclass implements `_start(J0, probes)` (reset its own state) and `_correct(increment)`
+(update self.J from one increment that passed the guard), and may override `covariance()` and
+`_info()`. An update that makes J non-finite is undone, state and all, and raises
+FloatingPointError.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Literal, TypeVar
 
 import numpy as np
@@ -24,8 +27,8 @@ class ProbedConfig(StageConfig):
     init: Literal["identity", "explore"] = Field("explore", description="identity: J0 = I (m x n); explore: J0 "
                                                  "from one small move per joint")
     explore_step_rad: float = Field(0.01, gt=0, le=0.2, description="amplitude of each exploratory joint move, rad")
-    min_dq_rad: float = Field(2e-4, ge=0, description="skip increments whose ||dq|| is below this, rad: the feature "
-                              "change would be mostly noise")
+    min_dq_rad: float = Field(2e-4, gt=0, description="skip increments whose ||dq|| is below this, rad: the feature "
+                              "change would be mostly noise (and dq = 0 carries no information at all)")
 
 
 ProbedT = TypeVar("ProbedT", bound=ProbedConfig)
@@ -63,13 +66,21 @@ class ProbedEstimator(JacobianEstimator[ProbedT]):
         if np.linalg.norm(dq) < self.config.min_dq_rad:
             self.skipped += 1  # nothing else either: see the kalman module on why no predict
         else:
-            previous = self.J.copy()
-            self._correct(increment)
-            if not np.all(np.isfinite(self.J)):
-                self.J = previous
+            before = self._state()
+            try:
+                changed = self._correct(increment)
+                finite = bool(np.all(np.isfinite(self.J)))
+            except (FloatingPointError, np.linalg.LinAlgError):
+                finite = False
+            if not finite:
+                vars(self).update(before)  # all of it: a covariance left non-finite would poison every later update
                 raise FloatingPointError(f"{self.name}: the increment with dq={dq.tolist()} made the estimate non-finite")
-            self.updates += 1
+            self.updates += changed is not False
         return self.estimate()
+
+    def _state(self) -> dict:
+        """A copy of everything the estimator learned (not its config or run context)."""
+        return {key: copy.deepcopy(value) for key, value in vars(self).items() if key not in ("config", "context")}
 
     def estimate(self) -> JacobianEstimate:
         return JacobianEstimate(self.J.copy(), timestamp=self.timestamp, seq=self.updates + self.skipped,
@@ -86,7 +97,9 @@ class ProbedEstimator(JacobianEstimator[ProbedT]):
     def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
         """Reset the estimator's own state for a new estimate J0 (self.J is already J0)."""
 
-    def _correct(self, increment: Increment) -> None:
+    def _correct(self, increment: Increment) -> bool | None:
+        """Update self.J (and the estimator's own state) from one increment; return False when
+        the estimator decided to keep the estimate as it was (it then does not count in updates)."""
         raise NotImplementedError
 
 

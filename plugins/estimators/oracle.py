@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from uvs_core.context import RunContext
-from uvs_core.records import Increment, JacobianEstimate
+from uvs_core.records import Increment, JacobianEstimate, as_vector
 from uvs_core.stages import JacobianEstimator, StageConfig
 
 
@@ -32,6 +32,9 @@ class OracleJacobian(JacobianEstimator[OracleConfig]):
 
     def update(self, increment: Increment) -> JacobianEstimate:
         truth = self.context.require_truth("estimator type 'oracle'")
+        m, n = self.J.shape
+        as_vector(increment.dq, n, "oracle: dq")
+        as_vector(increment.df, m, "oracle: df")
         return self._estimate(truth.true_jacobian(increment.q1), increment.t1)
 
     def _estimate(self, J: np.ndarray, timestamp: float) -> JacobianEstimate:

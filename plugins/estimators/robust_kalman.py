@@ -9,7 +9,11 @@ nu_i = df_i - J_i dq and the prior P_i- = P_i + Q:
     correntropy:  w_i = exp(-e_i^2 / (2 kernel^2)), e_i the row's residual after the update,
                   found by fixed-point iteration (maximum-correntropy KF)
     rows with |nu_i| > gate * scale get w_i = 0 (innovation gating)
-    s_i = dq^T P_i- dq + r^2 / w_i;  k_i = P_i- dq / s_i;  J_i += k_i^T nu_i;  P_i = P_i- - k_i dq^T P_i-
+    s_i = dq^T P_i- dq + r^2;  k_i = w_i P_i- dq / s_i;  J_i += k_i^T nu_i;  P_i = P_i- - k_i dq^T P_i-
+
+The weight scales the gain itself (not only R: once P dominates r^2, R / w would hardly change
+the gain); with 0 <= w <= 1 the covariance stays positive semi-definite. `downweighted` in the
+info counts rows with 0 < w < 1/2.
 
 An outlier moves one point, so it shows in 2 of the m rows while a stale J shows in all of them:
 the median across rows tells the two apart without a tuned noise level. Process noise as in
@@ -64,11 +68,9 @@ class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
         prior_var = P_dq @ dq                       # (m,): dq^T P_i- dq
         nu = increment.df - self.J @ dq             # (m,)
         weights = self._weights(nu, prior_var, r2)
-        self.downweighted += int(np.sum((weights > 0) & (weights < 1)))
+        self.downweighted += int(np.sum((weights > 0) & (weights < 0.5)))
         self.gated += int(np.sum(weights == 0))
-        active = weights > 0
-        k = np.zeros_like(P_dq)
-        k[active] = P_dq[active] / (prior_var[active] + r2 / weights[active])[:, None]
+        k = weights[:, None] * P_dq / (prior_var + r2)[:, None]
         self.J = self.J + k * nu[:, None]
         P = P_prior - k[:, :, None] * P_dq[:, None, :]
         self.P = 0.5 * (P + np.transpose(P, (0, 2, 1)))
@@ -82,6 +84,6 @@ class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
         else:
             weights = np.ones_like(nu)
             for _ in range(c.iterations):
-                residual = nu * (r2 / weights) / (prior_var + r2 / weights)  # the row's residual after the update
+                residual = nu * (1 - weights * prior_var / (prior_var + r2))  # the row's residual after the update
                 weights = np.maximum(np.exp(-residual**2 / (2 * c.kernel_px**2)), 1e-12)
         return np.where(size > c.gate * scale, 0.0, weights)

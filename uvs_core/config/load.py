@@ -72,9 +72,21 @@ def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str
         except ValidationError as exc:
             problems += [describe(doc, (block, *err["loc"]), err, cls.Config, skip=1, plugin=name)
                          for err in exc.errors()]
+    problems += _ground_truth_problems(doc, classes)
     if problems:
         raise ConfigError(sorted(problems, key=_line_of))
     return ValidatedPipeline(config, classes, configs, doc.filename)
+
+
+def _ground_truth_problems(doc: PositionedYaml, classes: dict[str, type[Stage]]) -> list[str]:
+    """Calibrated baselines (stages that read the simulator's ground truth) need an arm that has it."""
+    from ..capabilities import GroundTruthSource
+    arm = classes.get("arm")
+    if arm is None or issubclass(arm, GroundTruthSource):
+        return []
+    return [f"{block}.type at {doc.where((block, 'type'))}: {cls.name!r} is a calibrated baseline that reads the "
+            f"simulator's ground truth, and arm type {arm.name!r} has none: use it with a simulated arm (sapien_arm)"
+            for block, cls in classes.items() if cls.calibrated]
 
 
 def _line_of(problem: str) -> int:
@@ -134,5 +146,7 @@ def apply_overrides(doc: PositionedYaml, overrides: list[str]) -> None:
             node = child
         node[parts[-1]] = value
         path = tuple(parts)
+        for stale in [p for p in doc.positions if p[:len(path)] == path]:  # the file's keys it replaced
+            del doc.positions[stale]
         doc.positions[path] = Position(0, 0)
         doc.origins[path] = f"--set {override}"

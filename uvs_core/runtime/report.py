@@ -19,6 +19,9 @@ def print_summary(result: RunResult, stream=None) -> None:
     lines = [
         f"{status}: {s['end_reason']}",
         f"  steps {s['steps']}   simulated {s['sim_time_s'] or 0:.2f} s   wall {s['wall_time_s']:.1f} s",
+        *([f"  time to converge {s['time_to_converge_s']:.2f} s (from the first exploratory move at the start)"
+           + (f"; goal Jacobian probed in {s['goal_probe_time_s']:.2f} s" if s.get("goal_probe_time_s") else "")]
+          if s.get("time_to_converge_s") is not None else []),
         f"  final error {_px(s['final_error_px'])} measured, {_px(s['final_true_error_px'])} true",
     ]
     if s.get("final_translation_error_mm") is not None:
