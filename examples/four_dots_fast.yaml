@@ -3,12 +3,17 @@
 # The paper's task (examples/four_dots.yaml: 4 white dots, camera rolled ~90 deg about the optical
 # axis and ~0.3 m too far), servoed by uvs's best uncalibrated pipeline: no re-probes, converging
 # about as fast as the same law fed the simulator's true Jacobian. Still nothing is calibrated.
-# What differs from the paper's method, and why (README "Estimators"):
-#   - adaptive_kalman: process noise per radian of joint travel, adapted from the innovations
-#     (the paper's fixed Q of 1 (px/rad)^2 lets J_hat go stale within a second);
+# What differs from the paper's method, and why (README "Estimators", docs/estimators.md):
+#   - robust_kalman: process noise per radian of joint travel (the paper's fixed Q of 1 (px/rad)^2
+#     lets J_hat go stale within a second), each row of J with its own covariance, outlier rows
+#     down-weighted or gated;
 #   - excitation: a dither at right angles to the motion keeps every direction of J observed;
-#   - controller.jacobian: mean: the law inverts (J_hat + J*)/2, J* probed at the taught goal,
-#     which stays right where J_hat is least informed (the last pixels, where the arm barely moves);
+#   - controller.jacobian: blend: the law inverts the mean (J_hat + J*)/2 far from the goal and
+#     moves to J*, probed at the taught goal, in the last pixels, where the arm barely moves and
+#     J_hat learns next to nothing;
+#   - controller.max_error_px: a trust region on the image step from far starts, so J_hat keeps up;
+#   - schedule.outlier_gate_px: a point that jumps away from where the joint motion puts it is
+#     ignored for that frame (a reflection, a glitch), by the controller and the estimator;
 #   - short exploratory moves (0.1 s each instead of 0.5 s).
 #
 #   uvs run examples/four_dots_fast.yaml
@@ -28,17 +33,19 @@ features:
   count: 4
 
 estimator:
-  type: adaptive_kalman
-  method: fading                # P inflated when the innovations exceed their prediction
+  type: robust_kalman
   state_noise_per_rad: 1000.0   # each entry's change per rad of joint travel, px/rad per rad
   measurement_noise_px: 0.05
+  loss: huber                   # rows with innovations beyond 3 robust std are down-weighted, beyond 8 ignored
   init: explore                 # J0 from one 0.01 rad move per joint
   explore_step_rad: 0.01
 
 controller:
   type: proportional
   gain: 0.5
-  jacobian: mean                # (J_hat + J*) / 2, J* probed at task.desired.from_joints
+  jacobian: blend               # (J_hat + J*) / 2, moving to J* below 10 px; J* probed at task.desired.from_joints
+  blend_px: 10.0
+  max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
 
 excitation:
   amplitude: 0.6                # dither speed = 0.6 x the commanded speed, at right angles to it
@@ -61,6 +68,7 @@ schedule:
   feature_period_s: 0.02
   probe_duration_s: 0.1         # each exploratory move takes 0.1 s (and as long back)
   reprobe_on_stall: false       # no stall re-probes: the estimator keeps up
+  outlier_gate_px: 3.0          # plus half the predicted motion of the point
 
 record:
   dir: runs

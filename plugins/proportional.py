@@ -3,8 +3,14 @@ levers the field uses around an estimated Jacobian (each off by default, so the 
 paper's law):
 
 - `jacobian`: which J the law inverts: the estimate J_hat (the paper), the goal Jacobian J*
-  probed at the taught goal pose, or their mean (J_hat + J*) / 2 (as in ViSP's "mean" IBVS;
-  it also removes most of the camera retreat of large rotations about the optical axis).
+  probed at the taught goal pose, their mean (J_hat + J*) / 2 (as in ViSP's "mean" IBVS; it
+  also removes most of the camera retreat of large rotations about the optical axis), or
+  `blend`: J* + w (J_hat - J*), w = 0.5 min(1, ||e|| / blend_px): the mean far from the goal,
+  J* near it. J* is the Jacobian there, measured at rest with moves that excite every joint;
+  an online estimate learns next to nothing in the last pixels, where the arm barely moves.
+- `max_error_px`: a trust region on the image step: the law acts on e scaled down to at most
+  this norm, so the image moves at most gain * max_error_px px/s; from a far start the
+  estimate then sees more increments per radian travelled and keeps up.
 - `adaptive_gain`: ViSP's vpAdaptiveGain, lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf
   with x = ||e||_inf in px: the gain is l0 at zero error and falls to linf far from the goal, so
   the last pixels close quickly while large errors do not command large speeds.
@@ -60,8 +66,13 @@ class ProportionalConfig(StageConfig):
                         "(ignored when adaptive_gain is set)")
     adaptive_gain: AdaptiveGain | None = Field(None, description="ViSP's adaptive gain instead of a constant one "
                                                "(null: constant `gain`)")
-    jacobian: Literal["estimate", "goal", "mean"] = Field("estimate", description="the J the law inverts: J_hat, "
-                                                          "J* probed at the goal pose, or (J_hat + J*) / 2")
+    jacobian: Literal["estimate", "goal", "mean", "blend"] = Field(
+        "estimate", description="the J the law inverts: J_hat, J* probed at the goal pose, (J_hat + J*) / 2, or "
+        "blend: the mean far from the goal, J* within blend_px of it")
+    blend_px: float = Field(10.0, gt=0, description="jacobian: blend: below this error (||e||_2, px) the weight of "
+                            "J_hat falls from 1/2 in proportion to the error")
+    max_error_px: float | None = Field(None, gt=0, description="trust region: the law acts on e scaled down to at "
+                                       "most this norm, px (null: no cap)")
     damping: Damping | None = Field(None, description="damped least squares instead of the plain pseudo-inverse "
                                     "(null: off)")
     rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J below rcond * the largest are ignored "
@@ -97,7 +108,11 @@ class Proportional(Controller[ProportionalConfig]):
         if J_star is None:
             raise ValueError(f"proportional: jacobian {self.config.jacobian!r} needs the goal Jacobian, "
                              "and the schedule gave none")
-        return J_star if self.config.jacobian == "goal" else 0.5 * (J_hat + J_star)
+        if self.config.jacobian == "goal":
+            return J_star
+        weight = 0.5 if self.config.jacobian == "mean" else 0.5 * min(1.0, float(np.linalg.norm(inputs.error))
+                                                                         / self.config.blend_px)
+        return J_star + weight * (J_hat - J_star)
 
     def gain(self, error: np.ndarray) -> float:
         c = self.config
@@ -105,7 +120,11 @@ class Proportional(Controller[ProportionalConfig]):
 
     def command(self, inputs: ControlInput) -> np.ndarray:
         c, error = self.config, inputs.error
-        u = self.gain(error) * pinv_apply(self.jacobian(inputs), error, c.rcond, c.damping)
+        step = error
+        if c.max_error_px is not None:
+            size = float(np.linalg.norm(error))
+            step = error * min(1.0, c.max_error_px / size) if size > 0 else error
+        u = self.gain(error) * pinv_apply(self.jacobian(inputs), step, c.rcond, c.damping)
         limits = np.asarray(inputs.velocity_limits, float)
         if c.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, c.max_joint_velocity_rad_s)

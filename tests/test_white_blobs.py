@@ -249,6 +249,18 @@ def test_a_blob_touching_the_border_is_lost():
     assert not features.valid.any() and "border" in features.lost_reason
 
 
+def test_a_large_bright_object_at_the_border_does_not_hide_four_whole_dots():
+    """A robot link or a lamp cut by the image edge: larger than every dot, so it cannot be a
+    clipped dot, and the four whole dots are labelled. A border blob as small as a dot could be
+    one, and the frame stays ambiguous."""
+    centres = square_target((320, 240), half_side=60)
+    link = extract(scene(np.vstack([centres, [[0.0, 30.0]]]), [7.5, 5, 5, 5, 60.0]))
+    assert link.all_valid
+    np.testing.assert_allclose(link.points, centres, atol=0.03)
+    clipped_dot = extract(scene(np.vstack([centres, [[2.0, 30.0]]]), [7.5, 5, 5, 5, 5.0]))
+    assert not clipped_dot.valid.any() and "touch the image border" in clipped_dot.lost_reason
+
+
 def test_a_tracked_dot_reaching_the_border_is_lost_and_the_others_kept():
     extractor = WhiteBlobs()
     track(extractor, [square_target((560 + 6 * k, 240), half_side=60) for k in range(2)])

@@ -239,7 +239,7 @@ class Controller(Stage[ConfigT]):
         return float(np.linalg.norm(np.asarray(f_star) - np.asarray(f)))
 
 
-STAGE_BASES: dict[str, type[Stage]] = {  # type: ignore[type-arg]
+STAGE_BASES: dict[str, type[Stage]] = {
     base.kind: base
     for base in (ArmDriver, CameraDriver, FeatureExtractor, JacobianEstimator, Controller)
 }

@@ -1,6 +1,7 @@
 # yaml-language-server: $schema=../../schemas/suite.schema.json
 # The estimator issue's comparison: every built-in estimator inside uvs's fast pipeline
-# (examples/four_dots_fast.yaml: excitation, mean Jacobian), the paper's method as it is, and the
+# (examples/four_dots_fast.yaml: robust_kalman, excitation, blend Jacobian, trust region, outlier
+# gate), the paper's method as it is, and the
 # calibrated baselines (the true Jacobian), re-probes off everywhere, on the paper scenario and on
 # seeded starts of the wide distribution.
 #
@@ -15,17 +16,17 @@ set: [task.max_steps=2500]         # 50 s of servoing: a trial not converged by 
 trials: 50
 baseline: oracle
 variants:
-  - name: fast                      # the example: adaptive_kalman (fading)
+  - name: fast                      # the example: robust_kalman
+  - name: adaptive_kalman           # the other estimators inside the same pipeline
+    set: ["estimator={type: adaptive_kalman, method: fading}"]
   - name: adaptive_sage_husa
-    set: [estimator.method=sage_husa]
-  - name: kalman_levers             # the paper's filter, with the fast pipeline's levers
+    set: ["estimator={type: adaptive_kalman, method: sage_husa}"]
+  - name: kalman_levers             # the paper's filter (its own Q, R), with the fast pipeline's levers
     set: ["estimator={type: kalman}"]
   - name: broyden
     set: ["estimator={type: broyden}"]
   - name: rls
     set: ["estimator={type: rls}"]
-  - name: robust_kalman
-    set: ["estimator={type: robust_kalman}"]
   - name: windowed_ls
     set: ["estimator={type: windowed_ls}"]
   - name: oracle                    # calibrated baseline: the same law and levers, the true J, no dither
@@ -47,4 +48,10 @@ scenarios:
     start:
       random: {roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.10, distance_m: [0.35, 1.0], margin_px: 30}
     set: [faults.feature_outliers.rate=0.02, faults.feature_outliers.min_px=5, faults.feature_outliers.max_px=20]
-    variants: [fast, robust_kalman, oracle]
+    variants: [fast, adaptive_kalman, oracle]
+  - name: wide_outliers_no_gate     # the same, with the outlier gate off: the estimator alone
+    start:
+      random: {roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.10, distance_m: [0.35, 1.0], margin_px: 30}
+    set: [faults.feature_outliers.rate=0.02, faults.feature_outliers.min_px=5, faults.feature_outliers.max_px=20,
+          schedule.outlier_gate_px=null]
+    variants: [fast, adaptive_kalman]

@@ -155,8 +155,8 @@ class Labeller:
     def label(self, detection: Detection, timestamp: float = 0.0) -> Labelling:
         """The labels of this frame's blobs; `timestamp` (s) of the frame dates the velocities."""
         good, border = detection.with_status("ok"), detection.with_status("border")
-        order, cue_problem = (label_by_cue(good, self.config) if len(good) == self.count and not border
-                              else (None, None))
+        order, cue_problem = (label_by_cue(good, self.config)
+                              if len(good) == self.count and not could_be_clipped_dots(border, good) else (None, None))
         tracked = self._by_tracking(good, border, self._expected(timestamp)) if self._last else None
         if order is not None:
             result = Labelling([good[i] for i in order], np.ones(self.count, bool))
@@ -225,6 +225,14 @@ class Labeller:
             result.inconsistent = True
             result.reasons = [f"tracking inconsistent: {names} no smaller than dot 1; labels dropped until "
                               f"all {self.count} dots are visible with an unambiguous size cue"]
+
+
+def could_be_clipped_dots(border: list[Blob], good: list[Blob]) -> list[Blob]:
+    """The border blobs that may be dots cut by the image edge. A clipped dot only loses area, so a
+    border blob with more intensity-weighted area than every whole blob (a robot link, a lamp at
+    the edge of the view) is not one: with N whole blobs in view it leaves the cue unambiguous."""
+    largest = max((blob.mass for blob in good), default=np.inf)
+    return [blob for blob in border if blob.mass <= largest]
 
 
 def scene_summary(detection: Detection, count: int) -> str:

@@ -4,6 +4,7 @@ progress, append their rows to the results file, then print the report."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -45,6 +46,7 @@ def cmd_bench(args, host: PluginHost) -> int:
     if args.jobs < 1:
         raise UvsError(f"--jobs must be at least 1, got {args.jobs}")
     loaded = load_suite(args.suite, host)
+    signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the suite like Ctrl-C: finished rows are kept
     out = args.out or DEFAULT_OUT / f"{loaded.suite.name}.jsonl"
     trials = expand(loaded, out.with_suffix("").parent / f"{out.stem}-runs")
     if args.only:
@@ -77,6 +79,10 @@ def cmd_bench(args, host: PluginHost) -> int:
         print(f"uvs bench: Ray start-up {extra['startup_s']:.1f} s", file=sys.stderr)
     print(write_report(out))
     return 0 if progress.failed == 0 else 1
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def _finished(row: dict | None, spec: str, retry_failed: bool) -> bool:

@@ -32,6 +32,7 @@ class Trial:
     random_start: dict | None
     runs_dir: str
     keep_run: str
+    code: str = ""  # code_digest() of the uvs that made the trial list
 
     @property
     def key(self) -> str:
@@ -39,16 +40,29 @@ class Trial:
 
     def spec(self) -> str:
         """A digest of what determines the trial's outcome: a stored result with another spec is
-        stale (the suite or the pipeline changed) and is run again."""
+        stale (the suite, the pipeline or uvs's code changed) and is run again."""
         text = Path(self.pipeline).read_text() if Path(self.pipeline).exists() else ""
         fields = {k: v for k, v in asdict(self).items() if k not in ("runs_dir", "keep_run")}
         return hashlib.sha256(json.dumps([text, fields], sort_keys=True).encode()).hexdigest()[:16]
 
 
+def code_digest() -> str:
+    """A digest of uvs's own source (uvs_core and the built-in plugins): results of other code are
+    not results of this code, so a rerun after a change runs the trials again."""
+    import uvs_core
+    import uvs_plugins
+    digest = hashlib.sha256()
+    for package in (uvs_core, uvs_plugins):
+        root = Path(package.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode() + path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 def expand(loaded: LoadedSuite, runs_dir: Path) -> list[Trial]:
     """Every (variant, scenario, seed) of the suite, scenario by scenario (so a partial run
     already has every variant of the first scenarios)."""
-    suite, trials = loaded.suite, []
+    suite, trials, code = loaded.suite, [], code_digest()
     for scenario in suite.scenarios:
         count = scenario.trials or suite.trials
         for seed in range(suite.first_seed, suite.first_seed + count):
@@ -57,7 +71,8 @@ def expand(loaded: LoadedSuite, runs_dir: Path) -> list[Trial]:
                     continue
                 random = scenario.start.random if isinstance(scenario.start, RandomStart) else None
                 trials.append(Trial(suite.name, variant.name, scenario.name, seed, str(loaded.pipeline_path(variant)),
-                                    (*suite.set, *variant.set, *scenario.set), random, str(runs_dir), suite.keep_runs))
+                                    (*suite.set, *variant.set, *scenario.set), random, str(runs_dir), suite.keep_runs,
+                                    code))
     return trials
 
 

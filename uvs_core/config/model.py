@@ -74,6 +74,11 @@ class ScheduleConfig(Strict):
                                        "(uvs's addition; false: the paper's law on the features as seen)")
     os_priority: bool = Field(True, description="realtime: run the controller and arm threads at SCHED_FIFO priority "
                               "when the OS allows it (root or CAP_SYS_NICE); the timing report says whether they got it")
+    outlier_gate_px: float | None = Field(None, gt=0, description="mark a point invalid for a frame when it is "
+                                          "this far (px, plus outlier_gate_motion_ratio times its predicted motion) "
+                                          "from where the joint motion since the last sample puts it (null: off)")
+    outlier_gate_motion_ratio: float = Field(0.5, ge=0, description="see outlier_gate_px: the allowance for J_hat's "
+                                             "error per px of predicted motion")
     seed: int = Field(0, description="seed for everything random in a run")
 
 

@@ -14,6 +14,7 @@ from ..jacobian import relative_error
 from ..records import Frame, Increment, JacobianEstimate, JointState
 from .excitation import Excitation
 from .faults import FeatureFaults
+from .outlier_gate import OutlierGate
 from .progress import Progress
 from .record import RunRecorder
 from .servo import Commander, FeatureSample, IncrementTracker
@@ -33,6 +34,9 @@ class ServoLoop:
         self.tracker: IncrementTracker | None = None
         self.commander: Commander | None = None
         self.faults = FeatureFaults(config.faults, seeded_rng(config.schedule.seed, "faults"))
+        schedule = config.schedule
+        self.gate = OutlierGate(schedule.outlier_gate_px, schedule.outlier_gate_motion_ratio) \
+            if schedule.outlier_gate_px is not None else None
         self.t_start: float | None = None  # clock time of the first exploratory move at the start pose
         self._pending_init: list[Increment] | None = None  # probes of an (re)initialisation, for the next row
         self.steps = 0
@@ -90,6 +94,8 @@ class ServoLoop:
         self.estimate = dataclasses.replace(session.estimator.initialize(m, n, probes), seq=0)
         self.tracker = IncrementTracker(session.estimator)
         self._pending_init = probes
+        if self.gate is not None:
+            self.gate.reset()
         return probes
 
     # ----- the ticks both schedules run ----------------------------------------------------------
@@ -102,7 +108,8 @@ class ServoLoop:
             features = self.session.features.extract(frame)
         if self.faults.active:
             features = self.faults.apply(features)
-        return FeatureSample(features, joints)
+        sample = FeatureSample(features, joints)
+        return self.gate.check(sample, self.estimate) if self.gate is not None else sample
 
     def estimator_tick(self, sample: FeatureSample | None) -> JacobianEstimate | None:
         """Estimator tick: the new estimate from the latest sample, or None when there was none."""

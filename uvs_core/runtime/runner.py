@@ -91,6 +91,7 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "time_to_converge_s": row["t"] - loop.t_start if loop is not None and loop.converged and error is None else None,
         "goal_probe_time_s": loop.goal.probe_time_s if loop is not None and loop.goal is not None else None,
         "faults_injected": loop.faults.injected if loop is not None else 0,
+        "outliers_gated": loop.gate.rejected if loop is not None and loop.gate is not None else 0,
         "final_error_px": row.get("error_px"),
         "final_true_error_px": truth.get("error_px"),
         "final_translation_error_mm": truth.get("translation_error_mm"),

@@ -1,0 +1,156 @@
+"""The levers around the estimator: excitation dither, outlier gate, injected feature outliers,
+and the proportional law's goal/mean Jacobian, adaptive gain and damped least squares."""
+
+import numpy as np
+import pytest
+
+from uvs_core.config.model import ExcitationConfig, FaultsConfig, OutlierFaults
+from uvs_core.records import ControlInput, Features, JacobianEstimate, JointState
+from uvs_core.runtime.excitation import Excitation
+from uvs_core.runtime.faults import FeatureFaults
+from uvs_core.runtime.outlier_gate import MAX_REJECTED, OutlierGate
+from uvs_core.runtime.servo import FeatureSample
+from uvs_plugins.proportional import AdaptiveGain, Damping, Proportional
+
+DT = 0.02
+
+
+def dithered(u, amplitude=0.5, period_s=0.08, error_px=100.0, steps=4, seed=0, fade=5.0):
+    excitation = Excitation(ExcitationConfig(amplitude=amplitude, period_s=period_s, fade_below_px=fade),
+                            np.random.default_rng(seed))
+    return np.array([excitation.apply(u, error_px, k * DT) for k in range(steps)])
+
+
+class TestExcitation:
+    def test_the_dither_is_at_right_angles_with_the_set_speed_and_returns_over_a_period(self):
+        u = np.array([0.3, -0.1, 0.2, 0.0, 0.1, -0.2])
+        commands = dithered(u, steps=8)
+        d = commands - u
+        np.testing.assert_allclose(d @ u, 0.0, atol=1e-12)                      # at right angles to u
+        np.testing.assert_allclose(np.linalg.norm(d, axis=1), 0.5 * np.linalg.norm(u))  # 0.5 ||u||
+        np.testing.assert_allclose(d[:4].sum(axis=0), 0.0, atol=1e-12)          # out and back in one period
+        np.testing.assert_allclose(d[0], d[1]), np.testing.assert_allclose(d[2], -d[0])
+        assert not np.allclose(d[4], d[0])                                      # a new direction each period
+
+    def test_it_fades_near_the_goal_and_is_fixed_by_its_seed(self):
+        u = np.array([0.3, -0.1, 0.2, 0.0, 0.1, -0.2])
+        near = dithered(u, error_px=1.0, fade=5.0)[0] - u
+        np.testing.assert_allclose(np.linalg.norm(near), 0.5 * np.linalg.norm(u) * 1.0 / 5.0)
+        np.testing.assert_array_equal(dithered(u, seed=3), dithered(u, seed=3))
+        assert not np.allclose(dithered(u, seed=3), dithered(u, seed=4))
+        np.testing.assert_array_equal(dithered(np.zeros(6)), np.zeros((4, 6)))   # no motion, no dither
+
+    def test_a_one_frame_spike_of_u_does_not_set_the_speed(self):
+        excitation = Excitation(ExcitationConfig(amplitude=0.5, period_s=0.08), np.random.default_rng(0))
+        u = np.full(6, 0.1)
+        for k in range(8):
+            excitation.apply(u, 100.0, k * DT)
+        excitation.apply(100 * u, 100.0, 8 * DT - 0.001)  # a spike just before the period starts
+        spiked = excitation.apply(u, 100.0, 8 * DT) - u
+        assert np.linalg.norm(spiked) < 0.5 * 30 * np.linalg.norm(u)  # low-passed, not 100x
+
+
+def sample(points, q, valid=None, t=0.0):
+    points = np.asarray(points, float)
+    valid = np.ones(len(points), bool) if valid is None else np.asarray(valid)
+    return FeatureSample(Features(points.ravel(), valid, t, 0), JointState(np.asarray(q, float), np.zeros(2), t, 0))
+
+
+class TestOutlierGate:
+    J = JacobianEstimate(np.array([[100.0, 0.0], [0.0, 100.0], [100.0, 0.0], [0.0, 100.0]]), 0.0, 0)
+
+    def test_motion_the_jacobian_predicts_passes_and_a_jump_is_gated(self):
+        gate = OutlierGate(gate_px=3.0, motion_ratio=0.5)
+        assert gate.check(sample([[10, 10], [50, 10]], [0, 0]), self.J).features.all_valid
+        moved = gate.check(sample([[20, 15], [60, 15]], [0.1, 0.05]), self.J)  # J dq = (10, 5) per point
+        assert moved.features.all_valid
+        jumped = gate.check(sample([[40, 15], [60, 15]], [0.1, 0.05]), self.J)  # point 1 20 px off
+        assert jumped.features.valid.tolist() == [False, True] and "point 1 jumped 20.0 px" in jumped.features.lost_reason
+        assert gate.rejected == 1
+
+    def test_a_point_that_stays_away_is_accepted_after_a_few_frames(self):
+        gate = OutlierGate(gate_px=3.0, motion_ratio=0.5)
+        gate.check(sample([[10, 10], [50, 10]], [0, 0]), self.J)
+        results = [gate.check(sample([[30, 10], [50, 10]], [0, 0]), self.J).features.all_valid for _ in range(4)]
+        assert results == [False] * MAX_REJECTED + [True, True]
+
+
+class TestFeatureFaults:
+    def test_rate_one_displaces_exactly_one_point_within_the_range_and_rate_zero_none(self):
+        features = Features(np.arange(8.0), np.ones(4, bool), 0.0, 0)
+        faults = FeatureFaults(FaultsConfig(feature_outliers=OutlierFaults(rate=1.0, min_px=5, max_px=20)),
+                               np.random.default_rng(1))
+        for _ in range(20):
+            moved = np.linalg.norm((faults.apply(features).f - features.f).reshape(4, 2), axis=1)
+            assert np.sum(moved > 0) == 1 and 5 - 1e-9 <= moved.max() <= 20 + 1e-9
+        assert faults.injected == 20
+        off = FeatureFaults(FaultsConfig(), np.random.default_rng(1))
+        assert not off.active and off.apply(features) is features
+
+    def test_the_range_must_be_ordered(self):
+        with pytest.raises(ValueError, match="max_px"):
+            OutlierFaults(rate=0.1, min_px=10, max_px=5)
+
+
+def control_input(J, J_star=None, error=None):
+    rng = np.random.default_rng(2)
+    f_star = rng.uniform(100, 400, 8)
+    e = rng.normal(0, 10, 8) if error is None else error
+    return ControlInput(f_star - e, f_star, JacobianEstimate(J, 0.0, 0), JointState(np.zeros(6), np.zeros(6), 0.0, 0),
+                        np.full(6, 1e9), np.tile([-3.0, 3.0], (6, 1)), DT, J_star)
+
+
+class TestProportionalLevers:
+    J = np.random.default_rng(0).normal(0, 200, (8, 6))
+    J_star = np.random.default_rng(1).normal(0, 200, (8, 6))
+
+    def test_goal_and_mean_jacobians_are_the_ones_inverted(self):
+        inputs = control_input(self.J, self.J_star)
+        for choice, J in (("estimate", self.J), ("goal", self.J_star), ("mean", (self.J + self.J_star) / 2)):
+            law = Proportional.from_options(gain=0.5, jacobian=choice)
+            np.testing.assert_allclose(law.command(inputs), 0.5 * np.linalg.pinv(J) @ inputs.error, rtol=1e-9)
+            assert law.uses_goal_jacobian == (choice != "estimate")
+        far, near = control_input(self.J, self.J_star, error=np.full(8, 10.0)), control_input(self.J, self.J_star,
+                                                                                               error=np.full(8, 0.5))
+        blend = Proportional.from_options(gain=0.5, jacobian="blend", blend_px=10.0)
+        np.testing.assert_allclose(blend.command(far), 0.5 * np.linalg.pinv((self.J + self.J_star) / 2) @ far.error)
+        w = 0.5 * np.linalg.norm(near.error) / 10.0  # ||e|| = 1.41 px: J* + 0.0707 (J_hat - J*)
+        np.testing.assert_allclose(blend.command(near),
+                                   0.5 * np.linalg.pinv(self.J_star + w * (self.J - self.J_star)) @ near.error)
+        with pytest.raises(ValueError, match="needs the goal Jacobian"):
+            Proportional.from_options(jacobian="mean").command(control_input(self.J))
+
+    def test_the_trust_region_caps_the_error_the_law_acts_on(self):
+        error = np.zeros(8)
+        error[:2] = [300.0, 400.0]  # ||e|| = 500 px
+        capped = Proportional.from_options(gain=0.5, max_error_px=100.0).command(control_input(self.J, error=error))
+        np.testing.assert_allclose(capped, 0.5 * np.linalg.pinv(self.J) @ (error / 5))
+        small = control_input(self.J, error=error / 10)  # 50 px: inside the cap
+        np.testing.assert_allclose(Proportional.from_options(gain=0.5, max_error_px=100.0).command(small),
+                                   0.5 * np.linalg.pinv(self.J) @ small.error)
+
+    def test_the_adaptive_gain_is_visps_formula(self):
+        gain = AdaptiveGain(gain_at_zero=2.0, gain_at_infinity=0.5, slope_at_zero=0.1)
+        assert gain.at(0.0) == pytest.approx(2.0) and gain.at(1e6) == pytest.approx(0.5)
+        # lambda(x) = (l0 - linf) exp(-l0' x / (l0 - linf)) + linf at x = 15: 1.5 exp(-1) + 0.5
+        assert gain.at(15.0) == pytest.approx(1.5 * np.exp(-1.0) + 0.5)
+        error = np.zeros(8)
+        error[3] = -15.0  # ||e||_inf = 15 px
+        law = Proportional.from_options(adaptive_gain={"gain_at_zero": 2.0, "gain_at_infinity": 0.5, "slope_at_zero": 0.1})
+        inputs = control_input(self.J, error=error)
+        np.testing.assert_allclose(law.command(inputs), gain.at(15.0) * np.linalg.pinv(self.J) @ error, rtol=1e-9)
+
+    def test_damped_least_squares_is_the_pseudo_inverse_above_the_threshold_and_damps_below(self):
+        U, _, Vt = np.linalg.svd(self.J, full_matrices=False)
+        J = U @ np.diag([300.0, 200, 100, 50, 30, 5]) @ Vt  # smallest singular value 5 px/rad
+        inputs = control_input(J)
+        plain = Proportional.from_options(gain=1.0).command(inputs)
+        above = Proportional.from_options(gain=1.0, damping={"max_px_rad": 10.0, "threshold_px_rad": 4.0})
+        np.testing.assert_allclose(above.command(inputs), plain, rtol=1e-9)
+        damped = Proportional.from_options(gain=1.0, damping={"max_px_rad": 10.0, "threshold_px_rad": 20.0})
+        mu2 = Damping(max_px_rad=10.0, threshold_px_rad=20.0).mu2(5.0)
+        assert mu2 == pytest.approx(100.0 * (1 - 0.25**2))
+        # u = J^T (J J^T + mu^2 I)^-1 e, on the range of J
+        expected = J.T @ np.linalg.solve(J @ J.T + mu2 * np.eye(8), inputs.error)
+        np.testing.assert_allclose(damped.command(inputs), expected, rtol=1e-6)
+        assert np.linalg.norm(damped.command(inputs)) < np.linalg.norm(plain)
