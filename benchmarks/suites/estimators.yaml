@@ -55,3 +55,4 @@ scenarios:
     set: [faults.feature_outliers.rate=0.02, faults.feature_outliers.min_px=5, faults.feature_outliers.max_px=20,
           schedule.outlier_gate_px=null]
     variants: [fast, adaptive_kalman]
+    trials: 25
