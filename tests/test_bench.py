@@ -1,8 +1,10 @@
 """`uvs bench` and `uvs replay` on the real pipeline (SAPIEN), with short tasks."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +102,24 @@ class TestRunningSuites:
         again = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
         assert "5 already in" in again.stderr and "0 to run" in again.stderr
         assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 5
+
+    def test_a_terminated_suite_keeps_its_finished_trials_and_a_rerun_completes_it(self, tmp_path):
+        (tmp_path / "suite.yaml").write_text(suite_text().replace("trials: 2", "trials: 3"))
+        results = tmp_path / "bench-out" / "small.jsonl"
+        process = subprocess.Popen([sys.executable, "-m", "uvs_core.cli", "bench", "suite.yaml", "--jobs", "1"],
+                                   cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 240
+        while len(read_results(results)) < 1 and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.2)
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=120)
+        kept = read_results(results)
+        assert process.returncode == 143 and "finished trials are in" in stderr, stderr[-2000:]
+        assert 1 <= len(kept) < 6 and all(r["status"] == "ok" for r in kept)
+        again = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
+        assert f"{len(kept)} already in" in again.stderr and again.returncode == 0, again.stderr[-2000:]
+        assert sorted(r["key"] for r in read_results(results)) == sorted(
+            f"{v}/wide/{s}" for v in ("fast", "oracle") for s in range(3))
 
     def test_ray_engine_runs_the_same_trials(self, tmp_path):
         pytest.importorskip("ray", reason="the `ray` extra is not installed (pip install 'uvs[ray]')")

@@ -98,7 +98,8 @@ def cmd_plugins(args, host) -> int:
 
 def cmd_schema(args, host) -> int:
     from .schema import schema_files
-    args.dir.mkdir(parents=True, exist_ok=True)
+    if not args.check:
+        args.dir.mkdir(parents=True, exist_ok=True)
     for name, text in schema_files(host).items():
         path = args.dir / name
         if args.check:

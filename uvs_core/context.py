@@ -21,8 +21,8 @@ def seeded_rng(seed: int, stream: str) -> np.random.Generator:
 @dataclass(frozen=True)
 class RunContext:
     """seed : schedule.seed; rng : this stage's own generator drawn from it (see seeded_rng);
-    truth : the simulator's ground truth, for calibrated baselines and scoring only: None on
-    hardware, and never to be used by a stage that claims to be uncalibrated."""
+    truth : the simulator's ground truth, given only to calibrated baselines (stages with
+    `calibrated = True`) in simulation; None on hardware and for every uncalibrated stage."""
 
     seed: int
     rng: np.random.Generator

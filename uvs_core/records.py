@@ -82,13 +82,13 @@ class JointState:
 @dataclass(frozen=True)
 class Increment:
     """One step of joint and image motion between two feature samples: what an estimator learns
-    from. Built with `Increment.between`, which checks shapes and finiteness.
+    from. The schedules build them with `Increment.between`, which checks shapes and finiteness.
 
     q0, q1 : ndarray, shape (n,), rad, joint positions when the two frames were captured
     f0, f1 : ndarray, shape (m,), px, the features of the two frames
     t0, t1 : float, s, capture times on the pipeline clock
-    after_gap : True when samples were lost (or the run paused to re-probe) since the previous
-        increment: time passed that the estimator did not see
+    after_gap : True when samples were lost since the previous increment: time passed that the
+        estimator did not see (after a re-probe the estimator starts afresh, with no gap)
     dq, df, dt : q1 - q0 (rad), f1 - f0 (px), t1 - t0 (s)
     """
 

@@ -2,7 +2,9 @@
 run recorded (steps.jsonl) through any estimator, offline, and score its J_hat against the
 recorded true Jacobian step by step. Open loop: the same motion, another estimator; what the
 estimate would have been, not where it would have driven the arm. Thousands of times faster
-than re-rendering, so it is the tool for tuning an estimator's knobs.
+than re-rendering, so it is the tool for tuning an estimator's knobs. (The oracle replays the
+recorded true Jacobian of the nearest recorded joint positions, not the exact one.) (The oracle replays the
+recorded true Jacobian of the nearest recorded joint positions, not the exact one.)
 
 Pairing: each row records the estimate the controller used by its seq (increments taken since
 the estimator was initialised), and the probes of every (re)initialisation; the replay keeps
@@ -17,9 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydantic import ValidationError
 
+from .config.load import apply_overrides, describe
+from .config.yaml_positions import parse_yaml
+from .config.load import apply_overrides, describe
+from .config.yaml_positions import parse_yaml
 from .context import RunContext, seeded_rng
 from .errors import ConfigError, UvsError
 from .host import PluginHost
@@ -29,8 +34,7 @@ from .runtime.record import read_steps, to_jsonable
 
 
 def increment_from_row(row: dict) -> Increment:
-    return Increment(*(np.asarray(row[k], float) for k in ("q0", "q1", "f0", "f1")), float(row["t0"]), float(row["t1"]),
-                     bool(row["after_gap"]))
+    return Increment.between(row["q0"], row["f0"], row["t0"], row["q1"], row["f1"], row["t1"], row["after_gap"])
 
 
 class RecordedTruth:
@@ -74,41 +78,44 @@ class ReplayResult:
                 "max_abs_diff_to_recorded": float(max(diffs)) if diffs else None}
 
 
-def estimator_block(run_dir: Path, estimator_type: str | None, overrides: list[str]) -> tuple[dict, int]:
-    """The estimator block to replay (recorded, or `estimator_type` with its defaults) with the
-    overrides applied, and the run's seed."""
-    pipeline = yaml.safe_load((run_dir / "pipeline.yaml").read_text())
-    block = dict(pipeline["estimator"]) if estimator_type is None else {"type": estimator_type}
-    for override in overrides:
-        key, sep, value = override.partition("=")
-        parts = key.split(".")
-        if not sep or parts[0] != "estimator" or len(parts) < 2:
-            raise ConfigError([f"--set {override!r}: replay takes estimator options, e.g. --set estimator.forgetting=0.9"])
-        node = block
-        for part in parts[1:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = yaml.safe_load(value)
-    return block, int((pipeline.get("schedule") or {}).get("seed", 0))
+def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, overrides: list[str]):
+    """The estimator to replay, built and validated like a pipeline's: the recorded block (or
+    `estimator_type` with its defaults) with the overrides applied; and the run's seed."""
+    doc = parse_yaml((run_dir / "pipeline.yaml").read_text(), str(run_dir / "pipeline.yaml"))
+    if estimator_type is not None:
+        doc.data["estimator"] = {"type": estimator_type}
+    not_estimator = [o for o in overrides if not o.startswith("estimator.")]
+    if not_estimator:
+        raise ConfigError([f"--set {not_estimator[0]!r}: replay takes estimator options, e.g. "
+                           "--set estimator.forgetting=0.9"])
+    apply_overrides(doc, overrides)
+    block = doc.data["estimator"]
+    try:
+        cls = host.registry.get("estimator", block["type"])
+    except KeyError as exc:
+        raise ConfigError([f"--estimator: {exc.args[0]}"]) from None
+    try:
+        config = cls.Config.model_validate({k: v for k, v in block.items() if k != "type"})
+    except ValidationError as exc:
+        raise ConfigError([describe(doc, ("estimator", *err["loc"]), err, cls.Config, skip=1, plugin=cls.name)
+                           for err in exc.errors()]) from None
+    return cls(config), int((doc.data.get("schedule") or {}).get("seed", 0))
 
 
 def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, overrides: list[str] = ()) -> ReplayResult:
     run_dir = Path(run_dir)
     if not (run_dir / "steps.jsonl").exists() or not (run_dir / "pipeline.yaml").exists():
         raise UvsError(f"{run_dir}: not a run directory (needs steps.jsonl and pipeline.yaml)")
-    block, seed = estimator_block(run_dir, estimator_type, list(overrides))
-    options = {k: v for k, v in block.items() if k != "type"}
-    try:
-        cls = host.registry.get("estimator", block["type"])
-        estimator = cls(cls.Config.model_validate(options))
-    except KeyError as exc:
-        raise ConfigError([f"--estimator: {exc.args[0]}"]) from None
-    except ValidationError as exc:
-        raise ConfigError([f"estimator.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors()]) from None
+    estimator, seed = load_estimator(run_dir, host, estimator_type, list(overrides))
     rows = read_steps(run_dir)
     if not rows or "increments" not in rows[0]:
-        raise UvsError(f"{run_dir}: the record has no increments (recorded by a uvs before 0.2?): nothing to replay")
+        raise UvsError(f"{run_dir}: the record has no increments (record format 1, before uvs recorded them): "
+                       "run the pipeline again to replay it")
     truth = RecordedTruth(rows)
-    estimator.start_run(RunContext(seed, seeded_rng(seed, "estimator"), truth if truth.rows else None))
+    if estimator.calibrated and not truth.rows:
+        raise UvsError(f"{run_dir}: estimator {estimator.name!r} replays the recorded ground truth, and this run "
+                       "recorded none (not a simulation)")
+    estimator.start_run(RunContext(seed, seeded_rng(seed, "estimator"), truth if estimator.calibrated else None))
     m, n = len(rows[0]["f_star"]), len(rows[0]["q"])
     history: dict[int, np.ndarray] = {}
     steps, count, spent = [], 0, 0.0
@@ -130,7 +137,7 @@ def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, o
                       "error_replayed": relative_error(J_replayed, J_true) if J_true is not None and J_replayed is not None else None,
                       "max_abs_diff": float(np.max(np.abs(J_replayed - J_recorded))) if J_replayed is not None else None})
     increments = sum(len(r["increments"]) for r in rows)
-    return ReplayResult(steps, increments, spent, block["type"])
+    return ReplayResult(steps, increments, spent, estimator.name)
 
 
 def plot_replay(result: ReplayResult, target: Path) -> Path:

@@ -86,11 +86,6 @@ def _config_parameter(cls) -> type[StageConfig] | None:
                 return arg
     return None
 
-    @classmethod
-    def from_options(cls, **options):
-        """Build the stage from plain options, validated by its Config."""
-        return cls(cls.Config(**options))
-
 
 class Driver(Stage[ConfigT]):
     """A stage that owns a device: explicit connect/close lifecycle, usable as a context manager.

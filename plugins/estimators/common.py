@@ -4,12 +4,13 @@ record with its diagnostics.
 
 A subclass implements `_start(J0, probes)` (reset its own state) and `_correct(increment)`
 (update self.J from one increment that passed the guard), and may override `covariance()` and
-`_info()`. An update that makes J non-finite is undone, state and all, and raises
-FloatingPointError.
+`_info()`. An update that makes J or the covariance non-finite is undone, state and all, and
+raises FloatingPointError.
 """
 
 from __future__ import annotations
 
+import collections
 import copy
 from typing import Literal, TypeVar
 
@@ -69,7 +70,8 @@ class ProbedEstimator(JacobianEstimator[ProbedT]):
             before = self._state()
             try:
                 changed = self._correct(increment)
-                finite = bool(np.all(np.isfinite(self.J)))
+                covariance = self.covariance()
+                finite = bool(np.all(np.isfinite(self.J)) and (covariance is None or np.all(np.isfinite(covariance))))
             except (FloatingPointError, np.linalg.LinAlgError):
                 finite = False
             if not finite:
@@ -79,8 +81,12 @@ class ProbedEstimator(JacobianEstimator[ProbedT]):
         return self.estimate()
 
     def _state(self) -> dict:
-        """A copy of everything the estimator learned (not its config or run context)."""
-        return {key: copy.deepcopy(value) for key, value in vars(self).items() if key not in ("config", "context")}
+        """A copy of everything the estimator learned (not its config or run context): arrays and
+        containers copied, their elements (increments, numbers) are immutable. Cheap, as it runs
+        on every update."""
+        return {key: value.copy() if isinstance(value, np.ndarray) else copy.copy(value)
+                if isinstance(value, (list, dict, set, collections.deque)) else value
+                for key, value in vars(self).items() if key not in ("config", "context")}
 
     def estimate(self) -> JacobianEstimate:
         return JacobianEstimate(self.J.copy(), timestamp=self.timestamp, seq=self.updates + self.skipped,

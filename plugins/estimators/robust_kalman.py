@@ -29,7 +29,7 @@ from pydantic import Field
 
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator
+from .common import ProbedConfig, ProbedEstimator, shared_rows
 
 
 class RobustKalmanConfig(ProbedConfig):
@@ -51,7 +51,7 @@ class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
     name = "robust_kalman"
 
     def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
-        self.P = np.broadcast_to(self.config.initial_std**2 * np.eye(self.n), (self.m, self.n, self.n)).copy()
+        self.P = shared_rows(self.config.initial_std**2 * np.eye(self.n), self.m)
         self.downweighted = self.gated = 0
 
     def covariance(self) -> np.ndarray:

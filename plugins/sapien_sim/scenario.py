@@ -77,10 +77,9 @@ class StartDistribution(BaseModel):
         return self
 
 
-# The distribution of benchmarks/random_starts.py (and the README's first table).
+# The defaults: benchmarks/suites/random_starts.yaml; the wider distribution of the estimator
+# comparison is spelled out in benchmarks/suites/estimators.yaml.
 DEFAULT_STARTS = StartDistribution()
-# Wider, as a new user tries: rolls to +-120 deg, tilts to 20 deg, 0.1 m lateral, 0.35-1.0 m away.
-WIDE_STARTS = StartDistribution(roll_deg=(-120.0, 120.0), tilt_deg=20.0, lateral_m=0.10, distance_m=(0.35, 1.0))
 
 
 def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray, desired_distance_m: float,

@@ -4,6 +4,7 @@ progress, append their rows to the results file, then print the report."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import sys
 import time
@@ -48,11 +49,11 @@ def cmd_bench(args, host: PluginHost) -> int:
     loaded = load_suite(args.suite, host)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the suite like Ctrl-C: finished rows are kept
     out = args.out or DEFAULT_OUT / f"{loaded.suite.name}.jsonl"
-    trials = expand(loaded, out.with_suffix("").parent / f"{out.stem}-runs")
-    if args.only:
-        trials = [t for t in trials if t.variant in args.only or t.scenario in args.only]
+    runs_dir = out.parent / f"{out.stem}-runs"
+    shutil.rmtree(runs_dir / ".running", ignore_errors=True)  # markers of trials a killed run left behind
+    trials = _selected(expand(loaded, runs_dir), args.only, loaded)
     done = latest_by_key(read_results(out))
-    todo = [t for t in trials if not _finished(done.get(t.key), t.spec(), args.retry_failed)]
+    todo = [t for t in trials if not _finished(done.get(t.key), t.spec, args.retry_failed)]
     print(f"uvs bench: {loaded.suite.name}: {len(trials)} trials, {len(trials) - len(todo)} already in {out}, "
           f"{len(todo)} to run on {args.engine} ({args.jobs} jobs)", file=sys.stderr)
     progress = BenchProgress(len(todo))
@@ -69,20 +70,37 @@ def cmd_bench(args, host: PluginHost) -> int:
             extra = run_ray(todo, args.jobs, on_row, args.address)
         else:
             run_local(todo, args.jobs, on_row)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         progress.close()
         print(f"uvs bench: interrupted; {progress.done} finished trials are in {out} (rerun to continue)",
               file=sys.stderr)
-        return 130
+        return 143 if str(exc) == TERMINATED else 130
     progress.close()
     if "startup_s" in extra:
         print(f"uvs bench: Ray start-up {extra['startup_s']:.1f} s", file=sys.stderr)
-    print(write_report(out))
+    current = {(t.key, t.spec) for t in trials}  # this suite, this code: not rows of an older run in the file
+    print(write_report(out, keep=lambda row: (row.get("key"), row.get("spec")) in current))
     return 0 if progress.failed == 0 else 1
 
 
+TERMINATED = "SIGTERM"
+
+
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
+    raise KeyboardInterrupt(TERMINATED)
+
+
+def _selected(trials: list, only: list[str], loaded) -> list:
+    """The trials of the variants and scenarios named by --only (all without it)."""
+    if not only:
+        return trials
+    names = {v.name for v in loaded.suite.variants} | {s.name for s in loaded.suite.scenarios}
+    unknown = sorted(set(only) - names)
+    if unknown:
+        raise UvsError(f"--only {', '.join(unknown)}: not a variant or scenario of suite {loaded.suite.name!r}; "
+                       f"variants: {', '.join(v.name for v in loaded.suite.variants)}; "
+                       f"scenarios: {', '.join(s.name for s in loaded.suite.scenarios)}")
+    return [t for t in trials if t.variant in only or t.scenario in only]
 
 
 def _finished(row: dict | None, spec: str, retry_failed: bool) -> bool:

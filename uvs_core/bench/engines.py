@@ -10,29 +10,36 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
-from ..errors import DependencyNotInstalled
-from .trials import Trial, run_trial
+from ..errors import DependencyNotInstalled, UvsError
+from .trials import Trial, run_trial, running_marker
 
 OnRow = Callable[[dict], None]
 
 
 def crashed_row(trial: Trial, error: str) -> dict:
-    return {"key": trial.key, "spec": trial.spec(), "suite": trial.suite, "variant": trial.variant,
-            "scenario": trial.scenario, "seed": trial.seed, "status": "failed", "error": error}
+    return {**trial.head(), "status": "failed", "error": error}
 
 
 def run_local(trials: list[Trial], jobs: int, on_row: OnRow) -> None:
     """Worker processes (spawned: no state shared with this process). A worker that dies (a
-    segfault in a simulator) breaks the pool: its trials are retried once in a fresh pool, and a
-    trial that breaks it twice becomes a failed row."""
-    attempts: dict[str, int] = {}
+    segfault in a simulator) breaks the pool and fails every trial in it: the trials that were
+    running then (their markers, see trials.running_marker) are run again alone, each in a pool
+    of its own, and one that kills its pool again becomes a failed row; the others are simply
+    run again."""
     pending = list(trials)
     while pending:
-        pending = _run_pool(pending, jobs, on_row, attempts)
+        broken = _run_pool(pending, jobs, on_row)
+        running = [t for t in broken if running_marker(t).exists()]
+        for trial in running:
+            running_marker(trial).unlink(missing_ok=True)
+            if _run_pool([trial], 1, on_row):
+                on_row(crashed_row(trial, "the worker process died running this trial (twice)"))
+        pending = [t for t in broken if t not in running]
 
 
-def _run_pool(trials: list[Trial], jobs: int, on_row: OnRow, attempts: dict[str, int]) -> list[Trial]:
-    retry = []
+def _run_pool(trials: list[Trial], jobs: int, on_row: OnRow) -> list[Trial]:
+    """Run `trials`; return those whose pool broke under them (not run to a row)."""
+    broken = []
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context)
     try:
@@ -42,13 +49,11 @@ def _run_pool(trials: list[Trial], jobs: int, on_row: OnRow, attempts: dict[str,
             for future in done:
                 trial = futures.pop(future)
                 try:
-                    on_row(future.result())
+                    row = future.result()
                 except BrokenProcessPool:
-                    attempts[trial.key] = attempts.get(trial.key, 0) + 1
-                    if attempts[trial.key] >= 2:
-                        on_row(crashed_row(trial, "the worker process died twice running this trial"))
-                    else:
-                        retry.append(trial)
+                    broken.append(trial)
+                    continue
+                on_row(row)
     except KeyboardInterrupt:
         # Ctrl-C reaches the workers too (one process group); a signal sent to this process alone
         # would leave them running their trials: stop them, their rows are not wanted any more.
@@ -57,26 +62,37 @@ def _run_pool(trials: list[Trial], jobs: int, on_row: OnRow, attempts: dict[str,
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-    return retry
+    return broken
 
 
 def run_ray(trials: list[Trial], jobs: int, on_row: OnRow, address: str | None) -> dict:
     """Ray tasks, one CPU each, on the cluster at `address` (None: a local instance with `jobs`
-    CPUs). The cluster's workers need uvs installed. Returns {"startup_s": ...}."""
+    CPUs). The cluster's workers need uvs (and the pipelines' plugins) installed; the pipelines
+    travel with the trials. At most two tasks per cluster CPU are in flight (Ray queues the
+    rest on the driver), so the driver's memory and its wait list stay small for any suite.
+    Returns {"startup_s": ...}."""
     try:
         import ray
     except ImportError:
         raise DependencyNotInstalled("--engine ray needs Ray: pip install 'uvs[ray]' (or pip install ray)") from None
     started = time.perf_counter()
-    if address:
-        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-    else:
-        ray.init(num_cpus=jobs, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    try:
+        if address:
+            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+        else:
+            ray.init(num_cpus=jobs, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    except Exception as exc:  # noqa: BLE001 - Ray raises many kinds; the message matters
+        where = f"the cluster at --address {address}" if address else "a local Ray instance"
+        raise UvsError(f"--engine ray: could not connect to {where}: {type(exc).__name__}: {exc}") from None
     startup_s = time.perf_counter() - started
     remote = ray.remote(num_cpus=1, max_retries=1)(run_trial)
-    refs = {remote.remote(trial): trial for trial in trials}
+    in_flight = max(2, 2 * int(ray.cluster_resources().get("CPU", jobs)))
+    queue, refs = list(reversed(trials)), {}
     try:
-        while refs:
+        while queue or refs:
+            while queue and len(refs) < in_flight:
+                trial = queue.pop()
+                refs[remote.remote(trial)] = trial
             done, _ = ray.wait(list(refs), num_returns=1)
             for ref in done:
                 trial = refs.pop(ref)

@@ -21,7 +21,7 @@ HEADER = ("| variant | trials | success | median time s | p90 time s | ratio to 
 
 
 def report_dir(results: Path) -> Path:
-    return Path(results).with_suffix("").parent / f"{Path(results).stem}-report"
+    return Path(results).parent / f"{Path(results).stem}-report"
 
 
 def summarize(rows: list[dict], baseline: str | None = None) -> dict[str, list[dict]]:
@@ -93,12 +93,15 @@ def markdown(tables: dict[str, list[dict]]) -> str:
     return "\n".join(parts)
 
 
-def write_report(results: Path, baseline: str | None = None) -> str:
-    """Write <results>-report/{report.md, report.csv, *.png}; return the markdown."""
+def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
+    """Write <results>-report/{report.md, report.csv, *.png}; return the markdown. `keep`
+    (row -> bool) selects the rows (default: the latest row of every trial in the file)."""
     results = Path(results)
-    rows = read_results(results)
+    rows = list(latest_by_key(read_results(results)).values())
+    rows = [row for row in rows if keep is None or keep(row)]
     if not rows:
         return f"{results}: no results yet"
+    note = _mixed_code_note(rows)
     tables = summarize(rows, baseline)
     out = report_dir(results)
     out.mkdir(parents=True, exist_ok=True)
@@ -110,8 +113,18 @@ def write_report(results: Path, baseline: str | None = None) -> str:
         for scenario, table in tables.items():
             for row in table:
                 writer.writerow({"scenario": scenario, **row})
-    plots = plot_report(list(latest_by_key(rows).values()), out)
-    return text + f"\nreport files: {out / 'report.md'}, {out / 'report.csv'}, " + ", ".join(str(p) for p in plots)
+    plots = plot_report(rows, out)
+    return note + text + f"\nreport files: {out / 'report.md'}, {out / 'report.csv'}, " + ", ".join(str(p) for p in plots)
+
+
+def _mixed_code_note(rows: list[dict]) -> str:
+    """A warning when the rows come from more than one version of the code (a file that several
+    suite runs with edits in between appended to)."""
+    codes = sorted({row.get("code") for row in rows if row.get("code")})
+    if len(codes) <= 1:
+        return ""
+    return (f"note: these rows come from {len(codes)} versions of the code ({', '.join(codes)}); "
+            "rerun the suite to bring every trial to the current one\n\n")
 
 
 def plot_report(rows: list[dict], out: Path) -> list[Path]:

@@ -1,7 +1,8 @@
 """The results file: one JSON object per finished trial (JSON lines), appended and flushed as
 each trial finishes, so an interrupted suite keeps every finished trial and a rerun skips them.
 
-Row keys: key ("variant/scenario/seed"), spec (digest of the trial's inputs), suite, variant,
+Row keys: key ("variant/scenario/seed"), spec (digest of the trial's inputs and code), code
+(digest of the code that ran it), baseline (the suite's baseline variant), suite, variant,
 scenario, seed, status ("ok" or "failed": the trial raised, with error and traceback), and for
 "ok" rows: converged, success (converged and true final error below the task tolerance),
 exit_code, end_reason, steps, time_to_converge_s (from the first exploratory move at the start

@@ -19,20 +19,16 @@ and how many seeded trials each. Validated like pipelines: every problem as
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
-from ..config.load import describe, load_pipeline
+from ..config.load import ValidatedPipeline, describe, load_pipeline
+from ..config.model import Strict
 from ..config.yaml_positions import PositionedYaml, parse_yaml
 from ..errors import ConfigError
 from ..host import PluginHost
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class Variant(Strict):
@@ -91,16 +87,22 @@ class Suite(Strict):
 
 
 class LoadedSuite:
-    """A validated suite with its file's location (pipelines are relative to it)."""
+    """A validated suite with its file's location (pipelines are relative to it) and, per
+    (variant, scenario), the pipeline every trial of that pair runs (validated with all its
+    overrides)."""
 
-    def __init__(self, suite: Suite, path: Path, text: str):
-        self.suite, self.path, self.text = suite, path, text
+    def __init__(self, suite: Suite, path: Path):
+        self.suite, self.path = suite, path
+        self.pipelines: dict[tuple[str, str], ValidatedPipeline] = {}
 
     def pipeline_path(self, variant: Variant) -> Path:
         return (self.path.parent / (variant.pipeline or self.suite.pipeline)).resolve()
 
-    def digest(self) -> str:
-        return hashlib.sha256(self.text.encode()).hexdigest()[:12]
+    def overrides(self, variant: Variant, scenario: Scenario) -> tuple[str, ...]:
+        return (*self.suite.set, *variant.set, *scenario.set)
+
+    def runs(self, variant: Variant, scenario: Scenario) -> bool:
+        return scenario.variants is None or variant.name in scenario.variants
 
 
 def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
@@ -116,39 +118,49 @@ def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
         suite = Suite.model_validate(doc.data)
     except ValidationError as exc:
         raise ConfigError(sorted(describe(doc, tuple(err["loc"]), err, Suite) for err in exc.errors())) from None
-    loaded = LoadedSuite(suite, path, text)
-    _check_variants_and_starts(loaded, doc, host)
+    loaded = LoadedSuite(suite, path)
+    _check_pipelines_and_starts(loaded, doc, host)
     return loaded
 
 
-def _check_variants_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
-    """Second phase: every variant's pipeline validates with its overrides, and every random
-    start validates against that pipeline's arm's start distribution."""
+def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
+    """Second phase: every (variant, scenario) pipeline validates with all its overrides, and
+    every random start validates against that pipeline's arm's start distribution."""
     from ..capabilities import RandomStarts
     suite, problems = loaded.suite, []
-    for index, variant in enumerate(suite.variants):
-        where = f"variants.{index} ({variant.name}) at {doc.where(('variants', index))}"
-        try:
-            pipeline = load_pipeline(loaded.pipeline_path(variant), host, [*suite.set, *variant.set])
-        except ConfigError as exc:
-            problems += [f"{where}: {problem}" for problem in exc.problems]
-            continue
-        arm = pipeline.stage_classes["arm"]
+    for v_index, variant in enumerate(suite.variants):
         for s_index, scenario in enumerate(suite.scenarios):
-            if not isinstance(scenario.start, RandomStart):
+            if not loaded.runs(variant, scenario):
                 continue
-            key = ("scenarios", s_index, "start", "random")
-            if not isinstance(arm, RandomStarts):
-                problems.append(f"{'.'.join(map(str, key))} at {doc.where(key)}: arm type {arm.name!r} of variant "
-                                f"{variant.name!r} cannot draw random starts (a simulated arm such as sapien_arm can)")
-                continue
-            if pipeline.config.task.desired.from_joints is None:
-                problems.append(f"{'.'.join(map(str, key))} at {doc.where(key)}: random starts need the goal pose: "
-                                f"variant {variant.name!r} gives task.desired.features, not from_joints")
+            where = (f"variants.{v_index} ({variant.name}) at {doc.where(('variants', v_index))} in scenario "
+                     f"{scenario.name!r} at {doc.where(('scenarios', s_index))}")
             try:
-                arm.StartDistribution.model_validate(scenario.start.random)
-            except ValidationError as exc:
-                problems += [describe(doc, (*key, *err["loc"]), err, arm.StartDistribution, skip=len(key))
-                             for err in exc.errors()]
+                pipeline = load_pipeline(loaded.pipeline_path(variant), host, list(loaded.overrides(variant, scenario)))
+            except ConfigError as exc:
+                problems += [f"{where}: {problem}" for problem in exc.problems]
+                continue
+            loaded.pipelines[(variant.name, scenario.name)] = pipeline
+            if isinstance(scenario.start, RandomStart):
+                problems += _start_problems(doc, s_index, scenario, variant, pipeline, RandomStarts)
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)))
+
+
+def _start_problems(doc, s_index: int, scenario: Scenario, variant: Variant, pipeline: ValidatedPipeline,
+                    RandomStarts) -> list[str]:
+    key = ("scenarios", s_index, "start", "random")
+    at = f"{'.'.join(map(str, key))} at {doc.where(key)}"
+    arm = pipeline.stage_classes["arm"]
+    if not isinstance(arm, RandomStarts):
+        return [f"{at}: arm type {arm.name!r} of variant {variant.name!r} cannot draw random starts "
+                "(a simulated arm such as sapien_arm can)"]
+    problems = []
+    if pipeline.config.task.desired.from_joints is None:
+        problems.append(f"{at}: random starts need the goal pose: variant {variant.name!r} gives "
+                        "task.desired.features, not from_joints")
+    try:
+        arm.StartDistribution.model_validate(scenario.start.random)
+    except ValidationError as exc:
+        problems += [describe(doc, (*key, *err["loc"]), err, arm.StartDistribution, skip=len(key))
+                     for err in exc.errors()]
+    return problems

@@ -8,7 +8,7 @@ import time
 import traceback
 import hashlib
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,59 +21,80 @@ PATH_FRACTIONS = np.linspace(0.0, 1.0, 21)
 
 @dataclass(frozen=True)
 class Trial:
-    """Everything a worker needs; plain data, so it pickles to processes and Ray tasks."""
+    """Everything a worker needs, as plain data, so it pickles to processes and to Ray tasks on
+    other machines: the pipeline travels as its text, not as a path."""
 
     suite: str
     variant: str
     scenario: str
     seed: int
-    pipeline: str
+    pipeline_name: str  # where the text came from, for messages
+    pipeline_text: str
     overrides: tuple[str, ...]
     random_start: dict | None
-    runs_dir: str
+    runs_dir: str  # kept run directories go here, on the machine that ran the trial
     keep_run: str
-    code: str = ""  # code_digest() of the uvs that made the trial list
+    spec: str  # see trial_spec
+    code: str  # see code_digest
 
     @property
     def key(self) -> str:
         return f"{self.variant}/{self.scenario}/{self.seed}"
 
-    def spec(self) -> str:
-        """A digest of what determines the trial's outcome: a stored result with another spec is
-        stale (the suite, the pipeline or uvs's code changed) and is run again."""
-        text = Path(self.pipeline).read_text() if Path(self.pipeline).exists() else ""
-        fields = {k: v for k, v in asdict(self).items() if k not in ("runs_dir", "keep_run")}
-        return hashlib.sha256(json.dumps([text, fields], sort_keys=True).encode()).hexdigest()[:16]
+    def head(self) -> dict:
+        """The fields every result row of this trial starts with."""
+        return {"key": self.key, "spec": self.spec, "code": self.code, "suite": self.suite, "variant": self.variant,
+                "scenario": self.scenario, "seed": self.seed}
 
 
-def code_digest() -> str:
-    """A digest of uvs's own source (uvs_core and the built-in plugins): results of other code are
-    not results of this code, so a rerun after a change runs the trials again."""
+# uvs_core modules that do not take part in a run: changing them changes no result.
+NOT_IN_A_RUN = ("bench/", "testing/", "cli.py", "replay.py", "schema.py", "plugin_listing.py",
+                "runtime/plots.py", "runtime/report.py")
+
+
+def code_digest(stage_classes) -> str:
+    """A digest of the code a trial runs: uvs_core's run-time modules and the whole package of
+    each stage's plugin (a third-party one too). Results of other code are not results of this
+    code, so a rerun after a change runs the trial again; a change to the report does not."""
     import uvs_core
-    import uvs_plugins
     digest = hashlib.sha256()
-    for package in (uvs_core, uvs_plugins):
-        root = Path(package.__file__).parent
-        for path in sorted(root.rglob("*.py")):
-            digest.update(str(path.relative_to(root)).encode() + path.read_bytes())
+    core = Path(uvs_core.__file__).parent
+    files = [p for p in core.rglob("*.py") if not str(p.relative_to(core)).startswith(NOT_IN_A_RUN)]
+    for cls in stage_classes:
+        top = sys.modules[cls.__module__.split(".")[0]]
+        source = Path(inspect.getsourcefile(top) or "")
+        files += sorted(source.parent.rglob("*.py")) if source.name == "__init__.py" else [source]
+    for path in sorted(set(files)):
+        digest.update(path.name.encode() + path.read_bytes())
     return digest.hexdigest()[:12]
+
+
+def trial_spec(text: str, overrides, random_start, seed: int, code: str) -> str:
+    """A digest of what decides a trial's outcome: a stored result with another spec is stale (the
+    suite, the pipeline or the code changed) and is run again."""
+    return hashlib.sha256(json.dumps([text, list(overrides), random_start, seed, code], sort_keys=True)
+                          .encode()).hexdigest()[:16]
 
 
 def expand(loaded: LoadedSuite, runs_dir: Path) -> list[Trial]:
     """Every (variant, scenario, seed) of the suite, scenario by scenario (so a partial run
     already has every variant of the first scenarios)."""
-    suite, trials, code = loaded.suite, [], code_digest()
+    suite, trials = loaded.suite, []
     for scenario in suite.scenarios:
         count = scenario.trials or suite.trials
-        for seed in range(suite.first_seed, suite.first_seed + count):
-            for variant in suite.variants:
-                if scenario.variants is not None and variant.name not in scenario.variants:
-                    continue
-                random = scenario.start.random if isinstance(scenario.start, RandomStart) else None
-                trials.append(Trial(suite.name, variant.name, scenario.name, seed, str(loaded.pipeline_path(variant)),
-                                    (*suite.set, *variant.set, *scenario.set), random, str(runs_dir), suite.keep_runs,
+        random = scenario.start.random if isinstance(scenario.start, RandomStart) else None
+        for variant in suite.variants:
+            if not loaded.runs(variant, scenario):
+                continue
+            path = loaded.pipeline_path(variant)
+            text, overrides = path.read_text(), loaded.overrides(variant, scenario)
+            code = code_digest(loaded.pipelines[(variant.name, scenario.name)].stage_classes.values())
+            for seed in range(suite.first_seed, suite.first_seed + count):
+                trials.append(Trial(suite.name, variant.name, scenario.name, seed, str(path), text, overrides, random,
+                                    str(runs_dir), suite.keep_runs, trial_spec(text, overrides, random, seed, code),
                                     code))
-    return trials
+    scenario_index = {scenario.name: i for i, scenario in enumerate(suite.scenarios)}
+    return sorted(trials, key=lambda t: (scenario_index[t.scenario], t.seed))  # stable: a seed's variants together
 
 
 _HOST = None
@@ -91,9 +112,11 @@ def _host():
 def run_trial(trial: Trial) -> dict:
     """Run one trial; its result row (see results.py), status "ok" or "failed"."""
     started = time.perf_counter()
-    row = {"key": trial.key, "spec": trial.spec(), "suite": trial.suite, "variant": trial.variant,
-           "scenario": trial.scenario, "seed": trial.seed}
+    row = trial.head()
     run_dir = Path(trial.runs_dir) / trial.variant / trial.scenario / f"seed{trial.seed:04d}"
+    marker = running_marker(trial)
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.touch()  # tells the local engine which trials were running if this process dies
     try:
         row.update(_run(trial, run_dir))
         row["status"] = "ok"
@@ -101,6 +124,8 @@ def run_trial(trial: Trial) -> dict:
         if isinstance(exc, KeyboardInterrupt):
             raise
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=8))
+    finally:
+        marker.unlink(missing_ok=True)
     row["trial_wall_s"] = time.perf_counter() - started
     keep = trial.keep_run == "all" or (trial.keep_run == "failed" and not row.get("success"))
     if keep and run_dir.exists():
@@ -110,23 +135,31 @@ def run_trial(trial: Trial) -> dict:
     return row
 
 
+def running_marker(trial: Trial) -> Path:
+    return Path(trial.runs_dir) / ".running" / trial.key.replace("/", "__")
+
+
+def _load(trial: Trial, overrides: list[str]):
+    from ..config import validate_pipeline
+    from ..config.yaml_positions import parse_yaml
+    return validate_pipeline(parse_yaml(trial.pipeline_text, trial.pipeline_name), _host(), overrides)
+
+
 def _run(trial: Trial, run_dir: Path) -> dict:
-    from ..config import load_pipeline
     from ..runtime.record import read_steps
     from ..runtime.runner import run_pipeline
-    host = _host()
     overrides = [*trial.overrides, f"schedule.seed={trial.seed}", "record.plots=false", "record.progress=false",
                  f"record.dir={run_dir.parent}", f"record.name={run_dir.name}"]
     start = None
     if trial.random_start is not None:
-        base = load_pipeline(trial.pipeline, host, overrides)
+        base = _load(trial, overrides)
         arm = base.stage_classes["arm"]
         distribution = arm.StartDistribution.model_validate(trial.random_start)
         start = arm.random_start(base.stage_configs, np.asarray(base.config.task.desired.from_joints),
                                  np.random.default_rng(trial.seed), distribution)
         overrides.append(f"task.start.joints={[float(v) for v in start]}")
     shutil.rmtree(run_dir, ignore_errors=True)  # a trial interrupted earlier left a partial directory
-    pipeline = load_pipeline(trial.pipeline, host, overrides)
+    pipeline = _load(trial, overrides)
     result = run_pipeline(pipeline, progress_stream=None)
     if result.exit_code in (130, 143):  # interrupted, not finished: must not be stored as a result
         raise KeyboardInterrupt(result.summary["end_reason"])

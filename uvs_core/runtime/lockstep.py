@@ -47,7 +47,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             with loop.timer.section("controller"):
                 u, reason = loop.commander.command(sample, loop.estimate, joints, now)
             sent = session.arm.send_velocity(u)
-            loop.after_control(now, sample, joints, sent, reason, loop.estimate)
+            loop.after_control(now, sample, joints, sent, reason)
             if loop.reprobe_requested:
                 loop.reprobe(clock)
                 sample = None

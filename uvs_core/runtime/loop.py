@@ -128,6 +128,9 @@ class ServoLoop:
             self._probe_and_initialize(clock)
         except ValueError as exc:  # the probes could not excite every joint here: keep the estimate
             self.reprobes[-1]["skipped"] = str(exc)
+            self.tracker.break_chain()  # but not the last sample: the arm moved since
+            if self.gate is not None:
+                self.gate.reset()
 
     def _stalled(self, error: float) -> bool:
         schedule = self.config.schedule
@@ -138,10 +141,10 @@ class ServoLoop:
                 and bool(self.session.estimator.probe_moves(self.session.arm.n_joints)))
 
     # ----- recording and judging ------------------------------------------------------------------
-    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None,
-                      estimate: JacobianEstimate) -> None:
-        """Record the step just commanded (with the estimate it used); decide whether the run is over."""
-        task = self.config.task
+    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
+        """Record the step just commanded (with self.estimate, the estimate it used); decide
+        whether the run is over."""
+        task, estimate = self.config.task, self.estimate
         self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
         f = sample.features.f if sample is not None else np.full_like(self.goal.f_star, np.nan)

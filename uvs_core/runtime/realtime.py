@@ -279,8 +279,8 @@ class RealtimeRun:
         if self.loop.finished:
             self.steps_after_finish += 1  # computed before the stop decision reached the controller
             return
-        self.loop.estimate = step.estimate
-        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason, step.estimate)
+        self.loop.estimate = step.estimate  # the one the controller used
+        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason)
 
     # ----- threads -------------------------------------------------------------------------------
     def _arm_thread(self) -> None:

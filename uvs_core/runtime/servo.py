@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..records import ControlInput, Features, Increment, JacobianEstimate, JointState
+from ..records import ControlInput, Features, Increment, JacobianEstimate, JointState, clamp_preserving_direction
 from ..stages import Controller, JacobianEstimator
 from .excitation import Excitation
 
@@ -43,8 +43,7 @@ class IncrementTracker:
         if sample is None or sample is self.previous:
             return None
         if not sample.features.all_valid:
-            self.gap = self.gap or self.previous is not None
-            self.previous = None
+            self.break_chain()
             return None
         previous, self.previous = self.previous, sample
         if previous is None:
@@ -56,6 +55,12 @@ class IncrementTracker:
         self.count += 1
         self.fed.append(increment)
         return dataclasses.replace(estimate, seq=self.count)
+
+    def break_chain(self) -> None:
+        """The arm moved without samples (exploratory moves that did not replace the estimate):
+        the next increment starts from the next sample, with after_gap."""
+        self.gap = self.gap or self.previous is not None
+        self.previous = None
 
     def take_fed(self) -> list[Increment]:
         """The increments fed since the last call, oldest first."""
@@ -106,6 +111,7 @@ class Commander:
         u = np.asarray(self.controller.command(inputs), dtype=float)
         if u.shape != zero.shape or not np.all(np.isfinite(u)):
             return zero, f"controller {self.controller.name!r} gave a non-finite or mis-shaped command {u.tolist()}"
-        if self.excitation is not None:
-            u = self.excitation.apply(u, self.controller.error_norm(f, self.f_star), now)
+        if self.excitation is not None:  # after the controller's own clamps; the arm's limits bound the sum
+            u = clamp_preserving_direction(self.excitation.apply(u, self.controller.error_norm(f, self.f_star), now),
+                                           self.velocity_limits)
         return u, None

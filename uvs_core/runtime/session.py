@@ -31,14 +31,15 @@ class RunSession:
 
     @property
     def truth(self) -> GroundTruthSource | None:
-        """The simulator's ground truth, for the record only."""
+        """The simulator's ground truth: for the record, and for calibrated baselines only."""
         return self.arm if isinstance(self.arm, GroundTruthSource) else None
 
     def start_run(self, seed: int) -> None:
-        """Hand every stage its run context: its own generator drawn from `seed` and, with a
-        simulated arm, the ground truth (for calibrated baselines such as the oracle estimator)."""
+        """Hand every stage its run context: its own generator drawn from `seed` and, for a
+        calibrated baseline (a stage with `calibrated = True`, such as the oracle estimator) with a
+        simulated arm, the ground truth. Uncalibrated stages never get it."""
         for block, stage in self.stages.items():
-            stage.start_run(RunContext(seed, seeded_rng(seed, block), self.truth))
+            stage.start_run(RunContext(seed, seeded_rng(seed, block), self.truth if stage.calibrated else None))
 
     def __enter__(self) -> "RunSession":
         try:

@@ -26,8 +26,8 @@ T = TypeVar("T")
 def frozen(value):
     """`value` with every numpy array in it replaced by a read-only copy.
 
-    Walks frozen dataclasses (the records of uvs_core.records, FeatureSample), tuples and lists;
-    other objects are shared as they are (they must be immutable already).
+    Walks frozen dataclasses (the records of uvs_core.records, FeatureSample), tuples, lists and
+    dicts (copied); other objects are shared as they are (they must be immutable already).
     """
     if isinstance(value, np.ndarray):
         copy = np.array(value, copy=True)
@@ -40,6 +40,8 @@ def frozen(value):
         return tuple(frozen(v) for v in value)
     if isinstance(value, list):
         return tuple(frozen(v) for v in value)
+    if isinstance(value, dict):  # e.g. JacobianEstimate.info: a copy, so the estimator's own dict is never shared
+        return {key: frozen(v) for key, v in value.items()}
     return value
 
 

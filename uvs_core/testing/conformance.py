@@ -84,12 +84,14 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
             _fail(cls, f"a covariance must have shape (m, n, n) = ({M}, {N}, {N}), got {np.shape(estimate.covariance)}")
         if not isinstance(estimate.info, dict):
             _fail(cls, "JacobianEstimate.info must be a dict")
-    for bad_f1 in (np.zeros(M + 1),):
+    for bad in (Increment.between(q, np.zeros(M + 1), 0.0, q + 0.01, np.ones(M + 1), 0.04),
+                Increment.between(np.zeros(N + 1), J_true @ q, 0.0, np.full(N + 1, 0.01), J_true @ q, 0.04)):
         try:
-            estimator.update(Increment(q, q + 0.01, np.zeros(M), bad_f1, 0.0, 0.04))
+            estimator.update(bad)
         except ValueError:
             continue
-        _fail(cls, f"update must raise ValueError for an increment whose df has shape {bad_f1.shape}")
+        _fail(cls, f"update must raise ValueError for an increment of the wrong shape (dq {bad.dq.shape}, "
+                   f"df {bad.df.shape})")
 
 
 def _check_controller(cls, controller: Controller) -> None:
