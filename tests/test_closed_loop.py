@@ -63,7 +63,7 @@ def test_a_run_is_fixed_by_its_seed_including_dither_and_faults(uvs_host, tmp_pa
         rows = [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
         return result.summary, rows
 
-    (first, a), (second, b), (other, c) = run("a", 5), run("b", 5), run("c", 6)
+    (first, a), (second, b), (_, c) = run("a", 5), run("b", 5), run("c", 6)
     assert len(a) == len(b) == 40 and first["faults_injected"] == second["faults_injected"] > 0
     for x, y in zip(a, b):
         assert (x["t"], x["q"], x["f"], x["u"], x["J_hat"]) == (y["t"], y["q"], y["f"], y["u"], y["J_hat"])

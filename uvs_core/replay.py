@@ -23,8 +23,6 @@ from pydantic import ValidationError
 
 from .config.load import apply_overrides, describe
 from .config.yaml_positions import parse_yaml
-from .config.load import apply_overrides, describe
-from .config.yaml_positions import parse_yaml
 from .context import RunContext, seeded_rng
 from .errors import ConfigError, UvsError
 from .host import PluginHost
@@ -60,12 +58,18 @@ class RecordedTruth:
 class ReplayResult:
     steps: list[dict]  # per recorded control step: step, t, error_recorded, error_replayed, max_abs_diff
     increments: int
-    update_wall_s: float
+    update_wall_s: float  # in the estimator's initialize and update calls
     estimator: str
+    total_wall_s: float = 0.0  # the whole replay, reading the record included
 
     @property
     def ms_per_increment(self) -> float:
         return 1000.0 * self.update_wall_s / max(self.increments, 1)
+
+    @property
+    def ms_per_step(self) -> float:
+        """The whole replay's wall time per recorded control step."""
+        return 1000.0 * self.total_wall_s / max(len(self.steps), 1)
 
     def summary(self) -> dict:
         def stats(key):
@@ -73,7 +77,8 @@ class ReplayResult:
             return {"median": float(np.median(values)), "max": float(np.max(values))} if values else None
         diffs = [s["max_abs_diff"] for s in self.steps]
         return {"estimator": self.estimator, "steps": len(self.steps), "increments": self.increments,
-                "ms_per_increment": self.ms_per_increment, "J_hat_error_recorded": stats("error_recorded"),
+                "ms_per_increment": self.ms_per_increment, "ms_per_step": self.ms_per_step,
+                "J_hat_error_recorded": stats("error_recorded"),
                 "J_hat_error_replayed": stats("error_replayed"),
                 "max_abs_diff_to_recorded": float(max(diffs)) if diffs else None}
 
@@ -103,7 +108,7 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
 
 
 def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, overrides: list[str] = ()) -> ReplayResult:
-    run_dir = Path(run_dir)
+    run_dir, begun = Path(run_dir), time.perf_counter()
     if not (run_dir / "steps.jsonl").exists() or not (run_dir / "pipeline.yaml").exists():
         raise UvsError(f"{run_dir}: not a run directory (needs steps.jsonl and pipeline.yaml)")
     estimator, seed = load_estimator(run_dir, host, estimator_type, list(overrides))
@@ -137,7 +142,7 @@ def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, o
                       "error_replayed": relative_error(J_replayed, J_true) if J_true is not None and J_replayed is not None else None,
                       "max_abs_diff": float(np.max(np.abs(J_replayed - J_recorded))) if J_replayed is not None else None})
     increments = sum(len(r["increments"]) for r in rows)
-    return ReplayResult(steps, increments, spent, estimator.name)
+    return ReplayResult(steps, increments, spent, estimator.name, time.perf_counter() - begun)
 
 
 def plot_replay(result: ReplayResult, target: Path) -> Path:
@@ -180,7 +185,8 @@ def cmd_replay(args, host: PluginHost) -> int:
     def err(stats):
         return "-" if stats is None else f"median {stats['median']:.4f}, max {stats['max']:.4f}"
     print(f"replayed {result.increments} increments of {len(result.steps)} steps through {result.estimator}: "
-          f"{result.ms_per_increment:.4f} ms per increment")
+          f"{result.ms_per_increment:.4f} ms per increment in the estimator, {result.ms_per_step:.4f} ms per "
+          "recorded step in all (reading the record included)")
     print(f"  ||J_hat - J||/||J||  recorded: {err(summary['J_hat_error_recorded'])}")
     print(f"                       replayed: {err(summary['J_hat_error_replayed'])}")
     print(f"  max |J_replayed - J_recorded| = {summary['max_abs_diff_to_recorded']:.3g} px/rad")

@@ -3,11 +3,13 @@ runs it. `run_trial` never raises for a failing trial: the error becomes a faile
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import json
 import shutil
+import sys
 import time
 import traceback
-import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 

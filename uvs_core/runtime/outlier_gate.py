@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from ..records import Features, JacobianEstimate
+from ..records import JacobianEstimate
 from .servo import FeatureSample
 
 MAX_REJECTED = 2  # frames in a row; then the sample is accepted
