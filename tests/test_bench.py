@@ -122,7 +122,7 @@ class TestRunningSuites:
             f"{v}/wide/{s}" for v in ("fast", "oracle") for s in range(3))
 
     def test_ray_engine_runs_the_same_trials(self, tmp_path):
-        pytest.importorskip("ray", reason="the `ray` extra is not installed (pip install 'uvs[ray]')")
+        pytest.importorskip("ray", reason="the `ray` extra is not installed (pip install -e '.[ray]' in the checkout)")
         (tmp_path / "suite.yaml").write_text(suite_text())
         result = uvs("bench", "suite.yaml", "--jobs", "2", "--engine", "ray", cwd=tmp_path)
         rows = read_results(tmp_path / "bench-out" / "small.jsonl")

@@ -74,7 +74,7 @@ def run_ray(trials: list[Trial], jobs: int, on_row: OnRow, address: str | None) 
     try:
         import ray
     except ImportError:
-        raise DependencyNotInstalled("--engine ray needs Ray: pip install 'uvs[ray]' (or pip install ray)") from None
+        raise DependencyNotInstalled("--engine ray needs Ray: pip install ray (or, in the uvs checkout, pip install -e '.[ray]')") from None
     started = time.perf_counter()
     try:
         if address:
