@@ -261,6 +261,17 @@ def test_a_large_bright_object_at_the_border_does_not_hide_four_whole_dots():
     assert not clipped_dot.valid.any() and "touch the image border" in clipped_dot.lost_reason
 
 
+def test_a_dim_sliver_at_the_border_does_not_hide_four_whole_dots():
+    """A robot link just entering the view: fainter than the dots (less mass than the large one)
+    but far longer than any dot is wide, so it cannot be a clipped dot."""
+    centres = square_target((320, 240), half_side=60)
+    image = scene(centres)
+    image[120:180, 0:3] = 170  # 3 x 60 px at the left edge: above the threshold, half a dot's mass
+    features = extract(image)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
 def test_a_tracked_dot_reaching_the_border_is_lost_and_the_others_kept():
     extractor = WhiteBlobs()
     track(extractor, [square_target((560 + 6 * k, 240), half_side=60) for k in range(2)])

@@ -227,12 +227,20 @@ class Labeller:
                               f"all {self.count} dots are visible with an unambiguous size cue"]
 
 
+# A clipped dot's extent can exceed the largest whole dot's only through perspective across the
+# image; 1.5x is far beyond what a tilt of the board gives, and far below a robot link's sliver.
+CLIPPED_EXTENT_RATIO = 1.5
+
+
 def could_be_clipped_dots(border: list[Blob], good: list[Blob]) -> list[Blob]:
-    """The border blobs that may be dots cut by the image edge. A clipped dot only loses area, so a
-    border blob with more intensity-weighted area than every whole blob (a robot link, a lamp at
-    the edge of the view) is not one: with N whole blobs in view it leaves the cue unambiguous."""
+    """The border blobs that may be dots cut by the image edge. A clipped dot only loses area, and
+    its chord and depth never exceed its diameter, so a border blob with more intensity-weighted
+    area than every whole blob, or longer than every whole blob is wide (a robot link, a lamp at
+    the edge of the view), is not one: with N whole blobs in view it leaves the cue unambiguous."""
     largest = max((blob.mass for blob in good), default=np.inf)
-    return [blob for blob in border if blob.mass <= largest]
+    widest = max((max(blob.bbox[2:]) for blob in good), default=np.inf)
+    return [blob for blob in border
+            if blob.mass <= largest and max(blob.bbox[2:]) <= CLIPPED_EXTENT_RATIO * widest]
 
 
 def scene_summary(detection: Detection, count: int) -> str:
