@@ -315,9 +315,16 @@ def test_plugin_registers_the_stage_and_the_emulator_command():
     assert "arm-emulator" in [name for name, *_ in host.commands()]
 
 
+def sigint_as_in_a_terminal():
+    """A shell without job control starts background commands with SIGINT ignored, and Python keeps
+    an ignored SIGINT ignored: the emulator must get Ctrl-C as it would in a terminal, wherever the
+    test suite itself was started from."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_emulator_command_runs_in_the_foreground_until_ctrl_c():
     process = subprocess.Popen([sys.executable, "-m", "uvs_plugins.serial_arm", "--joints", "2", "--baud", "0"],
-                               stdout=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, text=True, preexec_fn=sigint_as_in_a_terminal)
     try:
         line = process.stdout.readline()
         assert line.startswith("arm emulator listening on /dev/pts/")
@@ -334,7 +341,8 @@ def test_emulator_command_runs_in_the_foreground_until_ctrl_c():
 
 def test_emulator_command_powers_the_arm_on_at_the_initial_joints():
     process = subprocess.Popen([sys.executable, "-m", "uvs_plugins.serial_arm", "--joints", "2", "--baud", "0",
-                                "--initial-joints", "-0.5", "1.25"], stdout=subprocess.PIPE, text=True)
+                                "--initial-joints", "-0.5", "1.25"], stdout=subprocess.PIPE, text=True,
+                               preexec_fn=sigint_as_in_a_terminal)
     try:
         port = process.stdout.readline().split()[-1]
         with SerialArm.from_options(port=port, n_joints=2) as arm:
