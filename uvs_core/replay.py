@@ -60,7 +60,7 @@ class ReplayResult:
     increments: int
     update_wall_s: float  # in the estimator's initialize and update calls
     estimator: str
-    total_wall_s: float = 0.0  # the whole replay, reading the record included
+    total_wall_s: float  # the whole replay, reading the record included
 
     @property
     def ms_per_increment(self) -> float:
