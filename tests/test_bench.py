@@ -51,7 +51,7 @@ class TestSuiteValidation:
         with pytest.raises(ConfigError) as caught:
             load_suite(path, uvs_host)
         assert any(p.startswith(f"trails at {path}:4:1: unknown key") and "did you mean 'trials'" in p
-                   for p in caught.value.problems), caught.value.problems
+                   for p in map(str, caught.value.problems)), caught.value.problems
 
     def test_a_bad_start_distribution_key_is_checked_against_the_arm(self, uvs_host, tmp_path):
         path = tmp_path / "suite.yaml"
@@ -59,14 +59,14 @@ class TestSuiteValidation:
         with pytest.raises(ConfigError) as caught:
             load_suite(path, uvs_host)
         assert any(p.startswith("scenarios.0.start.random.tilt at") and ":13:" in p and "did you mean 'tilt_deg'" in p
-                   for p in caught.value.problems), caught.value.problems
+                   for p in map(str, caught.value.problems)), caught.value.problems
 
     def test_a_variant_whose_pipeline_does_not_validate_is_named(self, uvs_host, tmp_path):
         path = tmp_path / "suite.yaml"
         path.write_text(suite_text("  - name: bad\n    set: [controller.gain=-1]"))
         with pytest.raises(ConfigError) as caught:
             load_suite(path, uvs_host)
-        assert any("variants.2 (bad)" in p and "controller.gain" in p for p in caught.value.problems)
+        assert any("variants.2 (bad)" in p and "controller.gain" in p for p in map(str, caught.value.problems))
 
     def test_unknown_baseline_and_duplicate_names(self, uvs_host, tmp_path):
         path = tmp_path / "suite.yaml"

@@ -24,7 +24,7 @@ GOOD = textwrap.dedent("""\
 def problems_of(text, host, overrides=()):
     with pytest.raises(ConfigError) as caught:
         validate_pipeline(parse_yaml(text, "p.yaml"), host, list(overrides))
-    return caught.value.problems
+    return [str(problem) for problem in caught.value.problems]
 
 
 def test_good_pipeline_validates(uvs_host):
@@ -57,7 +57,7 @@ def test_missing_section_and_yaml_syntax_error(uvs_host):
     assert any(p.startswith("task at ") and "missing" in p for p in problems)
     assert any(p.startswith("tusk at p.yaml:8:1") for p in problems)
     syntax = problems_of("arm: {type: x\n", uvs_host)
-    assert syntax == [syntax[0]] and "YAML syntax error at p.yaml:2:" in syntax[0]
+    assert syntax == [syntax[0]] and syntax[0].startswith("p.yaml:2:") and "YAML syntax error" in syntax[0]
 
 
 def test_duplicate_key_is_an_error(uvs_host):
@@ -80,12 +80,44 @@ def test_desired_needs_exactly_one_source(uvs_host):
     assert any("exactly one of from_joints or features" in p for p in problems_of(text, uvs_host))
 
 
+REALTIME_SERIAL = GOOD.replace("arm: {type: sapien_arm}", "arm: {type: serial_arm, port: /dev/ttyUSB0}") \
+    .replace("camera: {type: sapien_camera}", "camera: {type: opencv_camera}") + "schedule: {mode: realtime}\n"
+
+
 def test_a_calibrated_baseline_on_an_arm_without_ground_truth_is_refused_at_its_line(uvs_host):
-    text = GOOD.replace("arm: {type: sapien_arm}", "arm: {type: serial_arm, port: /dev/ttyUSB0}") \
-        .replace("estimator: {type: kalman, init: identity}", "estimator: {type: oracle}")
+    text = REALTIME_SERIAL.replace("estimator: {type: kalman, init: identity}", "estimator: {type: oracle}")
     problems = problems_of(text, uvs_host)
-    assert len(problems) == 1 and problems[0].startswith("estimator.type at p.yaml:4:")
+    assert len(problems) == 1 and problems[0].startswith("estimator.type at p.yaml:4:"), problems
     assert "'oracle' is a calibrated baseline" in problems[0] and "'serial_arm' has none" in problems[0]
+
+
+def test_what_a_pipeline_needs_from_its_arm_is_checked_at_load_time_with_lines(uvs_host):
+    serial = GOOD.replace("arm: {type: sapien_arm}", "arm: {type: serial_arm, port: /dev/ttyUSB0}")
+    problems = problems_of(serial, uvs_host)
+    assert len(problems) == 2, problems
+    assert problems[0].startswith("schedule.mode at p.yaml:1:") and "lockstep (the default) needs a simulated arm" \
+        in problems[0] and "schedule.mode: realtime" in problems[0]
+    assert problems[1].startswith("camera.type at p.yaml:2:") and "needs arm type 'sapien_arm'" in problems[1]
+    placed = REALTIME_SERIAL.replace("desired: {features: [1, 2, 3, 4, 5, 6, 7, 8]}",
+                                     "desired: {from_joints: [0, 0, 0, 0, 0, 0]}\n  start: {joints: [0, 0]}")
+    problems = problems_of(placed, uvs_host)
+    assert [p.split(":")[0] for p in problems] == ["task.desired.from_joints at p.yaml", "task.start.joints at p.yaml"]
+    assert all("cannot be placed at joint positions" in p for p in problems)
+    rate = problems_of(REALTIME_SERIAL.replace("{mode: realtime}", "{mode: realtime, rate_factor: 2}"), uvs_host)
+    assert len(rate) == 1 and rate[0].startswith("schedule.rate_factor at p.yaml:10:"), rate
+
+
+def test_vector_sizes_are_checked_at_load_time(uvs_host):
+    short = problems_of(GOOD.replace("[1, 2, 3, 4, 5, 6, 7, 8]", "[1, 2, 3]"), uvs_host)
+    assert len(short) == 1 and short[0].startswith("task.desired.features at p.yaml:9:"), short
+    assert "expected 8 numbers" in short[0] and "got 3" in short[0]
+    joints = problems_of(GOOD.replace("desired: {features: [1, 2, 3, 4, 5, 6, 7, 8]}",
+                                      "desired: {from_joints: [0, 0, 0, 0, 0]}\n  start: {joints: [0, 0]}")
+                         .replace("gain: 0.5", "gain: 0.5\n  jacobian: estimate"), uvs_host)
+    assert [p.split(" at ")[0] for p in joints] == ["task.desired.from_joints", "task.start.joints"], joints
+    assert "expected 6 joint angles" in joints[0] and "got 5" in joints[0] and "got 2" in joints[1]
+    goal = problems_of(GOOD.replace("gain: 0.5", "gain: 0.5\n  jacobian: goal"), uvs_host)
+    assert len(goal) == 1 and "uses the goal Jacobian" in goal[0] and goal[0].startswith("task.desired.features at"), goal
 
 
 def test_an_override_of_a_whole_block_is_located_at_the_override(uvs_host):

@@ -64,3 +64,10 @@ class OffloadableRendering(Protocol):
     def offload_rendering(self) -> None:
         """A camera that renders (a simulator) moves its rendering out of this process's GIL,
         so that reads from the realtime schedule's camera thread do not stall the others."""
+
+
+def has_capability(cls: type, capability: type) -> bool:
+    """Whether instances of stage class `cls` will have `capability` (one of the protocols above),
+    judged from the class alone, before anything is built (issubclass refuses protocols with
+    properties; isinstance on the class checks the same attribute names)."""
+    return isinstance(cls, capability)

@@ -9,9 +9,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from .errors import ConfigError, UvsError
-
-EXIT_CONFIG = 2
+from .errors import ConfigError, ExitCode, UvsError, exit_code_for
 
 
 def build_parser(host) -> argparse.ArgumentParser:
@@ -66,7 +64,7 @@ def cmd_validate(args, host) -> int:
     pipeline = load_pipeline(args.file, host, args.overrides)
     blocks = ", ".join(f"{block}={cls.name}" for block, cls in pipeline.stage_classes.items())
     print(f"{args.file}: valid ({blocks})")
-    return 0
+    return ExitCode.OK
 
 
 def cmd_run(args, host) -> int:
@@ -86,14 +84,14 @@ def cmd_plugins(args, host) -> int:
     rows = plugin_rows(host)
     if args.json:
         print(json.dumps(rows, indent=2))
-        return 0
+        return ExitCode.OK
     for row in rows:
         stages = ", ".join(f"{s['kind']}:{s['name']}" + (" (calibrated baseline, simulation only)"
                                                          if s.get("calibrated_baseline") else "")
                            for s in row["stages"]) or "-"
         status = row["status"] + (f" ({row['error']})" if row["error"] else "")
         print(f"{row['name']:<16} {row['package']} {row['version']:<8} {status:<8} {stages}")
-    return 0
+    return ExitCode.OK
 
 
 def cmd_schema(args, host) -> int:
@@ -109,7 +107,7 @@ def cmd_schema(args, host) -> int:
         else:
             path.write_text(text)
             print(f"wrote {path}")
-    return 0
+    return ExitCode.OK
 
 
 def cmd_plot(args, host) -> int:
@@ -118,7 +116,7 @@ def cmd_plot(args, host) -> int:
         raise UvsError(f"{args.run_dir}: not a run directory (no steps.jsonl)")
     for path in plot_run(args.run_dir):
         print(path)
-    return 0
+    return ExitCode.OK
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -129,20 +127,19 @@ def main(argv: list[str] | None = None) -> int:
         host = PluginHost()
         args = build_parser(host).parse_args(argv)
         return args.handler(args, host)
-    except ConfigError as exc:
-        for problem in exc.problems:
+    except (UvsError, KeyboardInterrupt) as exc:
+        problems = exc.problems if isinstance(exc, ConfigError) else [exc if isinstance(exc, UvsError) else "interrupted"]
+        for problem in problems:
             print(f"error: {problem}", file=sys.stderr)
         if debug:
             traceback.print_exc()
-        return EXIT_CONFIG
-    except UvsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        return exit_code_for(exc)
+    except Exception as exc:  # a bug in uvs or a plugin: say so in one line, the traceback on request
+        print(f"error: internal error: {type(exc).__name__}: {exc} (a bug in uvs or a plugin: please report it "
+              "with the output of --debug)", file=sys.stderr)
         if debug:
             traceback.print_exc()
-        return 1
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
+        return exit_code_for(exc)
 
 
 if __name__ == "__main__":

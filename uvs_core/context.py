@@ -31,8 +31,8 @@ class RunContext:
     def require_truth(self, who: str) -> GroundTruthSource:
         """The ground truth, or a ConfigError saying that `who` needs a simulated arm."""
         if self.truth is None:
-            raise ConfigError([f"{who} needs the simulator's ground truth (a calibrated baseline): it runs only "
-                               "with a simulated arm such as sapien_arm, not on hardware"])
+            raise ConfigError.at("", f"{who} needs the simulator's ground truth (a calibrated baseline): it runs only "
+                                 "with a simulated arm such as sapien_arm, not on hardware")
         return self.truth
 
 

@@ -91,14 +91,14 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
         doc.data["estimator"] = {"type": estimator_type}
     not_estimator = [o for o in overrides if not o.startswith("estimator.")]
     if not_estimator:
-        raise ConfigError([f"--set {not_estimator[0]!r}: replay takes estimator options, e.g. "
-                           "--set estimator.forgetting=0.9"])
+        raise ConfigError.at(f"--set {not_estimator[0]!r}", "replay takes estimator options, e.g. "
+                             "--set estimator.forgetting=0.9")
     apply_overrides(doc, overrides)
     block = doc.data["estimator"]
     try:
         cls = host.registry.get("estimator", block["type"])
     except KeyError as exc:
-        raise ConfigError([f"--estimator: {exc.args[0]}"]) from None
+        raise ConfigError.at("--estimator", exc.args[0]) from None
     try:
         config = cls.Config.model_validate({k: v for k, v in block.items() if k != "type"})
     except ValidationError as exc:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import typing
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import ClassVar, Generic, TypeVar
 
 import numpy as np
@@ -31,10 +32,23 @@ from .resources import Resources
 class StageConfig(BaseModel):
     """Base of every plugin's Config: unknown keys are errors, never ignored."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # NaN or inf in a file is a mistake
 
 
 ConfigT = TypeVar("ConfigT", bound=StageConfig)
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a stage needs from another block of the same pipeline, declared on the stage class
+    (`needs = (Needs("arm", types=("sapien_arm",), why="..."),)`) and checked by `uvs validate`
+    before any device is touched: the other block's plugin is one of `types`, or its class has
+    `capability` (a protocol of uvs_core.capabilities)."""
+
+    block: str
+    types: tuple[str, ...] = ()
+    capability: type | None = None
+    why: str = ""
 
 
 class Stage(ABC, Generic[ConfigT]):
@@ -50,6 +64,7 @@ class Stage(ABC, Generic[ConfigT]):
     name: ClassVar[str]
     Config: ClassVar[type[StageConfig]] = StageConfig
     calibrated: ClassVar[bool] = False  # True: uses the simulator's ground truth (a baseline); `uvs plugins` says so
+    needs: ClassVar[tuple[Needs, ...]] = ()  # what it needs from the other blocks (checked at load time)
 
     def __init__(self, config: ConfigT | None = None):
         self.config: ConfigT = config if config is not None else self.Config()  # type: ignore[assignment]
@@ -148,6 +163,13 @@ class ArmDriver(Driver[ConfigT]):
     @property
     @abstractmethod
     def n_joints(self) -> int: ...
+
+    @classmethod
+    def joint_count(cls, config: StageConfig) -> int | None:
+        """The number of joints an arm with `config` has when that is known without connecting
+        (from a URDF), so that `uvs validate` can check joint vectors; None (the default) when only
+        the connected device tells (checked then, before the arm moves)."""
+        return None
 
     @property
     @abstractmethod

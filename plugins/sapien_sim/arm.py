@@ -56,8 +56,8 @@ class SapienArm(ArmDriver):
 
         self.world = resources.get_or_create(WORLD_KEY, lambda: SimWorld(self.config), close=SimWorld.close)
         if self._limits_option.size not in (1, self.world.n):
-            raise ConfigError([f"arm.joint_velocity_limit_rad_s: give 1 or {self.world.n} values (the arm has "
-                               f"{self.world.n} joints), got {self._limits_option.size}"])
+            raise ConfigError.at("arm.joint_velocity_limit_rad_s", f"give 1 or {self.world.n} values (the arm has "
+                                 f"{self.world.n} joints), got {self._limits_option.size}")
         self._limits = np.broadcast_to(self._limits_option, (self.world.n,)).copy()
 
     def _close(self) -> None:
@@ -78,6 +78,12 @@ class SapienArm(ArmDriver):
     @property
     def n_joints(self) -> int:
         return self._require_world().n
+
+    @classmethod
+    def joint_count(cls, config: WorldConfig) -> int:
+        """The URDF's joints up to the camera link (read without SAPIEN)."""
+        from .world_config import WorldGeometry
+        return WorldGeometry(config).chain.n
 
     @property
     def velocity_limits(self) -> np.ndarray:

@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 from uvs_core.errors import ConfigError, DeviceError
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
-from uvs_core.stages import CameraDriver, StageConfig
+from uvs_core.stages import CameraDriver, Needs, StageConfig
 
 from .arm import WORLD_KEY
 from .frame_stream import FrameStream
@@ -58,6 +58,7 @@ class SapienCamera(CameraDriver):
     convention). The true intrinsics are on the world (`world.intrinsics`) for scoring only."""
 
     name = "sapien_camera"
+    needs = (Needs("arm", types=("sapien_arm",), why="it renders the simulated world that sapien_arm creates"),)
 
     class Config(RenderedImageConfig):
         latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: frames stream from a capture "
@@ -74,8 +75,8 @@ class SapienCamera(CameraDriver):
     def _connect(self, resources: Resources) -> None:
         world = resources.get(WORLD_KEY)
         if world is None:
-            raise ConfigError(["camera: sapien_camera needs arm type sapien_arm (connect the arm first: it "
-                               "creates the simulated world the camera renders)"])
+            raise ConfigError.at("camera.type", "sapien_camera needs arm type sapien_arm (connect the arm first: it "
+                                 "creates the simulated world the camera renders)")
         self.config.mount_on(world)
         self.world = world
 

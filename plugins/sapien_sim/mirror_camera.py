@@ -52,17 +52,17 @@ class SapienMirrorCamera(CameraDriver):
     def _connect(self, resources: Resources) -> None:
         arm = resources.get(ARM_KEY)
         if arm is None:
-            raise ConfigError([f"camera: {self.name} renders the pipeline's arm where it is, but no arm was "
-                               f"shared under resources {ARM_KEY!r} (uvs run shares it; elsewhere put the "
-                               "connected ArmDriver there before connecting the camera)"])
+            raise ConfigError.at("camera.type", f"{self.name} renders the pipeline's arm where it is, but no arm was "
+                                 f"shared under resources {ARM_KEY!r} (uvs run shares it; elsewhere put the "
+                                 "connected ArmDriver there before connecting the camera)")
         from .world import SimWorld  # keeps plugin import light
 
         world = SimWorld(self.config.world, options_key="camera.world")
         try:
             if arm.n_joints != world.n:
-                raise ConfigError([f"camera.world.urdf: {world.geometry.urdf_file.name} has {world.n} joints to "
-                                   f"{self.config.world.camera_link!r}, but arm type {arm.name!r} has "
-                                   f"{arm.n_joints}; give a URDF of the real arm"])
+                raise ConfigError.at("camera.world.urdf", f"{world.geometry.urdf_file.name} has {world.n} joints to "
+                                     f"{self.config.world.camera_link!r}, but arm type {arm.name!r} has "
+                                     f"{arm.n_joints}; give a URDF of the real arm")
             self.config.mount_on(world)
         except BaseException:
             world.close()

@@ -58,7 +58,7 @@ class StartDistribution(BaseModel):
     plane, a lateral shift along optical x and y, and the camera's distance to the board along
     the desired optical axis. Every dot's rim must then be at least margin_px inside the image."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # NaN or inf in a file is a mistake
     roll_deg: tuple[float, float] = Field((-100.0, 100.0), description="roll about the optical axis, deg")
     tilt_deg: float = Field(10.0, ge=0, lt=90, description="largest tilt of the optical axis, deg")
     lateral_m: float = Field(0.05, ge=0, description="largest shift along optical x and y, each, m")

@@ -60,11 +60,11 @@ def urdf_path(spec: str, key: str = "arm.urdf") -> Path:
         path = PACKAGE_DIR / f"{name}.urdf"
         if not path.is_file():
             shipped = sorted(p.stem for p in PACKAGE_DIR.glob("*.urdf"))
-            raise ConfigError([f"{key}: no built-in URDF {name!r}; shipped: {', '.join(shipped)}"])
+            raise ConfigError.at(key, f"no built-in URDF {name!r}; shipped: {', '.join(shipped)}")
         return path
     path = Path(spec).expanduser()
     if not path.is_file():
-        raise ConfigError([f"{key}: URDF file {str(path)!r} not found"])
+        raise ConfigError.at(key, f"URDF file {str(path)!r} not found")
     return path
 
 
@@ -80,7 +80,7 @@ class WorldGeometry:
         try:
             self.chain = SerialChain(self.urdf_text, config.camera_link)
         except ValueError as exc:
-            raise ConfigError([f"{options_key}: {self.urdf_file}: {exc}"]) from None
+            raise ConfigError.at(options_key, f"{self.urdf_file}: {exc}") from None
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import UvsError
+from ..errors import ExitCode, UvsError
 from ..host import PluginHost
 from .engines import run_local, run_ray
 from .results import ResultsFile, latest_by_key, read_results
@@ -74,13 +74,13 @@ def cmd_bench(args, host: PluginHost) -> int:
         progress.close()
         print(f"uvs bench: interrupted; {progress.done} finished trials are in {out} (rerun to continue)",
               file=sys.stderr)
-        return 143 if str(exc) == TERMINATED else 130
+        return ExitCode.TERMINATED if str(exc) == TERMINATED else ExitCode.INTERRUPTED
     progress.close()
     if "startup_s" in extra:
         print(f"uvs bench: Ray start-up {extra['startup_s']:.1f} s", file=sys.stderr)
     current = {(t.key, t.spec) for t in trials}  # this suite, this code: not rows of an older run in the file
     print(write_report(out, keep=lambda row: (row.get("key"), row.get("spec")) in current))
-    return 0 if progress.failed == 0 else 1
+    return ExitCode.OK if progress.failed == 0 else ExitCode.NOT_CONVERGED
 
 
 TERMINATED = "SIGTERM"

@@ -24,10 +24,10 @@ from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from ..config.load import ValidatedPipeline, describe, load_pipeline
+from ..config.load import ValidatedPipeline, describe, load_pipeline, read_text_file
 from ..config.model import Strict
 from ..config.yaml_positions import PositionedYaml, parse_yaml
-from ..errors import ConfigError
+from ..errors import ConfigError, Problem
 from ..host import PluginHost
 
 
@@ -107,17 +107,14 @@ class LoadedSuite:
 
 def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"cannot read suite file {path}: {exc}"]) from None
-    doc = parse_yaml(text, str(path))
+    doc = parse_yaml(read_text_file(path, "suite file"), str(path))
     if not isinstance(doc.data, dict):
-        raise ConfigError([f"{path}:1:1: a suite file must be a mapping"])
+        raise ConfigError.at("", "a suite file must be a mapping", f"{path}:1:1")
     try:
         suite = Suite.model_validate(doc.data)
     except ValidationError as exc:
-        raise ConfigError(sorted(describe(doc, tuple(err["loc"]), err, Suite) for err in exc.errors())) from None
+        raise ConfigError(sorted((describe(doc, tuple(err["loc"]), err, Suite) for err in exc.errors()),
+                                 key=lambda problem: problem.line)) from None
     loaded = LoadedSuite(suite, path)
     _check_pipelines_and_starts(loaded, doc, host)
     return loaded
@@ -137,7 +134,8 @@ def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: 
             try:
                 pipeline = load_pipeline(loaded.pipeline_path(variant), host, list(loaded.overrides(variant, scenario)))
             except ConfigError as exc:
-                problems += [f"{where}: {problem}" for problem in exc.problems]
+                problems += [Problem(problem.key, f"{problem.message} (in {where})", problem.where)
+                             for problem in exc.problems]
                 continue
             loaded.pipelines[(variant.name, scenario.name)] = pipeline
             if isinstance(scenario.start, RandomStart):
@@ -147,17 +145,17 @@ def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: 
 
 
 def _start_problems(doc, s_index: int, scenario: Scenario, variant: Variant, pipeline: ValidatedPipeline,
-                    RandomStarts) -> list[str]:
+                    RandomStarts) -> list[Problem]:
     key = ("scenarios", s_index, "start", "random")
-    at = f"{'.'.join(map(str, key))} at {doc.where(key)}"
+    name, where = ".".join(map(str, key)), doc.where(key)
     arm = pipeline.stage_classes["arm"]
     if not isinstance(arm, RandomStarts):
-        return [f"{at}: arm type {arm.name!r} of variant {variant.name!r} cannot draw random starts "
-                "(a simulated arm such as sapien_arm can)"]
+        return [Problem(name, f"arm type {arm.name!r} of variant {variant.name!r} cannot draw random starts "
+                        "(a simulated arm such as sapien_arm can)", where)]
     problems = []
     if pipeline.config.task.desired.from_joints is None:
-        problems.append(f"{at}: random starts need the goal pose: variant {variant.name!r} gives "
-                        "task.desired.features, not from_joints")
+        problems.append(Problem(name, f"random starts need the goal pose: variant {variant.name!r} gives "
+                                "task.desired.features, not from_joints", where))
     try:
         arm.StartDistribution.model_validate(scenario.start.random)
     except ValidationError as exc:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ExitCode
 from .suite import LoadedSuite, RandomStart
 
 # J_hat error along the path is kept at these fractions of a run's control steps (0 = first step)
@@ -163,7 +164,7 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     shutil.rmtree(run_dir, ignore_errors=True)  # a trial interrupted earlier left a partial directory
     pipeline = _load(trial, overrides)
     result = run_pipeline(pipeline, progress_stream=None)
-    if result.exit_code in (130, 143):  # interrupted, not finished: must not be stored as a result
+    if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):  # interrupted, not finished: must not be stored as a result
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
     rows = read_steps(result.run_dir)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import difflib
-import re
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,10 +10,11 @@ from pathlib import Path
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from ..errors import ConfigError
+from ..errors import ConfigError, Problem
 from ..host import PluginHost
 from ..stages import Stage, StageConfig
 from .model import STAGE_BLOCKS, PipelineConfig
+from .requirements import requirement_problems
 from .yaml_positions import PositionedYaml, Position, parse_yaml
 
 
@@ -26,6 +26,11 @@ class ValidatedPipeline:
     stage_classes: dict[str, type[Stage]]
     stage_configs: dict[str, StageConfig]
     source: str
+    document: PositionedYaml  # the parsed file, for the position of a problem found at run time
+
+    def where(self, key: str) -> str:
+        """`file:line:col` (or the --set option) of a dotted key, for problems found at run time."""
+        return self.document.where(tuple(int(part) if part.isdigit() else part for part in key.split(".")))
 
     def build_stages(self) -> dict[str, Stage]:
         return {block: self.stage_classes[block](self.stage_configs[block]) for block in STAGE_BLOCKS}
@@ -33,18 +38,28 @@ class ValidatedPipeline:
 
 def load_pipeline(path: str | Path, host: PluginHost, overrides: list[str] = ()) -> ValidatedPipeline:
     path = Path(path)
+    return validate_pipeline(parse_yaml(read_text_file(path, "pipeline file"), str(path)), host, overrides)
+
+
+def read_text_file(path: Path, what: str) -> str:
+    """The UTF-8 text of a pipeline or suite file, or a ConfigError saying why it cannot be read."""
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as exc:
-        raise ConfigError([f"cannot read pipeline file {path}: {exc.strerror}"]) from None
-    return validate_pipeline(parse_yaml(text, str(path)), host, overrides)
+        raise ConfigError.at("", f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ConfigError.at("", f"not a UTF-8 text file (byte {exc.start}: {data[exc.start:exc.start + 1]!r}); "
+                             f"a {what} is YAML text", f"{path}:{line}:1") from None
 
 
 def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str] = ()) -> ValidatedPipeline:
     if not isinstance(doc.data, dict):
-        raise ConfigError([f"{doc.filename}:1:1: a pipeline file must be a mapping of sections"])
+        raise ConfigError.at("", "a pipeline file must be a mapping of sections", f"{doc.filename}:1:1")
     apply_overrides(doc, overrides)
-    problems: list[str] = []
+    problems: list[Problem] = []
     try:
         config = PipelineConfig.model_validate(doc.data)
     except ValidationError as exc:
@@ -62,8 +77,8 @@ def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str
             cls = host.registry.get(block, name)
         except KeyError as exc:
             hint = host.failure_for(block, name)
-            problems.append(f"{block}.type at {doc.where((block, 'type'))}: {exc.args[0]}"
-                            + (f" ({hint})" if hint else ""))
+            problems.append(Problem(f"{block}.type", exc.args[0] + (f" ({hint})" if hint else ""),
+                                    doc.where((block, "type"))))
             continue
         options = {k: v for k, v in raw.items() if k != "type"}
         try:
@@ -72,31 +87,16 @@ def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str
         except ValidationError as exc:
             problems += [describe(doc, (block, *err["loc"]), err, cls.Config, skip=1, plugin=name)
                          for err in exc.errors()]
-    problems += _ground_truth_problems(doc, classes)
+    if config is not None and len(classes) == len(STAGE_BLOCKS):
+        problems += requirement_problems(doc, config, classes, configs)
     if problems:
-        raise ConfigError(sorted(problems, key=_line_of))
-    return ValidatedPipeline(config, classes, configs, doc.filename)
-
-
-def _ground_truth_problems(doc: PositionedYaml, classes: dict[str, type[Stage]]) -> list[str]:
-    """Calibrated baselines (stages that read the simulator's ground truth) need an arm that has it."""
-    from ..capabilities import GroundTruthSource
-    arm = classes.get("arm")
-    if arm is None or issubclass(arm, GroundTruthSource):
-        return []
-    return [f"{block}.type at {doc.where((block, 'type'))}: {cls.name!r} is a calibrated baseline that reads the "
-            f"simulator's ground truth, and arm type {arm.name!r} has none: use it with a simulated arm (sapien_arm)"
-            for block, cls in classes.items() if cls.calibrated]
-
-
-def _line_of(problem: str) -> int:
-    found = re.search(r":(\d+):\d+: ", problem)
-    return int(found.group(1)) if found else 0
+        raise ConfigError(sorted(problems, key=lambda problem: problem.line))
+    return ValidatedPipeline(config, classes, configs, doc.filename, doc)
 
 
 def describe(doc: PositionedYaml, loc: tuple, err: dict, model: type[BaseModel],
-             skip: int = 0, plugin: str | None = None) -> str:
-    """One line: `key.path at FILE:LINE:COL: message`. `model` validated loc[skip:]."""
+             skip: int = 0, plugin: str | None = None) -> Problem:
+    """The problem pydantic reported as `err` for key path `loc`; `model` validated loc[skip:]."""
     key = ".".join(str(part) for part in loc) or "(top level)"
     message = err["msg"]
     if err["type"] == "extra_forbidden":
@@ -109,7 +109,7 @@ def describe(doc: PositionedYaml, loc: tuple, err: dict, model: type[BaseModel],
         message = "required key is missing"
     elif "input" in err and err["type"] not in ("value_error",):
         message += f" (got {err['input']!r})"
-    return f"{key} at {doc.where(loc)}: {message}"
+    return Problem(key, message, doc.where(loc))
 
 
 def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
@@ -130,7 +130,7 @@ def apply_overrides(doc: PositionedYaml, overrides: list[str]) -> None:
     for override in overrides:
         key, sep, raw_value = override.partition("=")
         if not sep or not key:
-            raise ConfigError([f"--set {override!r}: expected KEY.PATH=VALUE, e.g. controller.gain=0.3"])
+            raise ConfigError.at(f"--set {override!r}", "expected KEY.PATH=VALUE, e.g. controller.gain=0.3")
         try:
             value = yaml.safe_load(raw_value)
         except yaml.YAMLError:
@@ -142,7 +142,7 @@ def apply_overrides(doc: PositionedYaml, overrides: list[str]) -> None:
             if child is None:
                 child = node[part] = {}
             if not isinstance(child, dict):
-                raise ConfigError([f"--set {override!r}: {'.'.join(parts[:depth + 1])} is not a section"])
+                raise ConfigError.at(f"--set {override!r}", f"{'.'.join(parts[:depth + 1])} is not a section")
             node = child
         node[parts[-1]] = value
         path = tuple(parts)

@@ -14,7 +14,7 @@ STAGE_BLOCKS = ("arm", "camera", "features", "estimator", "controller")
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # NaN or inf in a file is a mistake
 
 
 class StageBlock(BaseModel):

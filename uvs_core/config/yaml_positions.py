@@ -10,6 +10,7 @@ import yaml
 from ..errors import ConfigError
 
 Path = tuple  # of str keys and int indices
+MAX_DEPTH = 50  # pipeline files nest 4 levels; deeper is a mistake or a recursive alias
 
 
 @dataclass(frozen=True)
@@ -44,21 +45,28 @@ def parse_yaml(text: str, filename: str) -> PositionedYaml:
         mark = getattr(exc, "problem_mark", None)
         where = f"{filename}:{mark.line + 1}:{mark.column + 1}" if mark else filename
         problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError([f"YAML syntax error at {where}: {problem}"]) from None
+        raise ConfigError.at("", f"YAML syntax error: {problem}", where) from None
     positions: dict[Path, Position] = {}
     if node is None:
         return PositionedYaml({}, positions, filename)
     constructor = yaml.SafeLoader("")
 
     def build(node, path: Path):
+        here = f"{filename}:{node.start_mark.line + 1}:{node.start_mark.column + 1}"
+        if len(path) > MAX_DEPTH:  # also what a recursive alias (&a [*a]) looks like
+            raise ConfigError.at(".".join(map(str, path[:3])) + "...", f"nested more than {MAX_DEPTH} levels deep "
+                                 "(a recursive YAML alias?)", here)
         positions.setdefault(path, Position(node.start_mark.line + 1, node.start_mark.column + 1))
         if isinstance(node, yaml.MappingNode):
             result = {}
             for key_node, value_node in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    raise ConfigError.at(".".join(map(str, path)), "a key must be a plain name, not a list or mapping",
+                                         f"{filename}:{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}")
                 key = constructor.construct_object(key_node, deep=True)
                 if key in result:
-                    raise ConfigError([f"{'.'.join(map(str, path + (key,)))} at {filename}:"
-                                       f"{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}: duplicate key"])
+                    raise ConfigError.at(".".join(map(str, path + (key,))), "duplicate key", f"{filename}:"
+                                          f"{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}")
                 # Errors about a key point at the key itself.
                 positions[path + (key,)] = Position(key_node.start_mark.line + 1, key_node.start_mark.column + 1)
                 result[key] = build(value_node, path + (key,))

@@ -16,8 +16,8 @@ EPS = 1e-9
 
 def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -> None:
     if not isinstance(session.arm, Steppable):
-        raise ConfigError([f"schedule.mode: lockstep needs a simulated arm; arm type {session.arm.name!r} "
-                           "runs on the wall clock: use schedule.mode=realtime"])
+        raise ConfigError.at("schedule.mode", f"lockstep needs a simulated arm; arm type {session.arm.name!r} "
+                             "runs on the wall clock: use schedule.mode=realtime")
     clock = SimulatedTime(session.arm)
     schedule = config.schedule
     loop.prepare(clock)

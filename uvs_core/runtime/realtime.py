@@ -32,7 +32,7 @@ import numpy as np
 
 from ..capabilities import OffloadableRendering, RealtimeSimulation
 from ..config.model import PipelineConfig
-from ..errors import ConfigError, DeviceError, RunAborted
+from ..errors import ConfigError, DeviceError, ExitCode, RunAborted
 from ..records import JacobianEstimate, JointState, VelocityCommand
 from .arm_port import ArmPort
 from .joint_history import JointHistory
@@ -47,7 +47,6 @@ from .thread_priority import ARM_PRIORITY, CONTROLLER_PRIORITY, raise_to_fifo
 
 log = logging.getLogger("uvs")
 
-EXIT_STAGE_FAILED = 4  # = runner.EXIT_STAGE_FAILED (runner imports this module, not the reverse)
 # Python hands the GIL to a waiting thread after this long (default 5 ms): the controller waking
 # for its tick waits at most this for pure-Python work elsewhere (C code that keeps the GIL, such
 # as a SAPIEN render call, is not preempted at all).
@@ -67,7 +66,7 @@ class StageThreadFailed(RunAborted):
     """A realtime thread raised: the message names the thread and the error (the cause chains it)."""
 
     def __init__(self, thread: str, error: BaseException):
-        super().__init__(f"{thread} thread failed: {type(error).__name__}: {error}", exit_code=EXIT_STAGE_FAILED)
+        super().__init__(f"{thread} thread failed: {type(error).__name__}: {error}", exit_code=ExitCode.STAGE_FAILED)
         self.thread = thread
 
 
@@ -97,13 +96,13 @@ def start_data_clock(session: RunSession, rate_factor: float):
     arm = session.arm
     if isinstance(arm, RealtimeSimulation):
         if not hasattr(arm, "sim_time"):
-            raise ConfigError([f"schedule.mode: arm type {arm.name!r} runs in realtime but has no sim_time to "
-                               "timestamp its data with"])
+            raise ConfigError.at("schedule.mode", f"arm type {arm.name!r} runs in realtime but has no sim_time to "
+                                 "timestamp its data with")
         arm.start_realtime(rate_factor)
         return SimulatorClock(arm, rate_factor)
     if rate_factor != 1.0:
-        raise ConfigError([f"schedule.rate_factor: arm type {arm.name!r} moves on the wall clock; "
-                           "only a simulated arm can run at rate_factor != 1"])
+        raise ConfigError.at("schedule.rate_factor", f"arm type {arm.name!r} moves on the wall clock; "
+                             "only a simulated arm can run at rate_factor != 1")
     return MonotonicClock()
 
 

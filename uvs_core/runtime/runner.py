@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 
 from ..config.load import ValidatedPipeline
-from ..errors import ConfigError, RunAborted, UvsError
+from ..errors import ConfigError, ExitCode, UvsError, exit_code_for
 from .lockstep import run_lockstep
 from .loop import ServoLoop
 from .progress import Progress
@@ -18,10 +18,6 @@ from .record import RunRecorder, make_run_dir, to_jsonable
 from .session import RunSession, TerminationSignals
 
 SCHEDULES = {"lockstep": run_lockstep, "realtime": run_realtime}
-
-EXIT_NOT_CONVERGED = 1
-EXIT_CONFIG = 2  # = cli.EXIT_CONFIG: a pipeline problem found only once the stages are connected
-EXIT_STAGE_FAILED = 4
 
 
 @dataclass
@@ -46,16 +42,13 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult
             loop = ServoLoop(session, config, recorder, progress)
             SCHEDULES[config.schedule.mode](session, config, loop)
             # the session's exit stops the arm on every path out of this block
-    except RunAborted as exc:
-        error, exit_code = exc, exc.exit_code
-    except ConfigError as exc:
-        error, exit_code = exc, EXIT_CONFIG
-    except UvsError as exc:
-        error, exit_code = exc, EXIT_STAGE_FAILED
-    except Exception as exc:  # a plugin bug: still record and stop safely, then report
-        error, exit_code = exc, EXIT_STAGE_FAILED
+    except ConfigError as exc:  # found once the stages were connected: say where in the file
+        error = exc.located(pipeline.where)
+        exit_code = exit_code_for(error)
+    except Exception as exc:  # a handled error, or a plugin bug: still record and stop safely, then report
+        error, exit_code = exc, exit_code_for(exc)
     else:
-        exit_code = 0 if loop.converged else EXIT_NOT_CONVERGED
+        exit_code = ExitCode.OK if loop.converged else ExitCode.NOT_CONVERGED
     finally:
         if loop is not None:
             loop.close()

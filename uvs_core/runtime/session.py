@@ -9,7 +9,7 @@ import signal
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
-from ..errors import RunAborted
+from ..errors import ExitCode, RunAborted
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
 
@@ -81,7 +81,7 @@ class TerminationSignals:
     """Turn SIGTERM (and SIGINT) into RunAborted in the main thread while a run is active, so the
     same cleanup path runs as for any error."""
 
-    EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+    EXIT_CODES = {signal.SIGINT: ExitCode.INTERRUPTED, signal.SIGTERM: ExitCode.TERMINATED}
 
     def __enter__(self):
         self._previous = {}

@@ -29,8 +29,8 @@ MAX_STALE_FRAMES = 200
 
 def _placeable(session: RunSession, key: str) -> Placeable:
     if not isinstance(session.arm, Placeable):
-        raise ConfigError([f"{key}: arm type {session.arm.name!r} cannot be placed at joint positions "
-                           "(only a simulated arm can); give task.desired.features and omit task.start.joints"])
+        raise ConfigError.at(key, f"arm type {session.arm.name!r} cannot be placed at joint positions "
+                             "(only a simulated arm can); give task.desired.features and omit task.start.joints")
     return session.arm
 
 
@@ -67,11 +67,11 @@ def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleC
     wants_jacobian = session.controller.uses_goal_jacobian
     if task.desired.features is not None:
         if wants_jacobian:
-            raise ConfigError([f"controller: {session.controller.name!r} uses the goal Jacobian, which is probed at "
-                               "the goal pose: give task.desired.from_joints instead of task.desired.features"])
+            raise ConfigError.at("controller", f"{session.controller.name!r} uses the goal Jacobian, which is probed at "
+                                 "the goal pose: give task.desired.from_joints instead of task.desired.features")
         f_star = np.asarray(task.desired.features, float)
         if f_star.shape != (m,):
-            raise ConfigError([f"task.desired.features: expected {m} numbers (u, v of {m // 2} points), got {f_star.size}"])
+            raise ConfigError.at("task.desired.features", f"expected {m} numbers (u, v of {m // 2} points), got {f_star.size}")
         return Goal(f_star, None)
     arm = _placeable(session, "task.desired.from_joints")
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
@@ -108,7 +108,7 @@ def go_to_start(session: RunSession, task: TaskConfig) -> None:
 def _joints(values: list[float], session: RunSession, key: str) -> np.ndarray:
     q = np.asarray(values, float)
     if q.shape != (session.arm.n_joints,):
-        raise ConfigError([f"{key}: expected {session.arm.n_joints} joint angles (rad), got {q.size}"])
+        raise ConfigError.at(key, f"expected {session.arm.n_joints} joint angles (rad), got {q.size}")
     return q
 
 
