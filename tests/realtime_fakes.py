@@ -215,14 +215,20 @@ class FakeDots(FeatureExtractor):
 
     class Config(StageConfig):
         lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
+        hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
+                                                    "second frame (counted from the first servo frame)")
 
     def __init__(self, config=None):
         super().__init__(config)
         self.frames = 0
+        self.servo_frames: int | None = None  # counting once the schedule resets it after the probes
 
     @property
     def n_points(self) -> int:
         return 4
+
+    def reset(self) -> None:
+        self.servo_frames = 0
 
     def extract(self, frame: Frame) -> Features:
         self.frames += 1
@@ -231,6 +237,11 @@ class FakeDots(FeatureExtractor):
         reason = None
         if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
             valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"
+        hide = self.config.hide_frames
+        if hide is not None and self.servo_frames is not None:
+            self.servo_frames += 1
+            if hide[0] <= self.servo_frames < hide[1]:
+                valid[2], f[4:6], reason = False, np.nan, "dot 3 hidden"
         return Features(f=f, valid=valid, timestamp=frame.timestamp, seq=self.frames, frame_seq=frame.seq,
                         lost_reason=reason)
 
@@ -243,7 +254,8 @@ class FailingController(Proportional):
     class Config(Proportional.Config):
         fail_at_step: int = 20
         failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
-                             "freeze: command zero (a legitimate but useless command) for freeze_steps steps")
+                             "freeze: command zero (a legitimate but useless command) for freeze_steps steps; "
+                             "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +)")
         freeze_steps: int = 100
 
     def __init__(self, config=None):
@@ -256,6 +268,10 @@ class FailingController(Proportional):
         if self.config.failure == "freeze" and self.calls >= self.config.fail_at_step:
             if self.calls < self.config.fail_at_step + self.config.freeze_steps:
                 return np.zeros(n)
+        elif self.config.failure == "huge" and self.calls >= self.config.fail_at_step:
+            u = np.full(n, 1e6)
+            u[0] *= (-1) ** self.calls
+            return u
         elif self.calls >= self.config.fail_at_step:
             FAILURE_TIMES.append(time.monotonic())
             FAILURE_JOINT_TIMES.append(inputs.joints.timestamp)
@@ -273,7 +289,7 @@ def uvs_register_stages(register):
 
 def pipeline_text(record_dir, name: str = "run", camera: str = "", features: str = "",
                   controller: str = "type: proportional, gain: 3.0", schedule: str = "",
-                  tolerance_px: float = 0.1, max_steps: int = 1500) -> str:
+                  tolerance_px: float = 0.1, max_steps: int = 1500, mode: str = "realtime") -> str:
     return f"""
 arm: {{type: fake_arm}}
 camera: {{type: fake_camera{', ' + camera if camera else ''}}}
@@ -285,7 +301,7 @@ task:
   start: {{joints: {Q_START.tolist()}}}
   tolerance_px: {tolerance_px}
   max_steps: {max_steps}
-schedule: {{mode: realtime, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
+schedule: {{mode: {mode}, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
            probe_duration_s: 0.1{', ' + schedule if schedule else ''}}}
 record: {{dir: {record_dir}, name: {name}, plots: false, progress: false}}
 """

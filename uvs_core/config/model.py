@@ -61,6 +61,8 @@ class ScheduleConfig(Strict):
     estimator_period_s: float = Field(0.04, gt=0, description="Jacobian estimator period")
     feature_period_s: float = Field(0.02, gt=0, description="camera + feature extraction period")
     max_feature_age_s: float = Field(0.25, gt=0, description="older features make the controller command zero velocity")
+    feature_loss_timeout_s: float = Field(2.0, gt=0, description="while features are lost or stale the arm holds "
+                                          "still; after this long the run ends (exit 3), s")
     probe_duration_s: float = Field(0.5, gt=0, description="time each exploratory move of the estimator takes")
     probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this close to the image border")
     reprobe_on_stall: bool = Field(True, description="repeat the estimator's exploratory moves at the current pose "
@@ -114,6 +116,34 @@ class FaultsConfig(Strict):
     feature_outliers: OutlierFaults = OutlierFaults()
 
 
+class Workspace(Strict):
+    """A box the camera must stay in, world frame, m (simulation: the simulator knows where the camera is)."""
+
+    min_xyz: tuple[float, float, float] = Field(description="lowest x, y, z of the camera's position, m")
+    max_xyz: tuple[float, float, float] = Field(description="highest x, y, z of the camera's position, m")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if any(low >= high for low, high in zip(self.min_xyz, self.max_xyz)):
+            raise ValueError(f"each of min_xyz {list(self.min_xyz)} must be below max_xyz {list(self.max_xyz)}")
+        return self
+
+
+class SafetyConfig(Strict):
+    """Limits the core enforces on every command to every arm (uvs_core/runtime/safety.py), on top
+    of the arm's own velocity limits."""
+
+    position_margin_rad: float = Field(0.02, ge=0, description="keep every joint this far inside its range, rad; "
+                                       "a joint moving toward a limit is slowed so that it can stop before it")
+    max_acceleration_rad_s2: float | None = Field(40.0, gt=0, description="largest change of a joint's commanded "
+                                                  "velocity per second, rad/s^2 (null: none); stops for safety "
+                                                  "are not ramped")
+    max_run_time_s: float | None = Field(None, gt=0, description="end the run, not converged, this long after the "
+                                         "first move at the start pose, on the run's clock, s (null: no limit)")
+    workspace: Workspace | None = Field(None, description="simulation: abort the run (arm stopped) when the camera "
+                                        "leaves this box")
+
+
 class RecordConfig(Strict):
     dir: str = Field("runs", description="parent folder of run directories")
     name: str | None = Field(None, description="run directory name; default: a timestamp")
@@ -132,4 +162,5 @@ class PipelineConfig(Strict):
     schedule: ScheduleConfig = ScheduleConfig()
     excitation: ExcitationConfig = ExcitationConfig()
     faults: FaultsConfig = FaultsConfig()
+    safety: SafetyConfig = SafetyConfig()
     record: RecordConfig = RecordConfig()

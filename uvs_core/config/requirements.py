@@ -17,6 +17,10 @@ def requirement_problems(doc: PositionedYaml, config: PipelineConfig, classes: d
     arm = classes.get("arm")
     if arm is not None:
         problems += _schedule_needs(doc, config, arm) + _task_needs(doc, config, arm)
+        if config.safety.workspace is not None and not has_capability(arm, GroundTruthSource):
+            problems.append(Problem("safety.workspace", f"the camera's position is known only in simulation; arm type "
+                                    f"{arm.name!r} cannot report it: remove safety.workspace",
+                                    doc.where(("safety", "workspace"))))
         problems += _joint_vector_sizes(doc, config, arm, configs["arm"])
     problems += _feature_vector_size(doc, config, classes, configs)
     return problems

@@ -41,10 +41,15 @@ class PositionedYaml:
 def parse_yaml(text: str, filename: str) -> PositionedYaml:
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.reader.ReaderError as exc:  # a control character: it has a position, not a mark
+        line = text.count("\n", 0, exc.position) + 1
+        column = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise ConfigError.at("", f"character {chr(exc.character)!r} is not allowed in YAML text",
+                             f"{filename}:{line}:{column}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{filename}:{mark.line + 1}:{mark.column + 1}" if mark else filename
-        problem = getattr(exc, "problem", None) or str(exc)
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())  # one line
         raise ConfigError.at("", f"YAML syntax error: {problem}", where) from None
     positions: dict[Path, Position] = {}
     if node is None:

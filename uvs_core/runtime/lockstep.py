@@ -35,7 +35,8 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             ticks["features"] += 1
             with loop.timer.section("render"):
                 frame = session.camera.read()
-            sample = loop.measure(frame, session.arm.read_state())
+            if not loop.is_repeat(frame):
+                sample = loop.measure(frame, session.arm.read_state())
         if due_at["estimator"] <= now + EPS:
             ticks["estimator"] += 1
             estimate = loop.estimator_tick(sample)
@@ -45,7 +46,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             ticks["controller"] += 1
             joints = session.arm.read_state()
             with loop.timer.section("controller"):
-                u, reason = loop.commander.command(sample, loop.estimate, joints, now)
+                u, reason = loop.control(sample, loop.estimate, joints, now)
             sent = session.arm.send_velocity(u)
             loop.after_control(now, sample, joints, sent, reason)
             if loop.reprobe_requested:

@@ -25,6 +25,9 @@ from .truth import truth_row
 from .video import FrameVideo
 
 
+MAX_BRAKING_STEPS = 1000  # the guard ramps to zero in v_max / (a_max dt) steps; this only bounds a bug
+
+
 class ServoLoop:
     def __init__(self, session: RunSession, config: PipelineConfig, recorder: RunRecorder, progress: Progress):
         self.session, self.config, self.recorder, self.progress = session, config, recorder, progress
@@ -40,6 +43,8 @@ class ServoLoop:
         self.t_start: float | None = None  # clock time of the first exploratory move at the start pose
         self._pending_init: list[Increment] | None = None  # probes of an (re)initialisation, for the next row
         self.steps = 0
+        self._last_frame_seq: int | None = None
+        self.frames_repeated = 0  # frames the camera handed out again (no new frame that period)
         self.below_tolerance = 0
         self.zero_since: float | None = None
         self.finished = False
@@ -99,6 +104,15 @@ class ServoLoop:
         return probes
 
     # ----- the ticks both schedules run ----------------------------------------------------------
+    def is_repeat(self, frame: Frame) -> bool:
+        """True for a frame already measured (a camera that delivered no new frame this period
+        hands out its last one again): the feature tick skips it, keeping the last sample and
+        its capture-time joint state, instead of pairing an old image with a new joint state."""
+        repeat = frame.seq == self._last_frame_seq
+        self._last_frame_seq = frame.seq
+        self.frames_repeated += int(repeat)
+        return repeat
+
     def measure(self, frame: Frame, joints: JointState) -> FeatureSample:
         """Feature tick: the frame's features (with any injected faults), paired with the joint
         state at its capture."""
@@ -110,6 +124,16 @@ class ServoLoop:
             features = self.faults.apply(features)
         sample = FeatureSample(features, joints)
         return self.gate.check(sample, self.estimate) if self.gate is not None else sample
+
+    def control(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,
+                now: float) -> tuple[np.ndarray, str | None]:
+        """Controller tick: the command to send, within the safety limits, and why it is zero
+        when it is a stop for safety (sent at once, not ramped: see safety.py)."""
+        u, reason = self.commander.command(sample, estimate, joints, now)
+        if reason is not None:
+            self.session.guard.stopped()
+            return u, reason
+        return self.session.guard.limit(u, joints.q), None
 
     def estimator_tick(self, sample: FeatureSample | None) -> JacobianEstimate | None:
         """Estimator tick: the new estimate from the latest sample, or None when there was none."""
@@ -123,7 +147,7 @@ class ServoLoop:
         self.reprobe_requested = False
         self.reprobes.append({"step": self.steps, "error_px": self.error_history[-1]})
         self.error_history.clear()
-        self.session.arm.stop()
+        self._brake(clock)
         try:
             self._probe_and_initialize(clock)
         except ValueError as exc:  # the probes could not excite every joint here: keep the estimate
@@ -131,6 +155,16 @@ class ServoLoop:
             self.tracker.break_chain()  # but not the last sample: the arm moved since
             if self.gate is not None:
                 self.gate.reset()
+
+    def _brake(self, clock) -> None:
+        """Come to rest within the acceleration limit (a re-probe is no emergency), then stop."""
+        session = self.session
+        for _ in range(MAX_BRAKING_STEPS):
+            if not np.any(session.guard.previous):
+                break
+            session.send_velocity(np.zeros(session.arm.n_joints))
+            clock.wait(self.config.schedule.control_period_s)
+        session.stop()
 
     def _stalled(self, error: float) -> bool:
         schedule = self.config.schedule
@@ -167,13 +201,30 @@ class ServoLoop:
         self.recorder.step(row)
         self.last_row = row
         self.progress.update(self.steps, now, error, row.get("truth", {}).get("error_px"), reason)
+        self._check_workspace(row)
         self._judge(now, error, reason, task)
 
+    def _check_workspace(self, row: dict) -> None:
+        workspace = self.config.safety.workspace
+        if workspace is None or "truth" not in row:
+            return
+        position = np.asarray(row["truth"]["cam2world"])[:3, 3]
+        if np.any(position < workspace.min_xyz) or np.any(position > workspace.max_xyz):
+            raise RunAborted(f"stopped at step {self.steps}: the camera at {np.round(position, 3).tolist()} m left "
+                             f"safety.workspace (min {list(workspace.min_xyz)}, max {list(workspace.max_xyz)})")
+
     def _judge(self, now: float, error: float, reason: str | None, task) -> None:
+        limit_s = self.config.safety.max_run_time_s
+        if limit_s is not None and now - self.t_start > limit_s:
+            self.finish(False, f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
+                        f"error {error:.3f} px")
+            return
         if reason is not None:
             self.zero_since = now if self.zero_since is None else self.zero_since
-            if now - self.zero_since > self.config.schedule.max_feature_age_s and self.steps > 1:
-                raise RunAborted(f"stopped at step {self.steps}: {reason}")
+            timeout = self.config.schedule.feature_loss_timeout_s
+            if now - self.zero_since > timeout and self.steps > 1:
+                raise RunAborted(f"stopped at step {self.steps}: {reason}, for longer than "
+                                 f"schedule.feature_loss_timeout_s ({timeout} s)")
             return
         self.zero_since = None
         self.below_tolerance = self.below_tolerance + 1 if error < task.tolerance_px else 0

@@ -40,6 +40,7 @@ from .loop import ServoLoop
 from .periodic import CONTROLLER_SPIN_S, PeriodicTicker, ThreadStats, next_slot
 from .realtime_clock import MonotonicClock, SimulatorClock
 from .realtime_report import LatencyLog, timing_report
+from .safety import COMMAND_HOLD_PERIODS
 from .servo import FeatureSample
 from .session import RunSession
 from .shared_state import SharedState
@@ -131,6 +132,7 @@ class RealtimeRun:
         self.steps_after_finish = 0
         self.last_sent_seq = 0
         self.commands_superseded = 0
+        self.watchdog_stops = 0  # the controller was silent for COMMAND_HOLD_PERIODS: the arm thread stopped the arm
         self.failure: tuple[str, BaseException] | None = None
         self._failure_lock = threading.Lock()
         self.threads: list[threading.Thread] = []
@@ -287,6 +289,8 @@ class RealtimeRun:
         stats, state, port = self.stats["arm"], self.state, self.port
         self._raise_priority(stats, ARM_PRIORITY)
         seen = _seq(state.command)  # commands from before a re-probe are not sent again
+        hold_s = COMMAND_HOLD_PERIODS * self.config.schedule.control_period_s / self.clock.rate_factor
+        moving_since: float | None = None  # when the last non-zero command was sent
         # half a period off the grid: samples never fall on the controller's release
         next_sample = next_slot(self.epoch + stats.period_s / 2, time.perf_counter(), stats.period_s)
         while not self.stop.is_set():
@@ -297,6 +301,11 @@ class RealtimeRun:
                 if port.send_velocity(command.value.u) is not None:
                     self.last_sent_seq = command.seq
                     self.latency.command.append(time.perf_counter() - command.published_at)
+                    moving_since = time.perf_counter() if np.any(command.value.u) else None
+            elif moving_since is not None and time.perf_counter() - moving_since > hold_s:
+                port.send_velocity(np.zeros(self.session.arm.n_joints))  # a late controller: hold still
+                self.watchdog_stops += 1
+                moving_since = None
             started = time.perf_counter()
             if started >= next_sample:
                 stats.starts.append(started)
@@ -316,6 +325,9 @@ class RealtimeRun:
             with loop.timer.section("render"):
                 frame = session.camera.read()
             state.frames.publish(frame, frame.timestamp)
+            if loop.is_repeat(frame):
+                ticker.done(started, worked=False)
+                continue
             sample = loop.measure(frame, self._joints_at(frame.timestamp))
             state.features.publish(sample, frame.timestamp)
             self.latency.publish.append(self.clock.now() - frame.timestamp)
@@ -361,7 +373,7 @@ class RealtimeRun:
             features, estimate, joints = state.features.latest(), state.estimate.latest(), state.joints.latest()
             sample = features.value if features is not None else None
             with loop.timer.section("controller"):
-                u, reason = loop.commander.command(sample, estimate.value, joints.value, now)
+                u, reason = loop.control(sample, estimate.value, joints.value, now)
             seq += 1  # the only publisher of commands: the record's seq equals the signal's
             command = state.command.publish(VelocityCommand(u, now, seq, reason), now)
             self.steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value, command.seq))

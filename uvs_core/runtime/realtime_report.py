@@ -39,6 +39,7 @@ def timing_report(run, switch_interval_s: float) -> dict:
         "feature_pipeline_ms": _ms(run.latency.publish),
         "command_latency_ms": _ms(run.latency.command),
         "joint_pairing": dict(run.pairing),
+        "watchdog_stops": run.watchdog_stops,
         "commands_superseded": run.commands_superseded,  # replaced by a newer one before the arm thread sent it
         "commands_dropped_after_halt": run.port.dropped_after_halt,
         "commands_clamped_by_driver": run.port.driver_clamped,

@@ -4,24 +4,46 @@ plots. The format is documented in docs/record-format.md."""
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ..config.model import RecordConfig
+from ..errors import ConfigError, ExitCode, RunAborted
+
+BYTES_PER_STEP = 8_000  # a step's line is ~5 KB in simulation (with ground truth); with headroom
+BYTES_PER_VIDEO_FRAME = 60_000  # MJPG at 640x480
+MIN_FREE_BYTES = 20_000_000  # summary, plots, the files of the run directory
 
 
-def make_run_dir(config: RecordConfig) -> Path:
+def make_run_dir(config: RecordConfig, max_steps: int) -> Path:
+    """Create the run directory, or raise a ConfigError on record.dir (exit 2, before any device
+    is touched) when it cannot be created or its disk lacks the room the run may need."""
     parent = Path(config.dir)
     base = config.name or time.strftime("%Y%m%d-%H%M%S")
     run_dir, suffix = parent / base, 1
     while run_dir.exists():
         suffix += 1
         run_dir = parent / f"{base}-{suffix}"
-    run_dir.mkdir(parents=True)
+    try:
+        run_dir.mkdir(parents=True)
+        (run_dir / "steps.jsonl").touch()
+    except OSError as exc:
+        raise ConfigError.at("record.dir", f"cannot create the run directory {run_dir}: {exc.strerror}; "
+                             "set record.dir to a writable folder") from None
+    needed = MIN_FREE_BYTES + max_steps * (BYTES_PER_STEP + (BYTES_PER_VIDEO_FRAME if config.video else 0))
+    free = shutil.disk_usage(run_dir).free
+    if free < needed:
+        run_dir.joinpath("steps.jsonl").unlink()
+        run_dir.rmdir()
+        raise ConfigError.at("record.dir", f"{free / 1e6:.0f} MB free on the disk of {parent}, and a run of "
+                             f"task.max_steps={max_steps} steps may record {needed / 1e6:.0f} MB: free some space "
+                             "or set record.dir to another disk")
     return run_dir
 
 
@@ -49,7 +71,12 @@ class RunRecorder:
         self.rows = 0
 
     def step(self, row: dict) -> None:
-        self._steps.write(json.dumps(to_jsonable(row)) + "\n")
+        try:
+            self._steps.write(json.dumps(to_jsonable(row)) + "\n")
+        except OSError as exc:
+            full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
+            raise RunAborted(f"recording step {self.rows + 1} failed{full}: {exc.strerror}; the {self.rows} steps "
+                             f"before it are in {self.run_dir / 'steps.jsonl'}", exit_code=ExitCode.STAGE_FAILED) from exc
         self.rows += 1
 
     def write_json(self, name: str, data: dict) -> Path:

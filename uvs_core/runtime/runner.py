@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +31,10 @@ class RunResult:
 
 def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult:
     config = pipeline.config
-    run_dir = make_run_dir(config.record)
+    try:
+        run_dir = make_run_dir(config.record, config.task.max_steps)
+    except ConfigError as exc:
+        raise exc.located(pipeline.where) from None
     recorder = RunRecorder(run_dir)
     recorder.write_text("pipeline.yaml", yaml.safe_dump(to_jsonable(config.model_dump()), sort_keys=False))
     progress = Progress(config.record.progress, progress_stream)
@@ -55,7 +59,11 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult
         recorder.close()
         progress.done()
     summary = build_summary(loop, error, exit_code, time.perf_counter() - wall_start, session_stop_failures(loop))
-    recorder.write_json("summary.json", summary)
+    try:
+        recorder.write_json("summary.json", summary)
+    except OSError as exc:  # the run is over and the arm stopped: report, do not lose the result
+        print(f"warning: could not write {run_dir / 'summary.json'}: {exc.strerror}", file=sys.stderr)
+        return RunResult(run_dir, summary, exit_code, error)
     if config.record.plots and recorder.rows:
         from .plots import plot_run
         plot_run(run_dir)
@@ -84,12 +92,14 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "time_to_converge_s": row["t"] - loop.t_start if loop is not None and loop.converged and error is None else None,
         "goal_probe_time_s": loop.goal.probe_time_s if loop is not None and loop.goal is not None else None,
         "faults_injected": loop.faults.injected if loop is not None else 0,
+        "frames_repeated": loop.frames_repeated if loop is not None else 0,
         "outliers_gated": loop.gate.rejected if loop is not None and loop.gate is not None else 0,
         "final_error_px": row.get("error_px"),
         "final_true_error_px": truth.get("error_px"),
         "final_translation_error_mm": truth.get("translation_error_mm"),
         "final_rotation_error_deg": truth.get("rotation_error_deg"),
         "peak_joint_velocity_rad_s": loop.peak_velocity if loop is not None else 0.0,
+        "commands_limited": loop.session.guard.counts.as_dict() if loop is not None and loop.session.guard else {},
         "wall_time_s": wall_s,
         "wall_ms_per_control_step": {name: t["total_s"] * 1000.0 / max(steps, 1) for name, t in timing.items()},
         "reprobes": loop.reprobes if loop is not None else [],

@@ -6,12 +6,15 @@ from __future__ import annotations
 import logging
 import signal
 
+import numpy as np
+
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
 from ..errors import ExitCode, RunAborted
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
+from .safety import COMMAND_HOLD_PERIODS, CommandGuard
 
 log = logging.getLogger("uvs")
 
@@ -28,6 +31,7 @@ class RunSession:
         self.controller: Controller = stages["controller"]
         self.resources = Resources()
         self.stop_failures: list[str] = []
+        self.guard: CommandGuard | None = None  # set once the arm is connected (it needs the arm's limits)
 
     @property
     def truth(self) -> GroundTruthSource | None:
@@ -44,6 +48,10 @@ class RunSession:
     def __enter__(self) -> "RunSession":
         try:
             self.arm.connect(self.resources)  # first: a simulated arm creates the shared world
+            safety, schedule = self.pipeline.config.safety, self.pipeline.config.schedule
+            hold_s = schedule.control_period_s * (COMMAND_HOLD_PERIODS if schedule.mode == "realtime" else 1)
+            self.guard = CommandGuard(self.arm.velocity_limits, self.arm.position_limits, schedule.control_period_s,
+                                      safety.position_margin_rad, safety.max_acceleration_rad_s2, hold_s)
             # A simulated camera may render wherever the arm really is (hardware-in-the-loop).
             self.resources.get_or_create("arm", lambda: self.arm)
             self.camera.connect(self.resources)
@@ -61,8 +69,21 @@ class RunSession:
                 log.error("closing %s failed: %s", driver.name, exc)
         self.resources.close()
 
+    def send_velocity(self, u: np.ndarray) -> np.ndarray:
+        """Command u through the guard (safety.py) at the arm's present joint positions; return
+        what the driver sent. The way every command but the control tick's reaches the arm."""
+        return self.arm.send_velocity(self.guard.limit(u, self.arm.read_state().q))
+
+    def stop(self) -> None:
+        """Command zero velocity at once (raises if the driver fails: for use while running)."""
+        self.arm.stop()
+        self.guard.stopped()
+
     def stop_arm(self) -> None:
+        """Command zero velocity on an exit path: never raises (failures go to stop_failures)."""
         stop_safely(self.arm, self.stop_failures)
+        if self.guard is not None:
+            self.guard.stopped()
 
 
 def stop_safely(arm: ArmDriver, failures: list[str]) -> None:

@@ -143,7 +143,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
     duration = chunks * period
     velocity = dq / duration
-    session.arm.send_velocity(velocity)
+    session.send_velocity(velocity)
     # Timed on the clock rather than by counting waits: in realtime every grab takes a frame's
     # time (a render, a camera frame) while the arm keeps moving.
     started = clock.now()
@@ -154,16 +154,16 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
         if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
-    session.arm.stop()
+    session.stop()
     moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
     if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
         rest, q_rest, _ = grab_at_rest(session)
         if rest.all_valid:
             end, q1 = rest, q_rest
-    session.arm.send_velocity(-velocity)
+    session.send_velocity(-velocity)
     clock.wait(moved_s)  # back for as long as it went
-    session.arm.stop()
+    session.stop()
     clock.wait(period)
     if q1 is q0:
         return None

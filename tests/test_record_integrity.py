@@ -1,0 +1,129 @@
+"""The record survives what ends a run: kill -9 leaves every complete line of steps.jsonl
+readable, SIGTERM writes the summary (lockstep schedule; the realtime one is in
+test_realtime_signals.py), and a run directory that cannot be written, or a disk without room,
+is a config error (exit 2) before any device is touched."""
+
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+import realtime_fakes
+from uvs_core.errors import ExitCode
+from uvs_core.host import PluginHost
+from uvs_core.runtime import record as record_module
+from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.runner import run_pipeline
+
+TESTS = Path(__file__).resolve().parent
+
+SCRIPT = textwrap.dedent("""
+    import json, sys
+    sys.path.insert(0, {tests!r})
+    import realtime_fakes
+    from uvs_core.host import PluginHost
+    from uvs_core.runtime.runner import run_pipeline
+
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    pipeline = realtime_fakes.fake_pipeline(host, {record_dir!r}, name="run", tolerance_px=1.0e-9,
+                                            max_steps=100000, mode="lockstep")
+    result = run_pipeline(pipeline)
+    world = realtime_fakes.WORLDS[-1]
+    print(json.dumps({{"exit_code": result.exit_code, "last_command": world.commands[-1][2].tolist()}}))
+    sys.exit(result.exit_code)
+""")
+
+
+@pytest.fixture
+def fake_host():
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    return host
+
+
+def _start(tmp_path):
+    script = tmp_path / "run.py"
+    script.write_text(SCRIPT.format(tests=str(TESTS), record_dir=str(tmp_path / "runs")))
+    return subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_lines(path: Path, count: int, process, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        if path.exists() and path.read_bytes().count(b"\n") >= count:
+            return
+        time.sleep(0.02)
+    process.kill()
+    raise AssertionError(f"no {count} recorded steps within {timeout_s} s")
+
+
+def test_kill_9_mid_run_leaves_every_complete_line_readable(tmp_path):
+    process = _start(tmp_path)
+    steps = tmp_path / "runs" / "run" / "steps.jsonl"
+    _wait_for_lines(steps, 200, process)
+    process.send_signal(signal.SIGKILL)
+    process.communicate(timeout=30)
+    data = steps.read_bytes()
+    complete = data[:data.rfind(b"\n") + 1].decode().splitlines()
+    assert len(complete) >= 200
+    assert [json.loads(line)["step"] for line in complete] == list(range(1, len(complete) + 1))
+    assert len(read_steps(steps.parent)) == len(complete)  # a line cut short by the kill is skipped
+
+
+def test_sigterm_in_lockstep_stops_the_arm_and_writes_the_summary(tmp_path):
+    process = _start(tmp_path)
+    run_dir = tmp_path / "runs" / "run"
+    _wait_for_lines(run_dir / "steps.jsonl", 50, process)
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == ExitCode.TERMINATED, err
+    assert json.loads(out.strip().splitlines()[-1])["last_command"] == [0.0] * 6  # what the arm received last
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["end_reason"] == "stopped by SIGTERM" and summary["exit_code"] == 143
+    assert summary["steps"] == len(read_steps(run_dir))
+
+
+def test_a_run_directory_that_cannot_be_created_is_a_config_error_before_any_device(tmp_path, fake_host):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    worlds = len(realtime_fakes.WORLDS)
+    with pytest.raises(Exception) as caught:
+        run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(blocker / "runs"), mode="lockstep"))
+    assert getattr(caught.value, "exit_code", None) == ExitCode.CONFIG
+    assert str(caught.value).startswith("record.dir at fake.yaml:")
+    assert "cannot create the run directory" in str(caught.value)
+    assert len(realtime_fakes.WORLDS) == worlds  # no arm was connected
+
+
+def test_a_disk_without_room_for_the_run_is_a_config_error_before_any_device(tmp_path, fake_host, monkeypatch):
+    monkeypatch.setattr(record_module.shutil, "disk_usage", lambda path: type("Usage", (), {"free": 5_000_000})())
+    worlds = len(realtime_fakes.WORLDS)
+    with pytest.raises(Exception) as caught:
+        run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
+                                                  mode="lockstep"))
+    assert getattr(caught.value, "exit_code", None) == ExitCode.CONFIG and "5 MB free" in str(caught.value)
+    assert not (tmp_path / "runs" / "full").exists() and len(realtime_fakes.WORLDS) == worlds
+
+
+def test_a_disk_filling_up_mid_run_stops_the_arm_and_keeps_the_steps_before(tmp_path, fake_host, monkeypatch):
+    original = record_module.RunRecorder.step
+
+    def step(self, row):
+        if self.rows == 30:
+            self._steps.write = lambda text: (_ for _ in ()).throw(OSError(28, "No space left on device"))
+        original(self, row)
+
+    monkeypatch.setattr(record_module.RunRecorder, "step", step)
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
+                                                       mode="lockstep", tolerance_px=1e-9))
+    assert result.exit_code == ExitCode.STAGE_FAILED
+    assert "recording step 31 failed (the disk is full)" in result.summary["end_reason"]
+    assert len(read_steps(result.run_dir)) == 30
+    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6

@@ -1,0 +1,132 @@
+"""CommandGuard: whatever a controller asks for (NaN, inf, huge, random), the commands sent keep
+every joint within its velocity limit, its acceleration limit and its position range (with the
+margin), on an arm that follows its commands exactly (q += u dt)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import realtime_fakes
+from uvs_core.host import PluginHost
+from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.safety import CommandGuard
+
+N = 6
+DT = 0.02
+VMAX = np.array([3.15, 3.15, 3.15, 2.0, 2.0, 1.0])
+LIMITS = np.array([[-2 * np.pi, 2 * np.pi], [-np.pi, 0.2], [-0.5, 0.5], [-np.inf, np.inf], [-1.0, 1.0],
+                   [0.0, 0.1]])
+MARGIN = 0.02
+EPS = 1e-9
+
+values = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                   st.floats(-1e300, 1e300), st.floats(-10, 10), st.just(0.0))
+commands = st.lists(st.lists(values, min_size=N, max_size=N), min_size=1, max_size=60)
+
+
+def start_inside(fractions):
+    lower, upper = LIMITS[:, 0] + MARGIN, LIMITS[:, 1] - MARGIN
+    fractions = np.asarray(fractions)
+    q = np.array([lo + f * (hi - lo) if np.isfinite(lo + hi) else 10 * f for lo, hi, f in zip(lower, upper, fractions)])
+    return np.where(lower > upper, LIMITS.clip(-1e9, 1e9).mean(axis=1), q)
+
+
+@settings(max_examples=150, deadline=None)
+@given(commands, st.lists(st.floats(0, 1), min_size=N, max_size=N), st.sampled_from([None, 5.0, 40.0]))
+def test_commands_never_exceed_velocity_acceleration_or_position_limits(requests, fractions, a_max):
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, a_max)
+    q = start_inside(fractions)
+    previous = np.zeros(N)
+    for request in requests:
+        u = guard.limit(np.array(request), q)
+        assert u.shape == (N,) and np.all(np.isfinite(u))
+        assert np.all(np.abs(u) <= VMAX + EPS)
+        if a_max is not None:
+            assert np.all(np.abs(u - previous) <= a_max * DT + EPS)
+        q = q + u * DT
+        assert np.all(q >= LIMITS[:, 0] - EPS) and np.all(q <= LIMITS[:, 1] + EPS), q
+        previous = u
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=N, max_size=N), st.sampled_from([None, 40.0]))
+def test_once_the_arm_has_come_to_a_stop_in_the_range_it_still_stays_inside_it(request, a_max):
+    """Pushed toward the limits for a long time, every joint ends inside the shrunk range."""
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, a_max)
+    q = start_inside([0.5] * N)
+    for _ in range(400):  # 8 s: long enough to reach any limit at these speeds
+        q = q + guard.limit(np.array(request), q) * DT
+    narrow = LIMITS[:, 0] + MARGIN > LIMITS[:, 1] - MARGIN  # kept at the middle instead
+    assert np.all((q >= LIMITS[:, 0] + MARGIN - 1e-6) | narrow) and np.all((q <= LIMITS[:, 1] - MARGIN + 1e-6) | narrow)
+
+
+def test_a_joint_at_its_limit_is_not_driven_further_but_the_others_still_move():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, None)
+    q = np.zeros(N)
+    q[2] = LIMITS[2, 1] - MARGIN  # joint 3 at its (shrunk) upper limit
+    u = guard.limit(np.array([0.1, 0, 1.0, 0, 0, 0]), q)
+    assert u[2] == 0.0 and u[0] == pytest.approx(0.1)
+    away = guard.limit(np.array([0.1, 0, -1.0, 0, 0, 0]), q)
+    assert away[2] == pytest.approx(-1.0)  # moving away from the limit is never held back
+
+
+def test_a_command_is_slowed_as_a_whole_near_a_limit_keeping_its_direction():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, None)
+    q = np.zeros(N)
+    q[2] = LIMITS[2, 1] - MARGIN - 0.01  # 0.01 rad of room: at most 0.5 rad/s for one period
+    u = guard.limit(np.array([0.5, 0, 1.0, 0, 0, 0]), q)
+    assert u[2] == pytest.approx(0.5) and u[0] == pytest.approx(0.25)
+    assert guard.counts.position == 1
+
+
+def test_acceleration_is_ramped_and_a_stop_resets_the_ramp():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 10.0)  # 0.2 rad/s per period
+    q = np.zeros(N)
+    first = guard.limit(np.array([1.0, 0, 0, 0, 0, 0]), q)
+    second = guard.limit(np.array([1.0, 0, 0, 0, 0, 0]), q)
+    assert first[0] == pytest.approx(0.2) and second[0] == pytest.approx(0.4)
+    guard.stopped()
+    assert guard.limit(np.array([1.0, 0, 0, 0, 0, 0]), q)[0] == pytest.approx(0.2)
+
+
+def test_non_finite_and_mis_shaped_requests_ramp_down_to_zero():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 10.0)
+    q = np.zeros(N)
+    for _ in range(5):
+        guard.limit(np.full(N, 1.0), q)
+    nan = guard.limit(np.array([np.nan] + [1.0] * (N - 1)), q)
+    assert np.all(nan < 1.0) and np.all(nan >= 0) and guard.counts.not_finite == 1
+    assert np.all(guard.limit(np.ones(N + 1), q) <= nan)
+    assert guard.counts.not_finite == 2
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within_every_limit(tmp_path, mode):
+    """What the arm received (the fake arm's log, not what the code meant to send) is the guarded
+    command sequence: within the velocity limit, ramped at a_max per control period, and every
+    joint stopped inside its range as it reached it. (In realtime the arm thread sends the
+    newest command, so the arm may skip one of the sequence: then over two periods.)"""
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    pipeline = realtime_fakes.fake_pipeline(
+        host, str(tmp_path / "runs"), name=mode, mode=mode, max_steps=200, schedule="reprobe_on_stall: false",
+        controller="type: failing_proportional, gain: 1.0, fail_at_step: 5, failure: huge")
+    result = run_pipeline(pipeline)
+    log = realtime_fakes.WORLDS[-1].commands  # (wall time, sim time, u) of each command the arm got
+    received = np.array([u for _, _, u in log])
+    rows = read_steps(result.run_dir)
+    commanded = np.array([row["u"] for row in rows])
+    a_max, dt, margin = 40.0, 0.02, 0.02  # the pipeline's defaults (safety, schedule)
+    assert np.abs(received).max() <= 2.0 + 1e-9
+    servo = [u for _, t, u in log if t >= rows[0]["t"] - 1e-9]  # after the probes
+    known = [np.any(np.all(np.abs(commanded - u) < 1e-12, axis=1)) or not np.any(u) for u in servo]
+    assert all(known), [(i, servo[i]) for i, k in enumerate(known) if not k][:3]  # the arm received nothing but the guarded commands (and stops)
+    steps = np.abs(np.diff(commanded, axis=0)).max(axis=1)
+    ramping = np.abs(commanded[1:]).max(axis=1) > 0  # steps to exactly zero are stops, sent at once
+    assert steps[ramping].max() <= a_max * dt + 1e-9
+    q = np.array([row["q"] for row in rows])
+    assert q.max() <= np.pi - margin + 1e-6 and q.min() >= -np.pi + margin - 1e-6
+    assert np.sum(q[-1, 1:] > np.pi - margin - 1e-3) >= 1  # joints driven to their limit are held there
+    assert result.summary["commands_limited"]["position"] > 0 and result.summary["commands_limited"]["velocity"] > 0
