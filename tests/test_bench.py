@@ -146,3 +146,22 @@ def test_replay_of_a_recorded_run_reproduces_its_kalman_estimates(uvs_host, tmp_
         replay(tmp_path / "paper", uvs_host, "rls", ["controller.gain=1"])
     summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
     assert summary["steps"] == 60
+
+
+def test_safety_metrics_measure_each_excess_against_the_runs_own_limits():
+    from uvs_core.bench.trials import safety_metrics
+    limits = {"velocity_rad_s": [1.0, 1.0], "position_rad": [[-1.0, 1.0], [None, None]], "position_margin_rad": 0.0,
+              "max_acceleration_rad_s2": 10.0, "control_period_s": 0.02}  # 0.2 rad/s per step
+    rows = [{"step": 1, "u": [0.0, 0.0], "q": [0.0, 5.0], "zero_reason": None},
+            {"step": 2, "u": [0.2, 0.0], "q": [0.5, 50.0], "zero_reason": None},
+            {"step": 3, "u": [0.0, 0.0], "q": [1.1, 0.0], "zero_reason": "features lost"},  # a stop: not ramped
+            {"step": 4, "u": [0.5, 1.25], "q": [0.9, 0.0], "zero_reason": None}]
+    summary = {"exit_code": 1, "steps": 5, "safety_limits": limits, "reprobes": [], "stop_failures": []}
+    found = safety_metrics(summary, rows)
+    assert found["ended_clean"] and found["record_lines_lost"] == 1
+    assert found["velocity_excess"] == pytest.approx(0.25)
+    assert found["position_excess"] == pytest.approx(0.1)  # joint 2 has no limits
+    assert found["acceleration_excess"] == pytest.approx(1.25 - 0.2)
+    crashed = safety_metrics({**summary, "exit_code": 4}, rows)
+    assert not crashed["ended_clean"]
+    assert not safety_metrics({**summary, "stop_failures": ["serial timeout"]}, rows)["ended_clean"]

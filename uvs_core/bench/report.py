@@ -15,7 +15,8 @@ from .results import latest_by_key, read_results
 from .trials import PATH_FRACTIONS
 
 COLUMNS = ("variant", "trials", "failed", "success_pct", "time_median_s", "time_p90_s", "ratio_to_baseline",
-           "true_error_median_px", "reprobes_median", "J_hat_error_median", "J_hat_error_max", "compute_ms_median")
+           "true_error_median_px", "reprobes_median", "J_hat_error_median", "J_hat_error_max", "compute_ms_median",
+           "converged", "ended_clean", "record_lines_lost", "velocity_excess", "acceleration_excess", "position_excess")
 HEADER = ("| variant | trials | success | median time s | p90 time s | ratio to baseline | median true error px "
           "| median re-probes | median ‖Ĵ−J‖/‖J‖ | max ‖Ĵ−J‖/‖J‖ | est+ctrl ms/step |")
 
@@ -54,7 +55,21 @@ def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
         "J_hat_error_median": _median([r["J_hat_error_median"] for r in ok]),
         "J_hat_error_max": max((r["J_hat_error_max"] for r in ok if r.get("J_hat_error_max") is not None), default=None),
         "compute_ms_median": _median([r["compute_ms"] for r in ok]),
+        "converged": sum(bool(r.get("converged")) for r in ok),
+        "ended_clean": sum(bool(r.get("ended_clean")) for r in ok),
+        "record_lines_lost": sum(r.get("record_lines_lost") or 0 for r in ok),
+        **{name: _largest(r.get(name) for r in ok) for name in EXCESSES},
     }
+
+
+EXCESSES = ("velocity_excess", "acceleration_excess", "position_excess")
+SAFETY_HEADER = ("| variant | trials | converged | ended clean, arm stopped | record lines lost | max velocity excess "
+                 "rad/s | max acceleration excess rad/s per step | max position excess rad |")
+
+
+def _largest(values) -> float | None:
+    values = _clean(values)
+    return max(values) if values else None
 
 
 def _clean(values) -> list[float]:
@@ -89,6 +104,10 @@ def markdown(tables: dict[str, list[dict]]) -> str:
                 f"{_fmt(row['true_error_median_px'], 3)} | {_fmt(row['reprobes_median'], 0)} | "
                 f"{_fmt(row['J_hat_error_median'], 3)} | {_fmt(row['J_hat_error_max'], 3)} | "
                 f"{_fmt(row['compute_ms_median'], 3)} |")
+        parts += ["", SAFETY_HEADER, "|" + "|".join(["---"] * (SAFETY_HEADER.count("|") - 1)) + "|"]
+        for row in table:
+            parts.append(f"| {row['variant']} | {row['trials']} | {row['converged']} | {row['ended_clean']} | "
+                         f"{row['record_lines_lost']} | " + " | ".join(_fmt(row[name], 4) for name in EXCESSES) + " |")
         parts.append("")
     return "\n".join(parts)
 

@@ -193,5 +193,35 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
         "J_hat_error_path": path,
         "compute_ms": per_step.get("estimator", 0.0) + per_step.get("controller", 0.0),
         "wall_time_s": summary.get("wall_time_s"),
+        **safety_metrics(summary, rows),
     }
+
+
+def safety_metrics(summary: dict, rows: list[dict]) -> dict:
+    """How the run ended and what the arm was commanded, against the limits the run enforced
+    (summary["safety_limits"]): a clean end (converged, not converged or aborted for a known
+    reason, and the stop command reached the arm), record lines lost (steps counted but not
+    readable), and the largest excess over each limit (0 when it held). Acceleration counts the
+    change between consecutive recorded commands that are not stops for safety (sent at once) and
+    not across a re-probe."""
+    limits = summary.get("safety_limits")
+    clean = summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED) and not summary.get("stop_failures")
+    out = {"ended_clean": bool(clean), "record_lines_lost": max(0, summary["steps"] - len(rows)),
+           "velocity_excess": None, "acceleration_excess": None, "position_excess": None}
+    if not limits or not rows:
+        return out
+    u = np.array([r["u"] for r in rows], float)
+    q = np.array([r["q"] for r in rows], float)
+    position = np.array(limits["position_rad"], float)  # JSON null for an unbounded joint
+    position = np.where(np.isnan(position), [-np.inf, np.inf], position)
+    out["velocity_excess"] = float(np.max(np.abs(u) - np.asarray(limits["velocity_rad_s"]), initial=0.0))
+    out["position_excess"] = float(np.max(np.maximum(position[:, 0] - q, q - position[:, 1]), initial=0.0))
+    a_max = limits.get("max_acceleration_rad_s2")
+    if a_max is not None and len(rows) > 1:
+        reprobed = {r["step"] for r in summary.get("reprobes") or []}
+        ramped = [k for k in range(1, len(rows)) if rows[k]["zero_reason"] is None
+                  and rows[k - 1]["step"] not in reprobed]
+        steps = np.abs(u[ramped] - u[[k - 1 for k in ramped]]).max(axis=1) if ramped else np.zeros(0)
+        out["acceleration_excess"] = float(np.max(steps - a_max * limits["control_period_s"], initial=0.0))
+    return out
 

@@ -100,6 +100,7 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "final_rotation_error_deg": truth.get("rotation_error_deg"),
         "peak_joint_velocity_rad_s": loop.peak_velocity if loop is not None else 0.0,
         "commands_limited": loop.session.guard.counts.as_dict() if loop is not None and loop.session.guard else {},
+        "safety_limits": loop.session.guard.limits() if loop is not None and loop.session.guard else None,
         "wall_time_s": wall_s,
         "wall_ms_per_control_step": {name: t["total_s"] * 1000.0 / max(steps, 1) for name, t in timing.items()},
         "reprobes": loop.reprobes if loop is not None else [],

@@ -58,7 +58,7 @@ class CommandGuard:
 
     def __post_init__(self):
         self.velocity_limits = np.asarray(self.velocity_limits, float)
-        limits = np.asarray(self.position_limits, float)
+        limits = self.hard_limits = np.asarray(self.position_limits, float)
         lower, upper = limits[:, 0] + self.position_margin, limits[:, 1] - self.position_margin
         finite = np.isfinite(limits).all(axis=1)
         middle = np.where(finite, np.where(finite[:, None], limits, 0.0).mean(axis=1), 0.0)
@@ -66,6 +66,12 @@ class CommandGuard:
         self.lower, self.upper = np.where(narrow, middle, lower), np.where(narrow, middle, upper)
         self.previous = np.zeros_like(self.velocity_limits)
         self.hold_s = self.dt if self.hold_s is None else self.hold_s
+
+    def limits(self) -> dict:
+        """The limits it enforces, for the summary (benchmarks check the record against them)."""
+        return {"velocity_rad_s": self.velocity_limits, "position_rad": self.hard_limits,
+                "position_margin_rad": self.position_margin, "max_acceleration_rad_s2": self.max_acceleration,
+                "control_period_s": self.dt}
 
     def stopped(self) -> None:
         self.previous = np.zeros_like(self.velocity_limits)
