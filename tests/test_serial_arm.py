@@ -360,3 +360,46 @@ def test_emulator_command_refuses_initial_joints_of_the_wrong_count():
                           capture_output=True, text=True, timeout=30)
     assert done.returncode == 2
     assert "initial joints: expected 2 values (one per joint), got 1" in done.stderr
+
+
+def _hello(q_min=(-3.0, -2.0), q_max=(3.0, 2.0), v_max=(1.0, 1.5)):
+    return msg.HelloInfo(proto.PROTOCOL_VERSION, 2, 0.25, np.array(q_min, np.float32), np.array(q_max, np.float32),
+                         np.array(v_max, np.float32))
+
+
+class _Link:
+    def describe(self) -> str:
+        return "serial arm on /dev/ttyFAKE"
+
+
+@pytest.mark.parametrize("field, hello, says", [
+    ("q_min", _hello(q_min=(np.nan, -2.0)), "q_min[0] = nan"),
+    ("range", _hello(q_min=(-3.0, 2.5)), "q_min[1] = 2.5, q_max[1] = 2.0: not a range"),
+    ("huge", _hello(q_max=(3.0, 1e9)), "beyond +-1000 rad"),
+    ("v_max", _hello(v_max=(1.0, np.inf)), "v_max[1] = inf"),
+    ("v_max zero", _hello(v_max=(0.0, 1.0)), "v_max[0] = 0.0"),
+])
+def test_a_hello_reply_with_absurd_limits_is_a_device_error_naming_the_field(field, hello, says):
+    arm = SerialArm(SerialArm.Config(port="/dev/ttyFAKE"))
+    reply = proto.Frame(proto.HELLO_REPLY, 0, msg.encode_hello_reply(hello))
+    with pytest.raises(DeviceError, match="HELLO_REPLY") as caught:
+        arm._check_hello(_Link(), reply)
+    assert says in str(caught.value)
+    assert arm._check_hello(_Link(), proto.Frame(proto.HELLO_REPLY, 0, msg.encode_hello_reply(_hello()))).n_joints == 2
+
+
+@pytest.mark.parametrize("q, q_dot, says", [
+    ((np.nan, 0.0), (0.0, 0.0), "q[0] = nan"),
+    ((0.0, 9.0), (0.0, 0.0), "q[1] = 9.0 rad: outside the joint's range [-2, 2]"),
+    ((0.0, 0.0), (0.0, np.inf), "q_dot[1] = inf"),
+    ((0.0, 0.0), (50.0, 0.0), "q_dot[0] = 50.0 rad/s"),
+])
+def test_a_crc_valid_state_reply_with_impossible_joints_is_a_device_error_naming_the_field(q, q_dot, says):
+    arm = SerialArm(SerialArm.Config(port="/dev/ttyFAKE"))
+    arm.device_info, arm._link = _hello(), _Link()
+    report = msg.StateReport(0, 0, np.array(q, np.float32), np.array(q_dot, np.float32))
+    with pytest.raises(DeviceError, match="STATE reply") as caught:
+        arm._joint_state(proto.Frame(proto.STATE, 0, msg.encode_state(report)), 0.0)
+    assert says in str(caught.value)
+    fine = msg.StateReport(0, 0, np.array([0.1, 2.2], np.float32), np.array([0.5, -1.0], np.float32))
+    assert arm._joint_state(proto.Frame(proto.STATE, 0, msg.encode_state(fine)), 0.0).q[1] == pytest.approx(2.2)

@@ -29,6 +29,37 @@ def float32_at_most(values: np.ndarray) -> np.ndarray:
     return np.where(rounded > values, np.nextafter(rounded, np.float32(0)), rounded).astype(float)
 
 
+# Plausibility bounds on what an arm reports: beyond them the numbers are garbage, not an arm.
+MAX_ABS_POSITION_LIMIT_RAD = 1000.0  # finite joint limits; a continuous joint reports +-inf
+MAX_VELOCITY_LIMIT_RAD_S = 100.0
+POSITION_SLACK_RAD = 0.5  # a joint may overshoot its range a little, not by more
+SPEED_SLACK = 10.0  # measured |q_dot| beyond 10 x the joint's limit (+1 rad/s) is not a measurement
+
+
+def hello_limits_problem(info: msg.HelloInfo) -> str | None:
+    """What is wrong with the limits an arm reported, naming the field; None if they are sane."""
+    for i in range(info.n_joints):
+        low, high, speed = float(info.q_min[i]), float(info.q_max[i]), float(info.v_max[i])
+        if math.isnan(low) or math.isnan(high) or not low < high:
+            return f"q_min[{i}] = {low}, q_max[{i}] = {high}: not a range"
+        if any(math.isfinite(v) and abs(v) > MAX_ABS_POSITION_LIMIT_RAD for v in (low, high)):
+            return f"q_min[{i}] = {low}, q_max[{i}] = {high}: beyond +-{MAX_ABS_POSITION_LIMIT_RAD:g} rad"
+        if not (math.isfinite(speed) and 0 < speed <= MAX_VELOCITY_LIMIT_RAD_S):
+            return f"v_max[{i}] = {speed}: not in (0, {MAX_VELOCITY_LIMIT_RAD_S:g}] rad/s"
+    return None
+
+
+def state_problem(report: msg.StateReport, info: msg.HelloInfo) -> str | None:
+    """What is wrong with a joint state, naming the field; None if it is plausible for this arm."""
+    for i in range(len(report.q)):
+        q, q_dot = float(report.q[i]), float(report.q_dot[i])
+        if not math.isfinite(q) or not info.q_min[i] - POSITION_SLACK_RAD <= q <= info.q_max[i] + POSITION_SLACK_RAD:
+            return f"q[{i}] = {q} rad: outside the joint's range [{info.q_min[i]:g}, {info.q_max[i]:g}]"
+        if not math.isfinite(q_dot) or abs(q_dot) > SPEED_SLACK * info.v_max[i] + 1.0:
+            return f"q_dot[{i}] = {q_dot} rad/s: not a speed this joint (limit {info.v_max[i]:g}) can have"
+    return None
+
+
 class SerialArm(ArmDriver):
     """An arm whose joint-velocity controller takes commands over a serial link (pyserial,
     protocol version 1 of docs/serial-protocol.md).
@@ -109,6 +140,10 @@ class SerialArm(ArmDriver):
         if isinstance(limit, list) and len(limit) != info.n_joints:
             raise DeviceError(f"{link.describe()} reports {info.n_joints} joints, "
                               f"joint_velocity_limit_rad_s has {len(limit)} entries")
+        problem = hello_limits_problem(info)
+        if problem:
+            raise DeviceError(f"{link.describe()}: HELLO_REPLY {problem}; refusing to drive an arm whose limits "
+                              "make no sense")
         return info
 
     def _configured_limits(self, n: int) -> np.ndarray:
@@ -209,6 +244,10 @@ class SerialArm(ArmDriver):
 
     def _joint_state(self, reply: proto.Frame, received_at: float) -> JointState:
         report = msg.decode_state(reply.payload, self.n_joints)  # the link checked its length
+        problem = state_problem(report, self.device_info)
+        if problem:
+            raise DeviceError(f"{self._require_link().describe()}: STATE reply {problem} (CRC valid: the arm "
+                              "itself reports it)")
         self.last_report = report
         self._state_seq += 1
         return JointState(report.q, report.q_dot, received_at, self._state_seq)
