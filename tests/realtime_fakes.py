@@ -21,6 +21,7 @@ from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import DeviceError
 from uvs_core.records import Features, Frame, JointState, as_vector
 from uvs_core.stages import ArmDriver, CameraDriver, FeatureExtractor, StageConfig
+from uvs_plugins.estimators.kalman import KalmanConfig, KalmanJacobian
 from uvs_plugins.proportional import Proportional
 
 WORLD_KEY = "fake_world"
@@ -106,6 +107,8 @@ class FakeArm(ArmDriver):
     class Config(StageConfig):
         physics_rate_hz: float = 1000.0
         velocity_limit_rad_s: float = 2.0
+        stop_raises: bool = Field(False, description="stop() commands zero, then raises DeviceError (a driver "
+                                  "that cannot confirm the stop)")
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -153,6 +156,11 @@ class FakeArm(ArmDriver):
     def advance(self, duration_s: float) -> None:
         self.world.step(int(round(duration_s / self.world.dt)))
 
+    def stop(self) -> None:
+        super().stop()
+        if self.config.stop_raises:
+            raise DeviceError("fake_arm: stop not acknowledged")
+
     def place(self, q: np.ndarray) -> None:
         with self.world.lock:
             self.world.q = np.asarray(q, float).copy()
@@ -176,6 +184,7 @@ class FakeCamera(CameraDriver):
         render_s: float = Field(0.005, description="wall seconds a frame takes (sleeps, like a GIL-free render)")
         latency_s: float = Field(0.0, description="sim seconds between capture and delivery (realtime only)")
         freeze_after_frames: int | None = Field(None, description="after this many frames, keep returning the last one")
+        raise_at_frame: int | None = Field(None, description="read() raises DeviceError at this frame")
 
     BLANK = np.zeros((480, 640), np.uint8)
 
@@ -194,6 +203,8 @@ class FakeCamera(CameraDriver):
         pass
 
     def read(self) -> Frame:
+        if self.config.raise_at_frame is not None and self._seq + 1 >= self.config.raise_at_frame:
+            raise DeviceError("fake_camera: USB transfer failed")
         limit = self.config.freeze_after_frames
         if limit is not None and self._seq >= limit and self._last is not None:
             time.sleep(self.config.render_s)
@@ -217,6 +228,7 @@ class FakeDots(FeatureExtractor):
         lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
         hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
                                                     "second frame (counted from the first servo frame)")
+        raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -232,6 +244,8 @@ class FakeDots(FeatureExtractor):
 
     def extract(self, frame: Frame) -> Features:
         self.frames += 1
+        if self.config.raise_at_frame is not None and self.frames >= self.config.raise_at_frame:
+            raise RuntimeError(f"fake_dots: bug at frame {self.frames}")
         valid = np.ones(4, bool)
         f = np.array(frame.points, float)
         reason = None
@@ -281,20 +295,43 @@ class FailingController(Proportional):
         return super().command(inputs)
 
 
+class FailingKalman(KalmanJacobian):
+    """The paper's filter, raising at its `fail_at_update`-th update (a bug in an estimator)."""
+
+    name = "failing_kalman"
+
+    class Config(KalmanConfig):
+        fail_at_update: int = 10
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.updates = 0
+
+    def update(self, increment):
+        self.updates += 1
+        if self.updates >= self.config.fail_at_update:
+            raise RuntimeError(f"failing_kalman: bug at update {self.updates}")
+        return super().update(increment)
+
+
 @hookimpl
 def uvs_register_stages(register):
-    for cls in (FakeArm, FakeCamera, FakeDots, FailingController):
+    for cls in (FakeArm, FakeCamera, FakeDots, FailingController, FailingKalman):
         register(cls)
+
+
+ESTIMATOR = "type: kalman, measurement_noise_px: 0.1, state_noise: 1.0, init: explore, explore_step_rad: 0.01"
 
 
 def pipeline_text(record_dir, name: str = "run", camera: str = "", features: str = "",
                   controller: str = "type: proportional, gain: 3.0", schedule: str = "",
-                  tolerance_px: float = 0.1, max_steps: int = 1500, mode: str = "realtime") -> str:
+                  tolerance_px: float = 0.1, max_steps: int = 1500, mode: str = "realtime", arm: str = "",
+                  estimator: str = ESTIMATOR) -> str:
     return f"""
-arm: {{type: fake_arm}}
+arm: {{type: fake_arm{', ' + arm if arm else ''}}}
 camera: {{type: fake_camera{', ' + camera if camera else ''}}}
 features: {{type: fake_dots{', ' + features if features else ''}}}
-estimator: {{type: kalman, measurement_noise_px: 0.1, state_noise: 1.0, init: explore, explore_step_rad: 0.01}}
+estimator: {{{estimator}}}
 controller: {{{controller}}}
 task:
   desired: {{from_joints: {Q_GOAL.tolist()}}}

@@ -1,0 +1,60 @@
+"""On every way out of a run, in both schedules, the arm is commanded to zero velocity: asserted
+on what the (fake) arm received last, not on what the code meant to send. Signals are in
+test_record_integrity.py (lockstep) and test_realtime_signals.py (realtime); lost features in
+test_feature_loss.py."""
+
+import pytest
+
+import realtime_fakes
+from uvs_core.errors import ExitCode
+from uvs_core.host import PluginHost
+from uvs_core.runtime.runner import run_pipeline
+
+ZERO = [0.0] * 6
+SLOW = realtime_fakes.ESTIMATOR + ", fail_at_update: 10"
+
+# name: (pipeline parts, exit status, words in the end reason)
+PATHS = {
+    "converged": ({}, ExitCode.OK, "< 0.1 px"),
+    "not converged": ({"max_steps": 40}, ExitCode.NOT_CONVERGED, "not converged after 40 steps"),
+    "controller raises": ({"controller": "type: failing_proportional, gain: 3.0, fail_at_step: 20"},
+                          ExitCode.STAGE_FAILED, "injected failure at step 20"),
+    "estimator raises": ({"estimator": SLOW.replace("type: kalman", "type: failing_kalman")},
+                         ExitCode.STAGE_FAILED, "failing_kalman: bug at update"),
+    "feature extractor raises": ({"features": "raise_at_frame: 120"}, ExitCode.STAGE_FAILED,
+                                 "fake_dots: bug at frame 120"),
+    "camera raises": ({"camera": "raise_at_frame: 120"}, ExitCode.STAGE_FAILED, "USB transfer failed"),
+    "a probe cannot start": ({"features": "lose_after_frames: 5"}, ExitCode.ABORTED,
+                             "before exploratory move"),
+    "teaching fails": ({"features": "lose_after_frames: 0"}, ExitCode.ABORTED, "goal image"),
+}
+
+
+@pytest.fixture
+def fake_host():
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    return host
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.parametrize("path", PATHS)
+def test_the_arm_is_commanded_to_zero_on_every_way_out(fake_host, tmp_path, mode, path):
+    parts, exit_code, reason = PATHS[path]
+    worlds = len(realtime_fakes.WORLDS)
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
+                                                       **parts))
+    assert result.exit_code == exit_code and reason in result.summary["end_reason"], result.summary["end_reason"]
+    world = realtime_fakes.WORLDS[-1]
+    assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands, "the arm got no command at all"
+    assert world.commands[-1][2].tolist() == ZERO
+    assert result.summary["stop_failures"] == []
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host, tmp_path, mode):
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
+                                                       arm="stop_raises: true", max_steps=40))
+    assert result.exit_code in (ExitCode.NOT_CONVERGED, ExitCode.STAGE_FAILED)
+    assert any("stop not acknowledged" in failure for failure in result.summary["stop_failures"]), result.summary
+    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == ZERO  # zero was sent before the driver raised
