@@ -26,15 +26,18 @@ def test_paper_scenario_converges_below_a_tenth_of_a_pixel(uvs_host, tmp_path):
     assert (tmp_path / "paper" / "fig5.png").stat().st_size > 10_000
 
 
-def test_lockstep_is_deterministic(uvs_host, tmp_path):
+def test_lockstep_is_deterministic_on_the_default_probe_path(uvs_host, tmp_path):
+    """The example as shipped (exploratory probes, stall re-probes on), with a seed: the same record twice."""
     def run(name):
         overrides = [f"record.dir={tmp_path}", f"record.name={name}", "record.progress=false", "record.plots=false",
-                     "estimator.init=identity", "task.max_steps=30", "schedule.reprobe_on_stall=false"]
+                     "task.max_steps=40", "schedule.seed=7"]
         run_pipeline(load_pipeline("examples/four_dots.yaml", uvs_host, overrides))
-        return [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
+        goal = json.loads((tmp_path / name / "goal.json").read_text())
+        return goal, [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
 
-    first, second = run("a"), run("b")
-    assert len(first) == len(second) == 30
+    (goal_a, first), (goal_b, second) = run("a"), run("b")
+    assert len(goal_a["probes"]) == 6 and goal_a["probes"] == goal_b["probes"] and goal_a["J0"] == goal_b["J0"]
+    assert len(first) == len(second) == 40
     for a, b in zip(first, second):
         assert (a["t"], a["q"], a["f"], a["u"], a["J_hat"]) == (b["t"], b["q"], b["f"], b["u"], b["J_hat"])
 
