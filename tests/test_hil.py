@@ -173,11 +173,12 @@ def true_features(q: np.ndarray) -> np.ndarray:
 
 
 # Servo until the error is below ~5% of the initial ~210 px (~15 s of servoing on a loaded 2-core
-# machine), not to the example's 0.1 px. Measured there with the example's settings: < 1 px after
-# ~22 s in most runs, the example's 0.1 px after ~27 s in two `uvs run`s with the emulator in its
-# own process but after 72 s, or not within 80 s, with it in this process; and once in ~8 runs the
-# loop stalled at 4.6 px (J_hat wrong along the error, so u ~ 0; the realtime schedule does not
-# re-probe on a stall).
+# machine), not to the example's 0.1 px: that is measured, not assumed. With the example's settings
+# there: < 1 px after ~22 s in most runs, the example's 0.1 px after ~27 s in two `uvs run`s with
+# the emulator in its own process, but after 72 s, or not within 80 s, with it in this process (the
+# emulator's thread shares this process's GIL with every render, so its replies come late and the
+# last pixel creeps). Once in ~8 runs the loop stalled at 4.6 px (J_hat wrong along the error,
+# u ~ 0) until the stall re-probe, which the example turns on, recovered it.
 HIL_TOLERANCE_PX = 10.0
 HIL_MAX_STEPS = 1500  # 60 s at 40 ms
 # The emulator's watchdog: a render keeps the GIL of this process (the emulator thread's too), so

@@ -45,9 +45,17 @@ def test_converges_and_reports_timing(host, tmp_path):
     assert controller["period_ms"] == pytest.approx(20.0)
     assert controller["ticks"] >= len(rows)
     assert controller["achieved_period_ms"]["p50"] == pytest.approx(20.0, abs=2.0)
-    for key in ("jitter_p99_ms", "deadline_misses", "compute_ms"):
-        assert controller[key] is not None
-    assert timing["feature_latency_ms"]["p50"] is not None
+    # Bounds a broken timer would miss (a clock that stands still, counts in the wrong unit, or
+    # measures nothing), loose enough for a loaded 2-core machine.
+    periods = controller["achieved_period_ms"]
+    assert periods["p50"] <= periods["p99"] <= periods["max"] and periods["max"] < 20.0 * 50
+    assert 0.0 <= controller["jitter_p99_ms"] < 20.0 * 10
+    compute = controller["compute_ms"]
+    assert 0.0 < compute["p50"] <= compute["p99"] <= compute["max"] and compute["p50"] < 20.0
+    assert 0 <= controller["deadline_misses"] < controller["ticks"] / 2
+    # features age by at least the fake camera's 5 ms render before the controller uses them
+    assert 4.0 < timing["feature_latency_ms"]["p50"] < 250.0
+    assert timing["threads"]["features"]["compute_ms"]["p50"] >= 4.0
     assert timing["failed_thread"] is None and timing["threads_not_joined"] == []
     for name in ("controller", "arm"):  # real-time priority where allowed, and why not where refused
         assert timing["threads"][name]["os_priority"].startswith(("SCHED_FIFO", "normal: SCHED_FIFO refused"))
