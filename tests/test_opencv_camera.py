@@ -162,8 +162,9 @@ def sim_video(tmp_path_factory):
     try:
         arm.place(PAPER_START_JOINTS)
         for _ in range(SIM_FRAMES):
-            image = sim_camera.read().image
-            video.write(image)
+            frame = sim_camera.read()
+            image = frame.image
+            video.write(image, frame.timestamp)
             images.append(image)
             arm.send_velocity(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.3]))  # roll the view a little
             arm.advance(0.02)

@@ -117,7 +117,9 @@ class ServoLoop:
         """Feature tick: the frame's features (with any injected faults), paired with the joint
         state at its capture."""
         if self.video is not None:
-            self.video.write(frame.image)
+            self.video.write(frame.image, frame.timestamp)
+        if self.recorder.observer is not None:
+            self.recorder.observer.frame(frame)
         with self.timer.section("features"):
             features = self.session.features.extract(frame)
         if self.faults.active:

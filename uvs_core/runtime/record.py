@@ -10,11 +10,13 @@ import math
 import shutil
 import time
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from ..config.model import RecordConfig
 from ..errors import ConfigError, ExitCode, RunAborted
+from ..records import Frame
 
 BYTES_PER_STEP = 8_000  # a step's line is ~5 KB in simulation (with ground truth); with headroom
 BYTES_PER_VIDEO_FRAME = 60_000  # MJPG at 640x480
@@ -64,20 +66,33 @@ def to_jsonable(value):
     return value
 
 
+class RunObserver(Protocol):
+    """Watches a run as it is recorded (e.g. the live view). Called from the recording and feature
+    threads, never the controller's: each call must return at once (queue the work elsewhere)."""
+
+    def row(self, row: dict) -> None: ...  # each steps.jsonl row as written (JSON types)
+
+    def frame(self, frame: Frame) -> None: ...  # each frame the feature stage is given
+
+
 class RunRecorder:
-    def __init__(self, run_dir: Path):
+    def __init__(self, run_dir: Path, observer: RunObserver | None = None):
         self.run_dir = run_dir
         self._steps = open(run_dir / "steps.jsonl", "w", buffering=1)  # line-buffered: each step reaches disk
         self.rows = 0
+        self.observer = observer
 
     def step(self, row: dict) -> None:
+        data = to_jsonable(row)
         try:
-            self._steps.write(json.dumps(to_jsonable(row)) + "\n")
+            self._steps.write(json.dumps(data) + "\n")
         except OSError as exc:
             full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
             raise RunAborted(f"recording step {self.rows + 1} failed{full}: {exc.strerror}; the {self.rows} steps "
                              f"before it are in {self.run_dir / 'steps.jsonl'}", exit_code=ExitCode.STAGE_FAILED) from exc
         self.rows += 1
+        if self.observer is not None:
+            self.observer.row(data)
 
     def write_json(self, name: str, data: dict) -> Path:
         path = self.run_dir / name

@@ -15,7 +15,7 @@ from .lockstep import run_lockstep
 from .loop import ServoLoop
 from .progress import Progress
 from .realtime import run_realtime
-from .record import RunRecorder, make_run_dir, to_jsonable
+from .record import RunObserver, RunRecorder, make_run_dir, to_jsonable
 from .session import RunSession, TerminationSignals
 
 SCHEDULES = {"lockstep": run_lockstep, "realtime": run_realtime}
@@ -29,13 +29,13 @@ class RunResult:
     error: BaseException | None = None
 
 
-def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None) -> RunResult:
+def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None, observer: RunObserver | None = None) -> RunResult:
     config = pipeline.config
     try:
         run_dir = make_run_dir(config.record, config.task.max_steps)
     except ConfigError as exc:
         raise exc.located(pipeline.where) from None
-    recorder = RunRecorder(run_dir)
+    recorder = RunRecorder(run_dir, observer)
     recorder.write_text("pipeline.yaml", yaml.safe_dump(to_jsonable(config.model_dump()), sort_keys=False))
     progress = Progress(config.record.progress, progress_stream)
     wall_start = time.perf_counter()
