@@ -21,6 +21,8 @@ def build_parser(host) -> argparse.ArgumentParser:
     run.add_argument("file", type=Path)
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override an option, e.g. --set controller.gain=0.3 (repeatable)")
+    from .viewer import command as view_command
+    view_command.add_run_arguments(run)
     run.set_defaults(handler=cmd_run)
 
     validate = commands.add_parser("validate", help="check a pipeline file and report every problem")
@@ -52,6 +54,10 @@ def build_parser(host) -> argparse.ArgumentParser:
     replay_command.add_arguments(replay)
     replay.set_defaults(handler=replay_command.cmd_replay)
 
+    view = commands.add_parser("view", help="a recorded run directory in the rerun viewer (or as an .rrd file)")
+    view_command.add_arguments(view)
+    view.set_defaults(handler=view_command.cmd_view)
+
     for name, help_text, add_arguments, run_command in host.commands():
         sub = commands.add_parser(name, help=help_text)
         add_arguments(sub)
@@ -72,7 +78,11 @@ def cmd_run(args, host) -> int:
     from .runtime.report import print_summary
     from .runtime.runner import run_pipeline
     pipeline = load_pipeline(args.file, host, args.overrides)
-    result = run_pipeline(pipeline)
+    if args.view or args.view_save is not None:
+        from .viewer.command import run_viewed
+        result = run_viewed(args, pipeline)
+    else:
+        result = run_pipeline(pipeline)
     print_summary(result)
     if result.error is not None and args.debug:
         traceback.print_exception(result.error)
