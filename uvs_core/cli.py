@@ -54,6 +54,11 @@ def build_parser(host) -> argparse.ArgumentParser:
     replay_command.add_arguments(replay)
     replay.set_defaults(handler=replay_command.cmd_replay)
 
+    from .export import command as export_command
+    export = commands.add_parser("export", help="a recorded run as ROS 2 messages: an MCAP file or a rosbag2 directory")
+    export_command.add_arguments(export)
+    export.set_defaults(handler=export_command.cmd_export)
+
     view = commands.add_parser("view", help="a recorded run directory in the rerun viewer (or as an .rrd file)")
     view_command.add_arguments(view)
     view.set_defaults(handler=view_command.cmd_view)
