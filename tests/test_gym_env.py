@@ -100,3 +100,12 @@ def test_close_stops_the_arm_and_closes_the_world():
     environment.reset(seed=0)
     environment.close()
     assert world.closed and not environment.unwrapped.arm.is_connected
+
+
+def test_a_missing_gym_extra_is_named(monkeypatch):
+    import importlib
+    import sys
+    monkeypatch.setitem(sys.modules, "gymnasium", None)  # import gymnasium now raises ImportError
+    monkeypatch.delitem(sys.modules, "uvs_plugins.gym_env", raising=False)
+    with pytest.raises(DependencyNotInstalled, match=r"needs gymnasium, the `gym` extra: pip install"):
+        importlib.import_module("uvs_plugins.gym_env")

@@ -1,7 +1,7 @@
 """`uvs export RUN_DIR --format mcap|rosbag2`: a run directory as ROS 2 messages, in an MCAP file
 (Foxglove, `ros2 bag` with the mcap plugin) or a rosbag2 directory (sqlite3 storage), written
 without ROS: rosbags' type store builds and CDR-serialises the messages. Needs the `export`
-extra. Topics and types: messages.py; docs/record-format.md#export."""
+extra. Topics and types: messages.py and docs/view-export-gym.md."""
 
 from __future__ import annotations
 
