@@ -35,19 +35,21 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def run(work: Path, name: str, steps: int, view: bool) -> dict:
+def run(work: Path, name: str, steps: int, view: bool, extra: list[str]) -> dict:
     args = [sys.executable, "-m", "uvs_core.cli", "run", str(PAPER)]
-    for override in [*OVERRIDES, f"task.max_steps={steps}", f"record.dir={work}", f"record.name={name}"]:
+    for override in [*OVERRIDES, *extra, f"task.max_steps={steps}", f"record.dir={work}", f"record.name={name}"]:
         args += ["--set", override]
     if view:
         args += ["--view", "--view-port", str(free_port()), "--view-save", str(work / f"{name}.rrd")]
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}  # serve, spawn nothing
-    process = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, env=env, timeout=900)
+    process = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, env=env, timeout=900, check=False)
     summary_file = work / name / "summary.json"
     if not summary_file.exists():
         raise RuntimeError(f"uvs run failed (exit {process.returncode}):\n{process.stderr[-2000:]}")
-    controller = json.loads(summary_file.read_text())["schedule_timing"]["threads"]["controller"]
-    row = {"run": name, "view": "yes" if view else "no", "ctrl jitter p99 ms": controller["jitter_p99_ms"],
+    summary = json.loads(summary_file.read_text())
+    controller = summary["schedule_timing"]["threads"]["controller"]
+    row = {"run": name, "view": "yes" if view else "no", "steps": summary["steps"], "end": summary["end_reason"][:50],
+           "ctrl jitter p99 ms": controller["jitter_p99_ms"],
            "ctrl misses": f"{controller['deadline_misses']}/{controller['ticks']}",
            "load": " ".join(f"{v:.2f}" for v in os.getloadavg())}
     match = VIEW_LINE.search(process.stdout)
@@ -64,6 +66,8 @@ def main() -> int:
     parser.add_argument("--pairs", type=int, default=3)
     parser.add_argument("--steps", type=int, default=750, help="control steps per run (50 Hz)")
     parser.add_argument("--keep", type=Path, help="keep the run directories here")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                        help="extra override for every run, e.g. --set schedule.rate_factor=0.5 (repeatable)")
     args = parser.parse_args()
     work = args.keep or Path(tempfile.mkdtemp(prefix="uvs-view-bench-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -72,8 +76,9 @@ def main() -> int:
     for pair in range(args.pairs):
         order = (False, True) if pair % 2 == 0 else (True, False)
         for view in order:
-            rows.append(run(work, f"pair{pair}-{'view' if view else 'plain'}", args.steps, view))
+            rows.append(run(work, f"pair{pair}-{'view' if view else 'plain'}", args.steps, view, args.overrides))
             print(f"  {rows[-1]}", flush=True)
+    print(f"load average at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     with_view = [r["ctrl jitter p99 ms"] for r in rows if r["view"] == "yes"]
     without = [r["ctrl jitter p99 ms"] for r in rows if r["view"] == "no"]
     cost = [r["view ms CPU/step"] for r in rows if r["view"] == "yes"]
