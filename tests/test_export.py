@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from uvs_core.cli import main
+from uvs_core.errors import ExitCode
 from uvs_core.runtime.record import read_steps
 
 pytest.importorskip("rosbags", reason="the `export` extra (rosbags, mcap) is not installed")
@@ -68,7 +69,7 @@ def video_frames(run_dir: Path) -> list[np.ndarray]:
 @pytest.mark.parametrize("fmt, reader", [("mcap", read_mcap), ("rosbag2", read_rosbag2)])
 def test_export_reads_back_with_the_recorded_values(recorded_run, tmp_path, fmt, reader, capsys):
     out = tmp_path / f"bag-{fmt}"
-    assert main(["export", str(recorded_run), "--format", fmt, "-o", str(out)]) == 0
+    assert main(["export", str(recorded_run), "--format", fmt, "-o", str(out)]) == ExitCode.OK
     rows, frames = read_steps(recorded_run), video_frames(recorded_run)
     times = [json.loads(line)["t"] for line in (recorded_run / "camera.jsonl").read_text().splitlines()]
     assert f"({STEPS} steps, {len(frames)} images)" in capsys.readouterr().out
@@ -114,9 +115,9 @@ def test_export_reads_back_with_the_recorded_values(recorded_run, tmp_path, fmt,
 def test_export_refuses_an_existing_output_and_a_directory_without_steps(tmp_path, capsys):
     (tmp_path / "steps.jsonl").write_text("")
     (tmp_path / "taken").mkdir()
-    assert main(["export", str(tmp_path), "--format", "rosbag2", "-o", str(tmp_path / "taken")]) == 1
+    assert main(["export", str(tmp_path), "--format", "rosbag2", "-o", str(tmp_path / "taken")]) == ExitCode.CONFIG
     assert "taken exists: remove it or give another -o" in capsys.readouterr().err
-    assert main(["export", str(tmp_path / "taken"), "--format", "mcap"]) == 1
+    assert main(["export", str(tmp_path / "taken"), "--format", "mcap"]) == ExitCode.CONFIG
     assert "not a run directory (no steps.jsonl)" in capsys.readouterr().err
 
 

@@ -16,6 +16,7 @@ import pytest
 from rrd_contents import entity_rows
 
 from uvs_core.cli import main
+from uvs_core.errors import ExitCode
 from uvs_core.records import Frame
 from uvs_core.runtime.record import read_steps
 
@@ -41,7 +42,7 @@ def viewed_run(tmp_path_factory):
     code = run_short(tmp_path, "run", "--view-save", str(tmp_path / "live.rrd"))
     if not (tmp_path / "run" / "steps.jsonl").exists():
         pytest.skip("the simulated run could not start here (SAPIEN or its Vulkan device missing)")
-    assert code == 1  # not converged within 40 steps: the run itself went as without a view
+    assert code == ExitCode.NOT_CONVERGED  # within 40 steps: the run itself went as without a view
     return tmp_path / "run", tmp_path / "live.rrd"
 
 
@@ -76,7 +77,7 @@ def test_live_recording_holds_every_step_and_frame_with_the_recorded_values(view
 @pytest.mark.sim
 def test_view_of_the_run_directory_is_the_same_recording(viewed_run, tmp_path):
     run_dir, live = viewed_run
-    assert main(["view", str(run_dir), "--save", str(tmp_path / "offline.rrd")]) == 0
+    assert main(["view", str(run_dir), "--save", str(tmp_path / "offline.rrd")]) == ExitCode.OK
     offline, online = entity_rows(tmp_path / "offline.rrd"), entity_rows(live)
     for content in (offline, online):
         content.pop("/__properties")  # the recording's start time
@@ -105,7 +106,7 @@ def test_live_view_with_no_display_serves_the_run(tmp_path, monkeypatch, capsys)
     out = capsys.readouterr().out
     if not (tmp_path / "served" / "steps.jsonl").exists():
         pytest.skip("the simulated run could not start here (SAPIEN or its Vulkan device missing)")
-    assert code == 1
+    assert code == ExitCode.NOT_CONVERGED
     assert "served at rerun+http://" in out and f":{port}/proxy" in out
     assert "view: logged 40 steps" in out and "dropped (queue full): 0" in out
 
@@ -177,8 +178,8 @@ def test_a_missing_viewer_extra_is_named_before_any_device_is_touched(tmp_path, 
     monkeypatch.setitem(sys.modules, "rerun", None)  # import rerun now raises ImportError
     code = main(["run", str(ROOT / "examples" / "four_dots.yaml"), "--set", f"record.dir={tmp_path}",
                  "--view-save", str(tmp_path / "x.rrd")])
-    assert code == 1
+    assert code == ExitCode.CONFIG  # a missing optional package
     assert "rerun-sdk, the `viewer` extra: pip install" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []  # no run directory: the run never started
-    assert main(["view", str(tmp_path)]) == 1
+    assert main(["view", str(tmp_path)]) == ExitCode.CONFIG
     assert "the `viewer` extra" in capsys.readouterr().err

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..errors import UvsError
+from ..errors import ExitCode, UvsError
 from . import require
 from .messages import ExportCounts
 from .writers import WRITERS
@@ -47,4 +47,4 @@ def cmd_export(args: argparse.Namespace, host: object) -> int:
     note = (f"; {counts.frames_without_time} frames of camera.avi have no capture time (no camera.jsonl) and "
             "were left out" if counts.frames_without_time else "")
     print(f"{output}: {written} messages ({counts.rows} steps, {counts.frames} images){note}")
-    return 0
+    return ExitCode.OK

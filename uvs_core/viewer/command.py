@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from ..config.load import ValidatedPipeline
+from ..errors import ExitCode
 from .sinks import DEFAULT_PORT, OpenRecording, open_recording
 
 
@@ -72,4 +73,4 @@ def cmd_view(args: argparse.Namespace, host: object) -> int:
         _hold_server(opened)
     finally:
         opened.close()
-    return 0
+    return ExitCode.OK
