@@ -35,6 +35,7 @@ def near_goal():
     return PAPER_DESIRED_JOINTS + np.array([0.03, -0.02, 0.02, 0.0, 0.0, 0.05])
 
 
+@pytest.mark.filterwarnings("ignore:.*normalized space:UserWarning")  # the Box is in rad/s on purpose
 def test_passes_gymnasiums_env_checker(env):
     from gymnasium.utils.env_checker import check_env
     check_env(env.unwrapped, skip_render_check=False)
