@@ -1,13 +1,14 @@
 """LiveView: the run's RunObserver for `uvs run --view`. The run only puts each row and frame in
 a bounded queue (never blocking: when the queue is full the item is dropped and counted); a
-thread of its own, at the lowest CPU priority, takes them out and logs them to rerun. So rerun
+thread of its own takes them out and logs them to rerun. That thread keeps the normal priority:
+it holds the GIL while it logs, and a thread the OS keeps off the CPU while holding the GIL
+would make the controller wait for it (priority inversion). So rerun
 never runs on the control thread, and a slow viewer or encoder costs frames in the view, not
 deadlines in the loop."""
 
 from __future__ import annotations
 
 import logging
-import os
 import queue
 import threading
 import time
@@ -75,7 +76,6 @@ class LiveView:
 
     # ----- the logging thread -------------------------------------------------------------------------
     def _drain(self) -> None:
-        _lowest_priority()
         while (entry := self._queue.get()) is not _DONE:
             if self.stats.error is not None:
                 continue  # logging failed: keep emptying the queue so the run never notices
@@ -108,12 +108,3 @@ class LiveView:
 
     def __exit__(self, *exc_info: object) -> None:
         self.close()
-
-
-def _lowest_priority() -> None:
-    """nice 19 for the calling thread (Linux: a thread id is a process id for setpriority), so that
-    under load the scheduler prefers the run's threads."""
-    try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
-    except (AttributeError, OSError):  # not Linux, or not allowed: normal priority
-        pass
