@@ -367,3 +367,214 @@ def test_a_640x480_frame_takes_a_few_milliseconds():
         extract(image, extractor, seq)
     per_frame = (time.perf_counter() - start) / 50
     assert per_frame < 0.010, f"{per_frame * 1e3:.2f} ms per frame"  # ~1-2 ms measured; loose for CI
+
+
+# --- distractors ------------------------------------------------------------------------------
+
+def with_blobs(centres, extra_centres, extra_radii, **render):
+    """The four dots plus other bright discs."""
+    return scene(np.vstack([centres, extra_centres]), np.concatenate([dot_radii(4), extra_radii]), **render)
+
+
+@pytest.mark.parametrize("what, extra_centres, extra_radii", [
+    ("a lamp far larger than the dots", [[520.0, 380.0]], [25.0]),
+    ("a speck far smaller than the small dots", [[480.0, 90.0]], [2.2]),
+    ("a lamp and a speck", [[520.0, 380.0], [120.0, 400.0]], [25.0, 2.2]),
+])
+def test_the_dots_are_picked_out_from_blobs_of_other_sizes(what, extra_centres, extra_radii):
+    centres = square_target(roll_deg=25)
+    features = extract(with_blobs(centres, extra_centres, extra_radii))
+    assert features.all_valid, (what, features.lost_reason)
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+@pytest.mark.parametrize("draw", ["streak", "ring", "corner"])
+def test_blobs_of_the_wrong_shape_are_ignored(draw):
+    centres = square_target(roll_deg=10)
+    image = scene(centres)
+    if draw == "streak":  # elongated: aspect > max_aspect
+        image[400:405, 80:150] = 255
+    elif draw == "ring":  # hollow: fill ratio < min_fill_ratio
+        image[380:420, 480:520] = 255
+        image[385:415, 485:515] = 25
+    else:  # an L of two bars: low fill
+        image[60:100, 500:506] = 255
+        image[94:100, 500:540] = 255
+    extractor = WhiteBlobs()
+    features = extract(image, extractor)
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+    assert [b.blob.status for b in extractor.diagnostics().blobs].count("shape") == 1
+
+
+def test_a_second_dot_like_blob_is_ambiguous_and_reported():
+    centres = square_target()
+    for extra_radius in (5.0, 7.5):  # a fifth small dot, or a second large one
+        features = extract(with_blobs(centres, [[520.0, 380.0]], [extra_radius]))
+        assert not features.valid.any()
+        assert features.lost_reason.startswith("5 blobs pass the gates, expected 4")
+        assert "which are extra is unknown" in features.lost_reason
+
+
+def test_a_lamp_does_not_stand_in_for_a_hidden_dot_at_acquisition():
+    """Three dots and a lamp are four blobs, but not four dots (the lamp is not dot 1, dot 1 is
+    not a small dot): reported, not labelled."""
+    centres = square_target()
+    image = scene(np.vstack([centres[[0, 1, 3]], [[520.0, 380.0]]]), [7.5, 5, 5, 25.0])
+    features = extract(image)
+    assert not features.valid.any() and "size" in features.lost_reason
+
+
+@pytest.mark.parametrize("windows", [True, False])
+def test_a_dot_like_distractor_away_from_the_dots_never_takes_a_label_while_tracking(windows):
+    extractor = WhiteBlobs(WhiteBlobs.Config(track_in_windows=windows))
+    centres = square_target()
+    track(extractor, [centres])
+    far = [[520.0, 380.0]]
+    features = extract(with_blobs(centres, far, [5.0]), extractor, seq=1)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+    # Dot 3 hidden: the distractor completes four blobs that fit the cue, and must not become a dot.
+    features = extract(scene(np.vstack([centres[[0, 1, 3]], far]), [7.5, 5, 5, 5]), extractor, seq=2)
+    assert features.valid.tolist() == [True, True, False, True]
+    assert "dot 3 not found" in features.lost_reason
+    np.testing.assert_allclose(features.points[[0, 1, 3]], centres[[0, 1, 3]], atol=0.03)
+    features = extract(with_blobs(centres, far, [5.0]), extractor, seq=3)  # dot 3 back, distractor still there
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+# --- occlusion and re-acquisition -------------------------------------------------------------
+
+def occluded(image, centre, radius=11.0, grey=0):
+    """The image with a dark disc (a hand, a tool) of `radius` px painted over `centre`."""
+    rows, cols = np.ogrid[:image.shape[0], :image.shape[1]]
+    image = image.copy()
+    image[(cols + 0.5 - centre[0]) ** 2 + (rows + 0.5 - centre[1]) ** 2 <= radius ** 2] = grey
+    return image
+
+
+def frame_at(image, seq, timestamp):
+    from uvs_core.records import Frame
+    return Frame(image=image, timestamp=timestamp, seq=seq)
+
+
+@pytest.mark.parametrize("hidden", [0, 1, 2, 3])
+@pytest.mark.parametrize("period_s", [0.02, 0.3])  # 10 frames hidden: 0.2 s, or 3 s
+def test_a_hidden_dot_returns_under_its_own_label_after_the_others_moved(hidden, period_s):
+    extractor = WhiteBlobs()
+    # The other dots drift 0.6 px and roll 0.3 deg a frame: 6 px and 3 deg while the dot is hidden.
+    def target(k):
+        return square_target((300 + 0.6 * k, 240 - 0.3 * k), half_side=60, roll_deg=0.3 * k)
+    distractor = [[540.0, 400.0]]  # dot-sized, so the cue alone cannot tell which four are the dots
+    seq = 0
+    for k in range(3):
+        features = extractor.extract(frame_at(scene(target(k)), seq, seq * period_s))
+        assert features.all_valid
+        seq += 1
+    for k in range(3, 13):
+        centres = target(k)
+        image = occluded(with_blobs(centres, distractor, [5.0]), centres[hidden])
+        features = extractor.extract(frame_at(image, seq, seq * period_s))
+        visible = [j for j in range(4) if j != hidden]
+        assert features.valid.tolist() == [j != hidden for j in range(4)], (k, features.lost_reason)
+        assert f"dot {hidden + 1} " in features.lost_reason
+        assert np.isnan(features.points[hidden]).all()
+        np.testing.assert_allclose(features.points[visible], centres[visible], atol=0.03)
+        seq += 1
+    centres = target(13)
+    features = extractor.extract(frame_at(with_blobs(centres, distractor, [5.0]), seq, seq * period_s))
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, centres, atol=0.03)  # the same physical dot, the same label
+
+
+def test_a_partly_uncovered_dot_is_not_taken_back_until_whole():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    assert not extract(occluded(scene(centres), centres[2]), extractor, seq=1).valid[2]
+    half = occluded(scene(centres), centres[2] + [12.0, 0.0])  # the dark disc slides off to the right
+    features = extract(half, extractor, seq=2)
+    assert not features.valid[2] and "dot 3 not back yet" in features.lost_reason
+    features = extract(scene(centres), extractor, seq=3)
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_a_different_blob_where_a_hidden_dot_was_is_not_taken_for_it():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    extract(scene(centres[[0, 1, 3]], [7.5, 5, 5]), extractor, seq=1)
+    features = extract(scene(centres, [7.5, 5, 9, 5]), extractor, seq=2)  # a larger blob where dot 3 was
+    assert not features.valid[2] and "dot 3 not back yet" in features.lost_reason
+
+
+# --- tracking windows -------------------------------------------------------------------------
+
+def moving_frames(n, noise_std=2.0):
+    rng = np.random.default_rng(3)
+    for k in range(n):
+        centres = square_target((250 + 1.7 * k, 220 + 0.9 * k), half_side=60 + 0.3 * k, roll_deg=1.1 * k)
+        yield centres, scene(centres, noise_std=noise_std, rng=rng)
+
+
+def test_windowed_tracking_gives_the_full_frame_centroids():
+    windowed = WhiteBlobs()
+    frames = list(moving_frames(30))
+    first = extract(frames[0][1], windowed, seq=0)
+    held = windowed.diagnostics().threshold
+    # The full-frame path at the threshold the windows hold: the very same numbers.
+    full_at_held = WhiteBlobs(WhiteBlobs.Config(threshold=held, track_in_windows=False))
+    full_otsu = WhiteBlobs(WhiteBlobs.Config(track_in_windows=False))
+    extract(frames[0][1], full_at_held), extract(frames[0][1], full_otsu)
+    assert first.all_valid
+    for seq, (centres, image) in enumerate(frames[1:], start=1):
+        features = extract(image, windowed, seq)
+        assert windowed.diagnostics().search == "windows", seq
+        assert features.all_valid
+        np.testing.assert_allclose(features.f, extract(image, full_at_held, seq).f, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(features.f, extract(image, full_otsu, seq).f, rtol=0, atol=2e-3)
+        np.testing.assert_allclose(features.points, centres, atol=0.05)
+
+
+def test_dots_jumping_out_of_their_windows_fall_back_to_the_full_frame():
+    extractor = WhiteBlobs()
+    track(extractor, [square_target((300, 240)), square_target((300, 240))])
+    assert extractor.diagnostics().search == "windows"
+    jumped = square_target((345, 250))  # the whole target, far out of the windows
+    features = extract(scene(jumped), extractor, seq=2)
+    assert extractor.diagnostics().search == "full"
+    assert features.all_valid, features.lost_reason  # the cue labels all four again
+    np.testing.assert_allclose(features.points, jumped, atol=0.03)
+    assert extract(scene(jumped), extractor, seq=3).all_valid  # (at rest again: no velocity)
+    # One dot alone far from where the others put it: not the rigid target's dot, so not taken.
+    alone = jumped.copy()
+    alone[2] += [45.0, 10.0]
+    features = extract(scene(alone), extractor, seq=4)
+    assert extractor.diagnostics().search == "full"
+    assert features.valid.tolist() == [True, True, False, True] and "dot 3 not found" in features.lost_reason
+
+
+def test_a_blob_cut_by_a_window_edge_falls_back_to_the_full_frame():
+    extractor = WhiteBlobs()
+    centres = square_target((300, 240))
+    track(extractor, [centres, centres])
+    # A lamp whose edge enters dot 2's window: the window cannot tell how large it is.
+    features = extract(with_blobs(centres, [centres[1] + [40.0, 0.0]], [16.0]), extractor, seq=2)
+    assert extractor.diagnostics().search == "full"
+    assert features.all_valid
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_windows_search_only_while_every_dot_is_tracked():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres, centres])
+    extract(scene(centres[[0, 1, 3]], [7.5, 5, 5]), extractor, seq=2)
+    assert extractor.diagnostics().search == "full"
+    extract(scene(centres[[0, 1, 3]], [7.5, 5, 5]), extractor, seq=3)
+    assert extractor.diagnostics().search == "full"  # to find the hidden dot wherever it reappears
+    extract(scene(centres), extractor, seq=4)
+    extract(scene(centres), extractor, seq=5)
+    assert extractor.diagnostics().search == "windows"

@@ -1,7 +1,8 @@
 """white_blobs: labelled sub-pixel centroids of N white dots on a dark board (feature stage).
 
 Modules: config (options), measure (image checks, thresholding, components, centroids),
-labelling (size/rotation cue and frame-to-frame tracking), extractor (the stage).
+windows (the same measurement in tracking windows), cue (the size/rotation cue, picking the dots
+among other blobs), labelling (frame-to-frame tracking, re-acquiring hidden dots), extractor (the stage).
 """
 
 from uvs_core import hookimpl

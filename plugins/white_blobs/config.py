@@ -50,6 +50,15 @@ class WhiteBlobsConfig(StageConfig):
     size_ratio_min: float = Field(1.5, gt=1.0, description=(
         "Labelling cue: the largest blob is dot 1 only if its integrated intensity (proportional to "
         "area for equally bright dots) is at least this many times that of the second largest."))
+    size_ratio_max: float = Field(6.0, gt=1.0, description=(
+        "Labelling cue: dot 1's integrated intensity is at most this many times the smallest dot's "
+        "(the simulator's dots: ~2.25); a far larger blob (a lamp, a reflection) is not dot 1, which "
+        "lets the N dots be picked out of a scene with more than N blobs."))
+    track_in_windows: bool = Field(True, description=(
+        "While all N dots are tracked, look for them only in windows around where tracking expects "
+        "them (track_max_jump_px plus the dot's size), thresholded at the level of the last full-frame "
+        "search; the full frame is searched to acquire or re-acquire, and whenever a window cannot "
+        "stand in for it (a dot not found, a blob cut by a window's edge). false: search every frame."))
     min_angle_gap_deg: float = Field(5.0, ge=0.0, lt=180.0, description=(
         "Labelling cue: dots closer than this in polar angle about their common centroid cannot be "
         "ordered reliably, so the frame is not labelled."))
@@ -58,4 +67,6 @@ class WhiteBlobsConfig(StageConfig):
     def _area_bounds_are_ordered(self):
         if self.min_area_px > self.max_area_px:
             raise ValueError(f"min_area_px ({self.min_area_px}) exceeds max_area_px ({self.max_area_px})")
+        if self.size_ratio_min > self.size_ratio_max:
+            raise ValueError(f"size_ratio_min ({self.size_ratio_min:g}) exceeds size_ratio_max ({self.size_ratio_max:g})")
         return self

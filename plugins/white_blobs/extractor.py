@@ -12,6 +12,7 @@ from uvs_core.stages import FeatureExtractor
 from .config import WhiteBlobsConfig
 from .labelling import Labeller, Labelling
 from .measure import Blob, Detection, as_grey_uint8, detect_blobs
+from .windows import detect_in_windows, window_around
 
 
 @dataclass(frozen=True)
@@ -24,13 +25,15 @@ class BlobReport:
 
 @dataclass(frozen=True)
 class FrameReport:
-    """Diagnostics of the last frame: threshold used, image median, every blob, tracking events."""
+    """Diagnostics of the last frame: threshold used, image median, every blob, tracking events,
+    and where the dots were looked for ("windows" around the tracked dots, or the "full" frame)."""
 
     threshold: int
     background: float
     blobs: list[BlobReport]
     relabelled: bool
     tracking: bool
+    search: str
 
 
 class WhiteBlobs(FeatureExtractor):
@@ -42,7 +45,14 @@ class WhiteBlobs(FeatureExtractor):
     (j + 0.5, i + 0.5)). Dot 1 is the clearly largest blob, dots 2..N follow counter-clockwise as
     seen on screen (see uvs_plugins.white_blobs.labelling); later frames track the labels by
     nearest neighbour from where a constant image velocity puts them, and check them against the
-    cue whenever all N dots are visible.
+    cue whenever all N dots are visible. While all N are tracked, only windows around where they
+    are expected are searched (see uvs_plugins.white_blobs.windows), at the threshold of the last
+    full-frame search; the full frame is searched to acquire, to re-acquire a lost dot, and
+    whenever the windows do not find every dot.
+
+    A hidden dot is reported invalid on its own (the others keep their measured, unbiased
+    centroids; the runtime decides what a partial view means for the arm) and gets its own label
+    back when it reappears where the other dots put it.
 
     Bad scenes are reported in Features.valid / lost_reason (invalid points are NaN); an invalid
     image (dtype, shape, empty, non-finite) raises ValueError.
@@ -56,6 +66,7 @@ class WhiteBlobs(FeatureExtractor):
         self._labeller = Labeller(self.config)
         self._seq = 0
         self._report: FrameReport | None = None
+        self._levels: tuple[int, float] | None = None  # threshold and image median of the last full search
 
     @property
     def n_points(self) -> int:
@@ -63,16 +74,39 @@ class WhiteBlobs(FeatureExtractor):
 
     def extract(self, frame: Frame) -> Features:
         grey = as_grey_uint8(frame.image)
-        detection = detect_blobs(grey, self.config)
-        labelling = self._labeller.label(detection, frame.timestamp)
-        self._report = frame_report(detection, labelling, self._labeller.tracking)
+        search, (detection, labelling) = "windows", self._track_in_windows(grey, frame.timestamp)
+        if labelling is None:
+            search, detection = "full", detect_blobs(grey, self.config)
+            self._levels = (detection.threshold, detection.background)
+            labelling = self._labeller.propose(detection, frame.timestamp)
+        self._labeller.accept(labelling, frame.timestamp)
+        self._report = frame_report(detection, labelling, self._labeller.tracking, search)
         self._seq += 1
         return Features(f=feature_vector(labelling), valid=labelling.valid.copy(), timestamp=frame.timestamp,
                         seq=self._seq, frame_seq=frame.seq,
                         lost_reason="; ".join(labelling.reasons) if not labelling.valid.all() else None)
 
+    def _track_in_windows(self, grey: np.ndarray, timestamp: float) -> tuple[Detection | None, Labelling | None]:
+        """The frame labelled from windows around the tracked dots, or (None, None) where only the
+        full frame will do: not all dots tracked, a window refused, or a dot not found in them."""
+        if not (self.config.track_in_windows and self._labeller.tracking_all and self._levels):
+            return None, None
+        height, width = grey.shape
+        expected, last = self._labeller.expected(timestamp), self._labeller.last_blobs()
+        reach = self.config.track_max_jump_px + self.config.window_margin_px + 2
+        windows = [window_around(expected[label], max(last[label].bbox[2:]) / 2 + reach, width, height)
+                   for label in expected]
+        detection = detect_in_windows(grey, windows, *self._levels, self.config)
+        if detection is None:
+            return None, None
+        labelling = self._labeller.propose(detection, timestamp)
+        if not labelling.valid.all() or labelling.relabelled:
+            return None, None
+        return detection, labelling
+
     def reset(self) -> None:
         self._labeller.reset()
+        self._levels = None
 
     def diagnostics(self) -> FrameReport | None:
         """What the last extract() saw (None before the first frame)."""
@@ -88,9 +122,9 @@ def feature_vector(labelling: Labelling) -> np.ndarray:
     return points.ravel()
 
 
-def frame_report(detection: Detection, labelling: Labelling, tracking: bool) -> FrameReport:
+def frame_report(detection: Detection, labelling: Labelling, tracking: bool, search: str) -> FrameReport:
     label_of = {id(blob): label + 1 for label, blob in enumerate(labelling.blobs) if blob is not None}
     return FrameReport(detection.threshold, detection.background,
                        [BlobReport(blob, label_of.get(id(blob))) for blob in detection.blobs],
-                       labelling.relabelled, tracking)
+                       labelling.relabelled, tracking, search)
 

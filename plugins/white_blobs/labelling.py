@@ -1,14 +1,5 @@
-"""Giving the blobs their dot numbers: from an observable cue, then by frame-to-frame tracking.
-
-Label convention (labels are 1-based in messages, 0-based indices in code):
-- dot 1 is the blob with the largest integrated intensity (its "mass", proportional to its area),
-  and only when that is at least `size_ratio_min` times the second largest;
-- dots 2..N follow dot 1 counter-clockwise **as the image is seen on a screen** (u right, v down),
-  by polar angle about the mean of all N centroids. In image coordinates that is increasing
-  atan2(-(v - v_c), u - u_c); equivalently, the polygon p1, p2, ..., pN has a negative shoelace
-  area sum(u_i v_(i+1) - u_(i+1) v_i) in (u, v-down) coordinates.
-The cyclic order of points about their centroid survives in-plane rotation, translation, scale
-and moderate perspective, so the goal image and a rolled start image agree on the labels.
+"""Giving the blobs their dot numbers: from the cue (see uvs_plugins.white_blobs.cue), then by
+frame-to-frame tracking, and back to the same numbers when a hidden dot reappears.
 """
 
 from __future__ import annotations
@@ -18,7 +9,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import WhiteBlobsConfig
-from .measure import Blob, Detection
+from .cue import could_be_clipped_dots, in_ccw_order, pick_dots
+from .measure import Blob, Detection, where
 
 
 @dataclass
@@ -28,7 +20,8 @@ class Labelling:
     blobs : the blob of each label, None where unknown; length N
     valid : which labels are reliable; shape (N,), bool
     reasons : one line per problem, empty when all labels are valid
-    inconsistent : tracking's labels contradicted the size cue (dot 1 not the largest)
+    inconsistent : tracking's labels contradicted the cue's rules (dot 1 not the largest, or the
+        labels out of counter-clockwise order)
     relabelled : tracking was inconsistent, or a label it carried as valid went to another blob
         under the cue this frame (the cue is the authority; this flags a tracking error)
     """
@@ -38,47 +31,6 @@ class Labelling:
     reasons: list[str] = field(default_factory=list)
     inconsistent: bool = False
     relabelled: bool = False
-
-
-def ccw_order(points: np.ndarray, first: int) -> np.ndarray:
-    """Indices of `points` starting at `first`, then counter-clockwise on screen about their centroid.
-
-    points : ndarray, shape (K, 2), (u, v) with v down
-    """
-    offsets = points - points.mean(axis=0)
-    screen_angle = np.arctan2(-offsets[:, 1], offsets[:, 0])  # v down, so flip it for a y-up angle
-    after_first = np.mod(screen_angle - screen_angle[first], 2.0 * np.pi)
-    after_first[first] = -1.0  # first stays first
-    return np.argsort(after_first, kind="stable")
-
-
-def smallest_angle_gap_deg(points: np.ndarray) -> float:
-    """Smallest difference in polar angle between any two points about their centroid, degrees."""
-    offsets = points - points.mean(axis=0)
-    angles = np.sort(np.arctan2(offsets[:, 1], offsets[:, 0]))
-    gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * np.pi]))
-    return float(np.degrees(gaps.min()))
-
-
-def label_by_cue(blobs: list[Blob], config: WhiteBlobsConfig) -> tuple[np.ndarray | None, str | None]:
-    """Order exactly N usable blobs by the size cue and the on-screen counter-clockwise rule.
-
-    Returns (order, None) with order[i] the index in `blobs` of dot i + 1, or (None, problem).
-    """
-    masses = np.array([blob.mass for blob in blobs])
-    by_mass = np.argsort(-masses, kind="stable")
-    if len(blobs) >= 2:
-        ratio = masses[by_mass[0]] / max(masses[by_mass[1]], 1e-12)
-        if ratio < config.size_ratio_min:
-            return None, (f"blob sizes are ambiguous: largest / second-largest intensity-weighted area "
-                          f"{ratio:.2f} < size_ratio_min {config.size_ratio_min:g}, so dot 1 is unknown")
-    points = np.array([blob.position for blob in blobs])
-    if len(blobs) >= 3:
-        gap = smallest_angle_gap_deg(points)
-        if gap < config.min_angle_gap_deg:
-            return None, (f"two blobs are only {gap:.1f} deg apart around the blobs' centroid "
-                          f"(< min_angle_gap_deg {config.min_angle_gap_deg:g}): their order is ambiguous")
-    return ccw_order(points, int(by_mass[0])), None
 
 
 def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: float) -> dict[int, int]:
@@ -93,35 +45,58 @@ def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: 
     labels = list(previous)
     last = np.array([previous[label] for label in labels])
     distances = np.linalg.norm(last[:, None, :] - positions[None, :, :], axis=2)
+    order = np.argsort(distances, axis=None)
+    rows, cols = np.divmod(order, distances.shape[1])
     matches: dict[int, int] = {}
     used: set[int] = set()
-    for flat in np.argsort(distances, axis=None):
-        row, col = np.unravel_index(flat, distances.shape)
-        if distances[row, col] > max_jump:
+    for row, col, distance in zip(rows.tolist(), cols.tolist(), distances.ravel()[order].tolist()):
+        if distance > max_jump:
             break
         if labels[row] not in matches and col not in used:
-            matches[labels[row]] = int(col)
-            used.add(int(col))
+            matches[labels[row]] = col
+            used.add(col)
     return matches
 
 
-def where(points) -> str:
-    return ", ".join(f"({u:.1f}, {v:.1f})" for u, v in points)
+# A hidden dot returns under its label only with its integrated intensity within this fraction of
+# what it had (scaled by the target's image scale since): partly uncovered, its centroid is biased.
+RETURN_MASS_TOLERANCE = 0.15
+
+
+def similarity_from(reference: np.ndarray, current: np.ndarray) -> tuple[complex, complex, complex]:
+    """The 2-D similarity (rotation, scale, translation) that best maps `reference` points onto
+    `current` ones (least squares; a translation alone for one point): (a, ref_mean, cur_mean) with
+    z -> a (z - ref_mean) + cur_mean in complex coordinates u + iv; |a| is the scale.
+
+    reference, current : ndarray, shape (K, 2), K >= 1
+    """
+    ref = reference[:, 0] + 1j * reference[:, 1]
+    cur = current[:, 0] + 1j * current[:, 1]
+    ref_mean, cur_mean = ref.mean(), cur.mean()
+    spread = float(np.sum(np.abs(ref - ref_mean) ** 2))
+    a = complex(np.sum(np.conj(ref - ref_mean) * (cur - cur_mean)) / spread) if len(ref) >= 2 and spread > 0 else 1.0
+    return a, ref_mean, cur_mean
 
 
 class Labeller:
-    """Labels the blobs of successive frames; holds the tracking state (last position and image
-    velocity per label).
+    """Labels the blobs of successive frames; holds the tracking state: the last blob and image
+    velocity per tracked label, and the target as last seen whole (every label tracked).
 
-    A label enters the tracking state only through the cue (all N dots visible, sizes
-    unambiguous); tracking then carries it while the dot stays within track_max_jump_px of where
-    it was expected, also across frames where the cue is ambiguous. A label whose dot vanishes
-    leaves the state and comes back only through the cue, never by guessing.
+    A label enters the tracking state through the cue (all N dots, sizes unambiguous); tracking
+    then carries it while the dot stays within track_max_jump_px of where it was expected, also
+    across frames where the cue is ambiguous or other blobs are in view.
 
-    Where it is expected: its last position moved on at the velocity it had between the last two
-    frames (by their timestamps). While the arm turns fast and frames come slowly (the realtime
-    schedule on a loaded machine), a dot moves further per frame than the jump bound allows, but
-    seldom further than that from a constant-velocity guess.
+    Where a tracked label is expected: its last position moved on at the velocity it had between
+    the last two frames (by their timestamps). While the arm turns fast and frames come slowly (the
+    realtime schedule on a loaded machine), a dot moves further per frame than the jump bound
+    allows, but seldom further than that from a constant-velocity guess.
+
+    A dot that vanishes (occluded, out of view) leaves the tracked labels but not the whole-target
+    view: while other dots are tracked, it is expected where the similarity (shift, roll, scale)
+    carrying the tracked dots from that view to now puts it, and it gets its label back when a
+    blob of its size (within size_ratio_min, scaled) appears there alone. So a hidden dot returns
+    under its own label, and a distractor elsewhere cannot take it: the cue's labels are accepted
+    over tracked ones only where they agree, or where tracking is inconsistent or has lost all.
     """
 
     def __init__(self, config: WhiteBlobsConfig):
@@ -130,36 +105,64 @@ class Labeller:
         self.reset()
 
     def reset(self) -> None:
-        self._last: dict[int, np.ndarray] = {}
+        self._last: dict[int, Blob] = {}
         self._velocity: dict[int, np.ndarray] = {}  # px/s, for labels seen in the last two frames
         self._last_time: float | None = None
-
-    def _expected(self, timestamp: float) -> dict[int, np.ndarray]:
-        elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
-        return {label: position + self._velocity.get(label, 0.0) * elapsed for label, position in self._last.items()}
-
-    def _remember(self, result: Labelling, timestamp: float) -> None:
-        current = {label: blob.position for label, blob in enumerate(result.blobs) if blob is not None}
-        elapsed = None if self._last_time is None else timestamp - self._last_time
-        if elapsed is not None and elapsed > 0 and not result.relabelled:
-            self._velocity = {label: (position - self._last[label]) / elapsed
-                              for label, position in current.items() if label in self._last}
-        elif elapsed != 0:  # a first frame, a relabel (the old positions were other dots), time going back
-            self._velocity = {}
-        self._last, self._last_time = current, timestamp
+        self._whole: dict[int, Blob] = {}  # every label, when last all were tracked
 
     @property
     def tracking(self) -> bool:
         return bool(self._last)
 
+    @property
+    def tracking_all(self) -> bool:
+        return len(self._last) == self.count
+
+    def last_blobs(self) -> dict[int, Blob]:
+        """The blob of each tracked label in the last frame (label is 0-based)."""
+        return dict(self._last)
+
+    def expected(self, timestamp: float) -> dict[int, np.ndarray]:
+        """Where each tracked label should be at `timestamp`: its last position moved on at its velocity."""
+        elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
+        return {label: blob.position + self._velocity.get(label, 0.0) * elapsed for label, blob in self._last.items()}
+
+    def _hidden(self, expected: dict[int, np.ndarray]) -> dict[int, tuple[np.ndarray, float]]:
+        """Where each label lost since the whole view should be, with the mass it should have there."""
+        missing = [label for label in self._whole if label not in expected]
+        if not missing or not expected:
+            return {}
+        common = list(expected)
+        a, ref_mean, cur_mean = similarity_from(np.array([self._whole[k].position for k in common]),
+                                                np.array([expected[k] for k in common]))
+        hidden = {}
+        for label in missing:
+            z = a * (complex(*self._whole[label].position) - ref_mean) + cur_mean
+            hidden[label] = (np.array([z.real, z.imag]), self._whole[label].mass * abs(a) ** 2)
+        return hidden
+
     def label(self, detection: Detection, timestamp: float = 0.0) -> Labelling:
         """The labels of this frame's blobs; `timestamp` (s) of the frame dates the velocities."""
+        result = self.propose(detection, timestamp)
+        self.accept(result, timestamp)
+        return result
+
+    def propose(self, detection: Detection, timestamp: float) -> Labelling:
+        """The labels of this frame's blobs, leaving the tracking state as it was (see `accept`)."""
         good, border = detection.with_status("ok"), detection.with_status("border")
-        order, cue_problem = (label_by_cue(good, self.config)
-                              if len(good) == self.count and not could_be_clipped_dots(border, good) else (None, None))
-        tracked = self._by_tracking(good, border, self._expected(timestamp)) if self._last else None
-        if order is not None:
-            result = Labelling([good[i] for i in order], np.ones(self.count, bool))
+        tracked, guesses, hidden = None, {}, {}
+        if self._last:
+            expected = self.expected(timestamp)
+            hidden = self._hidden(expected)
+            guesses = {**expected, **{label: position for label, (position, _) in hidden.items()}}
+            tracked = self._by_tracking(good, border, guesses, hidden)
+            if tracked.valid.all():  # consistent with the cue's rules, so the cue could only agree
+                return tracked
+        dots, cue_problem = pick_dots(good, self.config)
+        if dots is not None and could_be_clipped_dots(border, dots):
+            dots, cue_problem = None, None
+        if dots is not None and (tracked is None or self._cue_overrides(tracked, dots, guesses, hidden)):
+            result = Labelling(dots, np.ones(self.count, bool))
             result.relabelled = tracked is not None and (tracked.inconsistent or any(
                 was_valid and carried is not blob
                 for was_valid, carried, blob in zip(tracked.valid, tracked.blobs, result.blobs)))
@@ -169,24 +172,61 @@ class Labeller:
                 result.reasons.append(cue_problem)
         else:
             result = self._lost(detection, cue_problem)
-        self._remember(result, timestamp)
         return result
+
+    def _cue_overrides(self, tracked: Labelling, dots: list[Blob], guesses: dict[int, np.ndarray],
+                       hidden: dict[int, tuple[np.ndarray, float]]) -> bool:
+        """The cue's labels replace tracking's when tracking is inconsistent or has no valid label,
+        or when they agree with every label tracking holds and put each dot it could not place
+        where it was expected (a hidden dot: with its size too). Otherwise a blob other than a dot
+        completes the N (a distractor standing in for a hidden dot, or a hidden dot still partly
+        covered): tracking, which knows where the dots are, is kept."""
+        if tracked.inconsistent or not tracked.valid.any():
+            return True
+        jump = self.config.track_max_jump_px
+        for label, (carried, blob) in enumerate(zip(tracked.blobs, dots)):
+            if carried is not None and carried is not blob:
+                return False
+            if carried is None and label in guesses and np.linalg.norm(blob.position - guesses[label]) > jump:
+                return False
+            if label in hidden and abs(blob.mass / max(hidden[label][1], 1e-12) - 1.0) > RETURN_MASS_TOLERANCE:
+                return False
+        return True
+
+    def accept(self, result: Labelling, timestamp: float) -> None:
+        """Make `result` (from `propose` with the same timestamp) the tracking state."""
+        current = {label: blob for label, blob in enumerate(result.blobs) if blob is not None}
+        elapsed = None if self._last_time is None else timestamp - self._last_time
+        if elapsed is not None and elapsed > 0 and not result.relabelled:
+            self._velocity = {label: (blob.position - self._last[label].position) / elapsed
+                              for label, blob in current.items() if label in self._last}
+        elif elapsed != 0:  # a first frame, a relabel (the old positions were other dots), time going back
+            self._velocity = {}
+        self._last, self._last_time = current, timestamp
+        if len(current) == self.count:
+            self._whole = current
+        elif not current:  # nothing left to place a hidden dot by: the cue starts afresh
+            self._whole = {}
 
     def _lost(self, detection: Detection, cue_problem: str | None) -> Labelling:
         reason = cue_problem or scene_summary(detection, self.count)
         return Labelling([None] * self.count, np.zeros(self.count, bool), [reason])
 
-    def _by_tracking(self, good: list[Blob], border: list[Blob], expected: dict[int, np.ndarray]) -> Labelling:
-        """Carry the labels of the last frame to the blobs of this one nearest to where they were expected."""
+    def _by_tracking(self, good: list[Blob], border: list[Blob], guesses: dict[int, np.ndarray],
+                     hidden: dict[int, tuple[np.ndarray, float]]) -> Labelling:
+        """Carry the labels of the last frame to the blobs of this one nearest to where they were
+        expected (`guesses`), and a hidden dot's label to a blob of its size where it should be."""
         candidates = good + border
         positions = np.array([blob.position for blob in candidates]).reshape(-1, 2)
         jump = self.config.track_max_jump_px
-        matches = associate(expected, positions, jump)
+        matches = associate(guesses, positions, jump)
         unmatched = [candidates[i] for i in range(len(candidates)) if i not in matches.values()]
         result = Labelling([None] * self.count, np.zeros(self.count, bool))
         for label in range(self.count):
-            self._carry_label(label, matches, candidates, unmatched, result, expected)
-        self._check_dot1_is_largest(result)
+            self._carry_label(label, matches, candidates, unmatched, result, guesses)
+        for label, (_, mass) in hidden.items():
+            self._check_size_on_return(label, mass, result)
+        self._check_against_cue_rules(result)
         return result
 
     def _carry_label(self, label: int, matches: dict[int, int], candidates: list[Blob],
@@ -212,35 +252,38 @@ class Labeller:
         else:
             result.valid[label] = True
 
-    def _check_dot1_is_largest(self, result: Labelling) -> None:
-        """Tracking must keep the large blob as dot 1; if not, the association went wrong."""
-        if not result.valid[0]:
+    def _check_size_on_return(self, label: int, mass: float, result: Labelling) -> None:
+        """A blob where a hidden dot should be gets its label only if it has the dot's size: not
+        another blob, nor the dot still partly covered (its centroid would be biased)."""
+        blob = result.blobs[label]
+        if blob is None:
             return
-        dot1 = result.blobs[0].mass
-        rivals = [k for k in range(1, self.count) if result.valid[k] and result.blobs[k].mass >= dot1]
-        if rivals:
-            names = ", ".join(f"dot {k + 1}" for k in rivals)
+        ratio = blob.mass / max(mass, 1e-12)
+        if abs(ratio - 1.0) > RETURN_MASS_TOLERANCE:
+            result.blobs[label], result.valid[label] = None, False
+            result.reasons = [line for line in result.reasons if not line.startswith(f"dot {label + 1} ")]
+            result.reasons.append(f"dot {label + 1} not back yet: the blob at {blob.where()} where it should be "
+                                  f"has {ratio:.2f}x its size (more than {RETURN_MASS_TOLERANCE:.0%} off)")
+
+    def _check_against_cue_rules(self, result: Labelling) -> None:
+        """Tracking must keep the large blob as dot 1 and, with all N in view, the dots in
+        counter-clockwise order; if not, the association went wrong."""
+        valid = [k for k in range(self.count) if result.valid[k]]
+        problem = None
+        if result.valid[0]:
+            dot1 = result.blobs[0].mass
+            rivals = [k for k in valid[1:] if result.blobs[k].mass >= dot1]
+            if rivals:
+                problem = ", ".join(f"dot {k + 1}" for k in rivals) + " no smaller than dot 1"
+        if problem is None and len(valid) == self.count >= 3:  # the order is defined over all N
+            if not in_ccw_order(np.array([result.blobs[k].position for k in valid])):
+                problem = "dots " + ", ".join(str(k + 1) for k in valid) + " out of counter-clockwise order"
+        if problem:
             result.blobs = [None] * self.count
             result.valid[:] = False
             result.inconsistent = True
-            result.reasons = [f"tracking inconsistent: {names} no smaller than dot 1; labels dropped until "
+            result.reasons = [f"tracking inconsistent: {problem}; labels dropped until "
                               f"all {self.count} dots are visible with an unambiguous size cue"]
-
-
-# A clipped dot's extent can exceed the largest whole dot's only through perspective across the
-# image; 1.5x is far beyond what a tilt of the board gives, and far below a robot link's sliver.
-CLIPPED_EXTENT_RATIO = 1.5
-
-
-def could_be_clipped_dots(border: list[Blob], good: list[Blob]) -> list[Blob]:
-    """The border blobs that may be dots cut by the image edge. A clipped dot only loses area, and
-    its chord and depth never exceed its diameter, so a border blob with more intensity-weighted
-    area than every whole blob, or longer than every whole blob is wide (a robot link, a lamp at
-    the edge of the view), is not one: with N whole blobs in view it leaves the cue unambiguous."""
-    largest = max((blob.mass for blob in good), default=np.inf)
-    widest = max((max(blob.bbox[2:]) for blob in good), default=np.inf)
-    return [blob for blob in border
-            if blob.mass <= largest and max(blob.bbox[2:]) <= CLIPPED_EXTENT_RATIO * widest]
 
 
 def scene_summary(detection: Detection, count: int) -> str:

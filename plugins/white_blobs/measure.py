@@ -6,7 +6,9 @@ top-left pixel, so pixel (row i, col j) is centred at (j + 0.5, i + 0.5).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import cv2
@@ -51,12 +53,18 @@ class Blob:
     status: BlobStatus
     note: str = ""
 
-    @property
+    @cached_property
     def position(self) -> np.ndarray:
+        """(u, v), shape (2,); one array per blob (tracking asks for it often), not to be modified."""
         return np.array([self.u, self.v])
 
     def where(self) -> str:
-        return f"({self.u:.1f}, {self.v:.1f})"
+        return where([self.position])
+
+
+def where(points) -> str:
+    """Points (u, v) as '(u, v), ...' with one decimal, for messages."""
+    return ", ".join(f"({u:.1f}, {v:.1f})" for u, v in points)
 
 
 @dataclass(frozen=True)
@@ -146,10 +154,13 @@ def detect_blobs(grey: np.ndarray, config: WhiteBlobsConfig) -> Detection:
     threshold = choose_threshold(histogram, config, background)
     _, mask = cv2.threshold(grey, threshold, 255, cv2.THRESH_BINARY)
     components = ComponentLabels.of(mask)
-    areas = components.stats[:, cv2.CC_STAT_AREA]
-    in_range = np.flatnonzero((areas >= config.min_area_px) & (areas <= config.max_area_px))
-    blobs = [measure_blob(grey, components, int(k), config, background) for k in in_range]
+    blobs = [measure_blob(grey, components, k, config, background) for k in area_gated(components, config)]
     return Detection(blobs, threshold, background)
+
+
+def area_gated(components: ComponentLabels, config: WhiteBlobsConfig) -> list[int]:
+    areas = components.stats[:, cv2.CC_STAT_AREA]
+    return [int(k) for k in np.flatnonzero((areas >= config.min_area_px) & (areas <= config.max_area_px))]
 
 
 def true_runs(flags: np.ndarray) -> np.ndarray:
@@ -177,14 +188,16 @@ def foreground_boxes(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
 
 @dataclass(frozen=True)
 class ComponentLabels:
-    """8-connected components of a foreground mask.
+    """8-connected components of a foreground mask, over the whole image or one region of it.
 
-    labels : ndarray, shape (H, W), int32: 0 = background, k + 1 = component k
+    labels : ndarray, shape (h, w), int32: 0 = background, k + 1 = component k
     stats : ndarray, shape (K, 5), (x, y, w, h, area) of component k in image coordinates
+    origin : (x, y) of labels[0, 0] in the image
     """
 
     labels: np.ndarray
     stats: np.ndarray
+    origin: tuple[int, int] = (0, 0)
 
     @classmethod
     def of(cls, mask: np.ndarray) -> "ComponentLabels":
@@ -201,27 +214,51 @@ class ComponentLabels:
             all_stats.append(stats)
         return cls(labels, np.concatenate(all_stats))
 
+    @classmethod
+    def of_region(cls, mask: np.ndarray, origin: tuple[int, int]) -> "ComponentLabels":
+        """Components of a region's mask whose top-left pixel is at `origin` in the image."""
+        # connectedComponentsWithStats costs ~5x connectedComponents on a small region; a
+        # tracking window holds one or two components, whose stats are cheap to take one by one.
+        n, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+        stats = np.zeros((n - 1, 5), np.int32)
+        for k in range(1, n):
+            own = mask if n == 2 else (labels == k).view(np.uint8)
+            x, y, w, h = cv2.boundingRect(own)
+            stats[k - 1] = (x + origin[0], y + origin[1], w, h, cv2.countNonZero(own))
+        return cls(labels, stats, origin)
+
+
+def measuring_window(stats_row, margin: int, width: int, height: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): a component's bounding box grown by `margin`, clipped to the image."""
+    x, y, w, h = stats_row[:4]
+    return max(x - margin, 0), max(y - margin, 0), min(x + w + margin, width), min(y + h + margin, height)
+
 
 def measure_blob(grey: np.ndarray, components: ComponentLabels, k: int, config: WhiteBlobsConfig,
                  image_background: float) -> Blob:
-    """Measure component k: shape gates, border test and intensity-weighted centroid."""
-    x, y, w, h, area = (int(value) for value in components.stats[k])
+    """Measure component k: shape gates, border test and intensity-weighted centroid.
+
+    The same computation whether `components` covers the whole image or a tracking window.
+    """
+    stats = components.stats[k].tolist()
+    x, y, w, h, area = stats
     height, width = grey.shape
-    margin = config.window_margin_px
-    x0, y0 = max(x - margin, 0), max(y - margin, 0)
-    x1, y1 = min(x + w + margin, width), min(y + h + margin, height)
+    x0, y0, x1, y1 = measuring_window(stats, config.window_margin_px, width, height)
     window = grey[y0:y1, x0:x1].astype(np.float32)
-    window_labels = components.labels[y0:y1, x0:x1]
-    own = (window_labels == k + 1).astype(np.uint8)
+    ox, oy = components.origin  # the window lies inside the labelled region (the caller checks)
+    window_labels = components.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
+    own = np.equal(window_labels, k + 1).view(np.uint8)  # 0/1, no copy
     aspect = elongation(own)
     fill_ratio = area / float(w * h)
     # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
     # leaves at least a one-pixel ring of pure background at the window's edge.
-    support = cv2.dilate(own, _DILATE_KERNEL, iterations=margin - 1).astype(bool)
+    support = cv2.dilate(own, _DILATE_KERNEL, iterations=config.window_margin_px - 1).view(bool)
     unclaimed = window_labels == 0
-    ring = unclaimed & ~support
+    ring = unclaimed > support  # unclaimed and not support
     background = ring_median(window, ring) if np.count_nonzero(ring) >= MIN_RING_PIXELS else image_background
-    weights = np.where(support & (unclaimed | own.astype(bool)), np.maximum(window - background, 0.0), 0.0)
+    weights = window - np.float32(background)
+    weights[~(support & (unclaimed | own.view(bool)))] = 0.0  # other blobs' pixels and the ring
+    np.maximum(weights, 0.0, out=weights)
     u, v, mass = weighted_centroid(weights, x0, y0)
 
     status, note = classify(x, y, w, h, width, height, fill_ratio, aspect, config)
@@ -239,29 +276,26 @@ def ring_median(window: np.ndarray, ring: np.ndarray) -> float:
 def weighted_centroid(weights: np.ndarray, x0: int, y0: int) -> tuple[float, float, float]:
     """Centroid (u, v) in image px of a window whose top-left pixel is (x0, y0), and its mass.
 
-    weights : ndarray, shape (h, w), non-negative
+    weights : ndarray, shape (h, w), float32, non-negative (cv2.moments sums them in double)
     """
-    mass = float(weights.sum())
+    moments = cv2.moments(weights)
+    mass = moments["m00"]
     if mass <= 0.0:  # cannot happen for a component above threshold, but never divide by zero
         return float("nan"), float("nan"), 0.0
-    columns = np.arange(x0, x0 + weights.shape[1]) + 0.5
-    rows = np.arange(y0, y0 + weights.shape[0]) + 0.5
-    u = float(weights.sum(axis=0) @ columns) / mass
-    v = float(weights.sum(axis=1) @ rows) / mass
-    return u, v, mass
+    return x0 + 0.5 + moments["m10"] / mass, y0 + 0.5 + moments["m01"] / mass, mass
 
 
 def elongation(own: np.ndarray) -> float:
     """sqrt(largest / smallest principal second moment) of a binary mask (uint8, 0/1)."""
-    moments = cv2.moments(own, binaryImage=True)
+    moments = cv2.moments(own)  # the mask is 0/1 already (and binaryImage=True is 2x slower)
     m00 = moments["m00"]
     # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
     a = moments["mu20"] / m00 + 1.0 / 12.0
     c = moments["mu02"] / m00 + 1.0 / 12.0
     b = moments["mu11"] / m00
-    spread = np.hypot(a - c, 2.0 * b) / 2.0
+    spread = math.hypot(a - c, 2.0 * b) / 2.0
     largest, smallest = (a + c) / 2.0 + spread, (a + c) / 2.0 - spread
-    return float(np.sqrt(largest / smallest))
+    return math.sqrt(largest / smallest)
 
 
 def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,

@@ -1,0 +1,80 @@
+"""Detection in tracking windows: the dots measured only around where tracking expects them.
+
+A window is a region of the image (x0, y0, x1, y1), pixel indices, x1 and y1 exclusive. Inside it
+the frame is thresholded at the level the last full-frame search chose, its components labelled
+and each measured by the same `measure_blob` as the full-frame path, so a dot whose component and
+measuring window lie inside its tracking window gets the very centroid the full search would give
+it at that threshold. Anything that could differ from the full search (a component cut by a
+window's edge, a measuring window leaving the region) makes the windows refuse the frame, and
+the extractor searches the full frame instead.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .config import WhiteBlobsConfig
+from .measure import ComponentLabels, Detection, measure_blob
+
+Window = tuple[int, int, int, int]
+
+
+def window_around(position: np.ndarray, half_size: float, width: int, height: int) -> Window:
+    """The square window of half side `half_size` px centred on `position` (u, v), clipped to the image."""
+    u, v = position
+    x0, y0 = max(int(np.floor(u - half_size)), 0), max(int(np.floor(v - half_size)), 0)
+    x1, y1 = min(int(np.ceil(u + half_size)), width), min(int(np.ceil(v + half_size)), height)
+    return x0, y0, x1, y1
+
+
+def merge_overlapping(windows: list[Window]) -> list[Window]:
+    """Windows that overlap are replaced by their bounding box, until none overlap (a blob is then
+    labelled in exactly one region)."""
+    merged = list(windows)
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(merged)):
+            for j in range(i + 1, len(merged)):
+                a, b = merged[i], merged[j]
+                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                    merged[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                    del merged[j]
+                    changed = True
+                    break
+            if changed:
+                break
+    return merged
+
+
+def detect_in_windows(grey: np.ndarray, windows: list[Window], threshold: int, background: float,
+                      config: WhiteBlobsConfig) -> Detection | None:
+    """The blobs inside the windows, or None when a window cannot stand in for the full frame."""
+    height, width = grey.shape
+    margin, smallest, largest = config.window_margin_px, config.min_area_px, config.max_area_px
+    blobs = []
+    for window in merge_overlapping(windows):
+        x0, y0, x1, y1 = window
+        _, mask = cv2.threshold(grey[y0:y1, x0:x1], threshold, 255, cv2.THRESH_BINARY)
+        components = ComponentLabels.of_region(mask, (x0, y0))
+        gated = []
+        for k, row in enumerate(components.stats.tolist()):
+            is_gated = smallest <= row[4] <= largest
+            if cut_by_window(row, window, margin if is_gated else 0, width, height):
+                return None
+            if is_gated:
+                gated.append(k)
+        blobs += [measure_blob(grey, components, k, config, background) for k in gated]
+    return Detection(blobs, threshold, background)
+
+
+def cut_by_window(stats_row: list[int], window: Window, margin: int, width: int, height: int) -> bool:
+    """Whether a component (x, y, w, h, area), grown by `margin` (or touching it, for margin 0),
+    reaches an edge of the window that is not an edge of the image: there, the full frame would
+    see more of it, or of its surroundings, than the window does."""
+    x0, y0, x1, y1 = window
+    x, y, w, h = stats_row[:4]
+    reach = max(margin, 1)
+    return ((x - reach < x0 and x0 > 0) or (y - reach < y0 and y0 > 0)
+            or (x + w + reach > x1 and x1 < width) or (y + h + reach > y1 and y1 < height))
