@@ -6,66 +6,13 @@ top-left pixel, so pixel (row i, col j) is centred at (j + 0.5, i + 0.5).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from functools import cached_property
-from typing import Literal
 
 import cv2
 import numpy as np
 
+from .centroid import Blob, BlobStatus, measure_blobs, where
 from .config import WhiteBlobsConfig
-
-BlobStatus = Literal["ok", "border", "shape"]
-
-# Fewer background pixels than this in a window's outer ring and the local background estimate
-# is too noisy; the image's median grey level is used instead.
-MIN_RING_PIXELS = 8
-
-_DILATE_KERNEL = np.ones((3, 3), np.uint8)
-
-
-@dataclass(frozen=True)
-class Blob:
-    """One connected bright component that passed the area gate.
-
-    u, v : intensity-weighted centroid, px (pixel-centre convention)
-    area_px : foreground (above-threshold) pixel count
-    mass : sum of background-subtracted intensity over the blob's window, grey levels x px;
-        proportional to the area for equally bright dots, and smooth under sub-pixel motion
-    fill_ratio : area_px / bounding-box area (pi/4 for a disc)
-    aspect : sqrt(largest / smallest principal second moment) of the foreground (1 for a disc)
-    background : grey level subtracted before weighting
-    bbox : (x, y, w, h) of the foreground, px indices
-    status : "ok" (a usable dot), "border" (clipped by the image edge: centroid biased) or
-        "shape" (failed the fill-ratio / aspect gates)
-    note : why the status is not "ok"
-    """
-
-    u: float
-    v: float
-    area_px: int
-    mass: float
-    fill_ratio: float
-    aspect: float
-    background: float
-    bbox: tuple[int, int, int, int]
-    status: BlobStatus
-    note: str = ""
-
-    @cached_property
-    def position(self) -> np.ndarray:
-        """(u, v), shape (2,); one array per blob (tracking asks for it often), not to be modified."""
-        return np.array([self.u, self.v])
-
-    def where(self) -> str:
-        return where([self.position])
-
-
-def where(points) -> str:
-    """Points (u, v) as '(u, v), ...' with one decimal, for messages."""
-    return ", ".join(f"({u:.1f}, {v:.1f})" for u, v in points)
-
 
 @dataclass(frozen=True)
 class Detection:
@@ -154,7 +101,7 @@ def detect_blobs(grey: np.ndarray, config: WhiteBlobsConfig) -> Detection:
     threshold = choose_threshold(histogram, config, background)
     _, mask = cv2.threshold(grey, threshold, 255, cv2.THRESH_BINARY)
     components = ComponentLabels.of(mask)
-    blobs = [measure_blob(grey, components, k, config, background) for k in area_gated(components, config)]
+    blobs = measure_blobs(grey, [(components, k) for k in area_gated(components, config)], config, background)
     return Detection(blobs, threshold, background)
 
 
@@ -226,85 +173,3 @@ class ComponentLabels:
             x, y, w, h = cv2.boundingRect(own)
             stats[k - 1] = (x + origin[0], y + origin[1], w, h, cv2.countNonZero(own))
         return cls(labels, stats, origin)
-
-
-def measuring_window(stats_row, margin: int, width: int, height: int) -> tuple[int, int, int, int]:
-    """(x0, y0, x1, y1): a component's bounding box grown by `margin`, clipped to the image."""
-    x, y, w, h = stats_row[:4]
-    return max(x - margin, 0), max(y - margin, 0), min(x + w + margin, width), min(y + h + margin, height)
-
-
-def measure_blob(grey: np.ndarray, components: ComponentLabels, k: int, config: WhiteBlobsConfig,
-                 image_background: float) -> Blob:
-    """Measure component k: shape gates, border test and intensity-weighted centroid.
-
-    The same computation whether `components` covers the whole image or a tracking window.
-    """
-    stats = components.stats[k].tolist()
-    x, y, w, h, area = stats
-    height, width = grey.shape
-    x0, y0, x1, y1 = measuring_window(stats, config.window_margin_px, width, height)
-    window = grey[y0:y1, x0:x1].astype(np.float32)
-    ox, oy = components.origin  # the window lies inside the labelled region (the caller checks)
-    window_labels = components.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
-    own = np.equal(window_labels, k + 1).view(np.uint8)  # 0/1, no copy
-    aspect = elongation(own)
-    fill_ratio = area / float(w * h)
-    # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
-    # leaves at least a one-pixel ring of pure background at the window's edge.
-    support = cv2.dilate(own, _DILATE_KERNEL, iterations=config.window_margin_px - 1).view(bool)
-    unclaimed = window_labels == 0
-    ring = unclaimed > support  # unclaimed and not support
-    background = ring_median(window, ring) if np.count_nonzero(ring) >= MIN_RING_PIXELS else image_background
-    weights = window - np.float32(background)
-    weights[~(support & (unclaimed | own.view(bool)))] = 0.0  # other blobs' pixels and the ring
-    np.maximum(weights, 0.0, out=weights)
-    u, v, mass = weighted_centroid(weights, x0, y0)
-
-    status, note = classify(x, y, w, h, width, height, fill_ratio, aspect, config)
-    return Blob(u, v, area, mass, fill_ratio, aspect, background, (x, y, w, h), status, note)
-
-
-def ring_median(window: np.ndarray, ring: np.ndarray) -> float:
-    """Median of the window's background ring (np.partition: np.median's overhead is 4x larger here)."""
-    values = window[ring]
-    middle = len(values) // 2
-    ordered = np.partition(values, [middle - 1, middle])
-    return float(ordered[middle] if len(values) % 2 else 0.5 * (ordered[middle - 1] + ordered[middle]))
-
-
-def weighted_centroid(weights: np.ndarray, x0: int, y0: int) -> tuple[float, float, float]:
-    """Centroid (u, v) in image px of a window whose top-left pixel is (x0, y0), and its mass.
-
-    weights : ndarray, shape (h, w), float32, non-negative (cv2.moments sums them in double)
-    """
-    moments = cv2.moments(weights)
-    mass = moments["m00"]
-    if mass <= 0.0:  # cannot happen for a component above threshold, but never divide by zero
-        return float("nan"), float("nan"), 0.0
-    return x0 + 0.5 + moments["m10"] / mass, y0 + 0.5 + moments["m01"] / mass, mass
-
-
-def elongation(own: np.ndarray) -> float:
-    """sqrt(largest / smallest principal second moment) of a binary mask (uint8, 0/1)."""
-    moments = cv2.moments(own)  # the mask is 0/1 already (and binaryImage=True is 2x slower)
-    m00 = moments["m00"]
-    # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
-    a = moments["mu20"] / m00 + 1.0 / 12.0
-    c = moments["mu02"] / m00 + 1.0 / 12.0
-    b = moments["mu11"] / m00
-    spread = math.hypot(a - c, 2.0 * b) / 2.0
-    largest, smallest = (a + c) / 2.0 + spread, (a + c) / 2.0 - spread
-    return math.sqrt(largest / smallest)
-
-
-def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,
-             config: WhiteBlobsConfig) -> tuple[BlobStatus, str]:
-    m = config.border_margin_px
-    if x < m or y < m or x + w > width - m or y + h > height - m:
-        return "border", f"within {m} px of the image border"
-    if fill_ratio < config.min_fill_ratio:
-        return "shape", f"fill ratio {fill_ratio:.2f} < min_fill_ratio {config.min_fill_ratio:g}"
-    if aspect > config.max_aspect:
-        return "shape", f"aspect {aspect:.2f} > max_aspect {config.max_aspect:g}"
-    return "ok", ""

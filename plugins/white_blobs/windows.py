@@ -2,7 +2,7 @@
 
 A window is a region of the image (x0, y0, x1, y1), pixel indices, x1 and y1 exclusive. Inside it
 the frame is thresholded at the level the last full-frame search chose, its components labelled
-and each measured by the same `measure_blob` as the full-frame path, so a dot whose component and
+and each measured by the same `measure_blobs` as the full-frame path, so a dot whose component and
 measuring window lie inside its tracking window gets the very centroid the full search would give
 it at that threshold. Anything that could differ from the full search (a component cut by a
 window's edge, a measuring window leaving the region) makes the windows refuse the frame, and
@@ -15,7 +15,8 @@ import cv2
 import numpy as np
 
 from .config import WhiteBlobsConfig
-from .measure import ComponentLabels, Detection, measure_blob
+from .centroid import measure_blobs
+from .measure import ComponentLabels, Detection
 
 Window = tuple[int, int, int, int]
 
@@ -53,20 +54,18 @@ def detect_in_windows(grey: np.ndarray, windows: list[Window], threshold: int, b
     """The blobs inside the windows, or None when a window cannot stand in for the full frame."""
     height, width = grey.shape
     margin, smallest, largest = config.window_margin_px, config.min_area_px, config.max_area_px
-    blobs = []
+    gated = []
     for window in merge_overlapping(windows):
         x0, y0, x1, y1 = window
         _, mask = cv2.threshold(grey[y0:y1, x0:x1], threshold, 255, cv2.THRESH_BINARY)
         components = ComponentLabels.of_region(mask, (x0, y0))
-        gated = []
         for k, row in enumerate(components.stats.tolist()):
             is_gated = smallest <= row[4] <= largest
             if cut_by_window(row, window, margin if is_gated else 0, width, height):
                 return None
             if is_gated:
-                gated.append(k)
-        blobs += [measure_blob(grey, components, k, config, background) for k in gated]
-    return Detection(blobs, threshold, background)
+                gated.append((components, k))
+    return Detection(measure_blobs(grey, gated, config, background), threshold, background)
 
 
 def cut_by_window(stats_row: list[int], window: Window, margin: int, width: int, height: int) -> bool:

@@ -1,0 +1,193 @@
+"""Measuring blobs: shape gates, border test and the background-subtracted, intensity-weighted
+centroid over a small window around each blob, several blobs per call (the per-call cost of
+numpy, not the pixels, dominates for a few small dots).
+
+Coordinates follow uvs_core.records: u right, v down, origin at the top-left corner of the
+top-left pixel, so pixel (row i, col j) is centred at (j + 0.5, i + 0.5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from typing import TYPE_CHECKING, Literal
+
+import cv2
+import numpy as np
+
+from .config import WhiteBlobsConfig
+
+if TYPE_CHECKING:
+    from .measure import ComponentLabels
+
+BlobStatus = Literal["ok", "border", "shape"]
+
+# Fewer background pixels than this in a window's outer ring and the local background estimate
+# is too noisy; the image's median grey level is used instead.
+MIN_RING_PIXELS = 8
+
+_DILATE_KERNEL = np.ones((3, 3), np.uint8)
+
+
+@dataclass(frozen=True)
+class Blob:
+    """One connected bright component that passed the area gate.
+
+    u, v : intensity-weighted centroid, px (pixel-centre convention)
+    area_px : foreground (above-threshold) pixel count
+    mass : sum of background-subtracted intensity over the blob's window, grey levels x px;
+        proportional to the area for equally bright dots, and smooth under sub-pixel motion
+    fill_ratio : area_px / bounding-box area (pi/4 for a disc)
+    aspect : sqrt(largest / smallest principal second moment) of the foreground (1 for a disc)
+    background : grey level subtracted before weighting
+    bbox : (x, y, w, h) of the foreground, px indices
+    status : "ok" (a usable dot), "border" (clipped by the image edge: centroid biased) or
+        "shape" (failed the fill-ratio / aspect gates)
+    note : why the status is not "ok"
+    """
+
+    u: float
+    v: float
+    area_px: int
+    mass: float
+    fill_ratio: float
+    aspect: float
+    background: float
+    bbox: tuple[int, int, int, int]
+    status: BlobStatus
+    note: str = ""
+
+    @cached_property
+    def position(self) -> np.ndarray:
+        """(u, v), shape (2,); one array per blob (tracking asks for it often), not to be modified."""
+        return np.array([self.u, self.v])
+
+    def where(self) -> str:
+        return where([self.position])
+
+
+def where(points) -> str:
+    """Points (u, v) as '(u, v), ...' with one decimal, for messages."""
+    return ", ".join(f"({u:.1f}, {v:.1f})" for u, v in points)
+
+
+
+def measuring_window(stats_row, margin: int, width: int, height: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): a component's bounding box grown by `margin`, clipped to the image."""
+    x, y, w, h = stats_row[:4]
+    return max(x - margin, 0), max(y - margin, 0), min(x + w + margin, width), min(y + h + margin, height)
+
+
+def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", int]], config: WhiteBlobsConfig,
+                  image_background: float) -> list[Blob]:
+    """Measure each (labelling, k): component k of a labelling of the whole image or of a region.
+
+    The same computation whether a labelling covers the whole image or a tracking window (each
+    blob's measuring window must lie inside its labelled region; the caller checks). Blobs of
+    similar window size are measured together, one numpy call per step for all of them.
+    """
+    height, width = grey.shape
+    margin = config.window_margin_px
+    rows = [labelling.stats[k].tolist() for labelling, k in components]
+    boxes = [measuring_window(row, margin, width, height) for row in rows]
+    groups: dict[int, list[int]] = {}
+    for i, (x0, y0, x1, y1) in enumerate(boxes):  # a lamp is not padded out to with the dots
+        groups.setdefault(((x1 - x0) * (y1 - y0)).bit_length() // 2, []).append(i)
+    measured: dict[int, Blob] = {}
+    for members in groups.values():
+        group = measure_group(grey, [components[i] for i in members], [rows[i] for i in members],
+                              [boxes[i] for i in members], config, image_background)
+        measured.update(zip(members, group))
+    return [measured[i] for i in range(len(components))]
+
+
+def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", int]], rows: list[list[int]],
+                  boxes: list[tuple[int, int, int, int]], config: WhiteBlobsConfig,
+                  image_background: float) -> list[Blob]:
+    """Measure blobs whose windows are stacked into one (K, h, w) array, each at the left of its
+    slice below `pad` empty rows; padding pixels have label -1 and take part in nothing."""
+    height, width = grey.shape
+    pad = config.window_margin_px - 1  # the dilation's reach: it cannot cross into the next slice
+    count = len(components)
+    h = max(y1 - y0 for _, y0, _, y1 in boxes) + 2 * pad
+    w = max(x1 - x0 for x0, _, x1, _ in boxes)
+    window = np.zeros((count, h, w), np.float32)
+    labels = np.full((count, h, w), -1, np.int32)
+    own_label = np.empty((count, 1, 1), np.int32)
+    for i, ((labelling, k), (x0, y0, x1, y1)) in enumerate(zip(components, boxes)):
+        ox, oy = labelling.origin
+        window[i, pad:pad + y1 - y0, :x1 - x0] = grey[y0:y1, x0:x1]
+        labels[i, pad:pad + y1 - y0, :x1 - x0] = labelling.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
+        own_label[i] = k + 1
+    own = labels == own_label
+    basis = moment_basis(h, w)
+    aspects = elongation(own.reshape(count, h * w).astype(np.float64) @ basis)  # (BLAS: same dtypes)
+    # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
+    # leaves at least a one-pixel ring of pure background at the window's edge.
+    support = cv2.dilate(own.view(np.uint8).reshape(count * h, w), _DILATE_KERNEL,
+                         iterations=pad).reshape(count, h, w).view(bool)
+    unclaimed = labels == 0
+    ring = unclaimed > support  # unclaimed and not support
+    backgrounds = ring_medians(window, ring, image_background)
+    weights = window - backgrounds.astype(np.float32)[:, None, None]
+    weights[~(support & (unclaimed | own))] = 0.0  # other blobs' pixels, the ring and the padding
+    np.maximum(weights, 0.0, out=weights)
+    moments = weights.reshape(count, h * w).astype(np.float64) @ basis[:, :3]  # mass, sum w x, sum w y
+    masses = moments[:, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):  # a zero mass cannot happen above threshold
+        us, vs = moments[:, 1] / masses, moments[:, 2] / masses
+    blobs = []
+    for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes)):
+        fill_ratio = area / float(bw * bh)
+        status, note = classify(x, y, bw, bh, width, height, fill_ratio, float(aspects[i]), config)
+        mass = float(masses[i])
+        u, v = (x0 + 0.5 + float(us[i]), y0 - pad + 0.5 + float(vs[i])) if mass > 0 else (float("nan"),) * 2
+        blobs.append(Blob(u, v, area, mass, fill_ratio, float(aspects[i]), float(backgrounds[i]),
+                          (x, y, bw, bh), status, note))
+    return blobs
+
+
+def ring_medians(window: np.ndarray, ring: np.ndarray, image_background: float) -> np.ndarray:
+    """Median grey level of each window's background ring, shape (K,); the image's median where a
+    ring has fewer than MIN_RING_PIXELS pixels (too noisy an estimate)."""
+    counts = np.count_nonzero(ring.reshape(len(ring), -1), axis=1)
+    ordered = np.sort(np.where(ring, window, np.inf).reshape(len(window), -1), axis=1)
+    lower = ordered[np.arange(len(window)), np.maximum(counts - 1, 0) // 2].astype(np.float64)
+    upper = ordered[np.arange(len(window)), counts // 2].astype(np.float64)
+    medians = np.where(counts % 2 == 1, upper, 0.5 * (lower + upper))
+    return np.where(counts >= MIN_RING_PIXELS, medians, image_background)
+
+
+@lru_cache(maxsize=64)
+def moment_basis(h: int, w: int) -> np.ndarray:
+    """Columns 1, x, y, x^2, y^2, xy over an (h, w) window flattened row by row, pixel (i, j) at
+    (x, y) = (j, i): shape (h w, 6), float64 (a product with it sums in double)."""
+    ys, xs = np.divmod(np.arange(h * w, dtype=np.float64), w)
+    basis = np.stack([np.ones_like(xs), xs, ys, xs * xs, ys * ys, xs * ys], axis=1)
+    basis.flags.writeable = False
+    return basis
+
+
+def elongation(moments: np.ndarray) -> np.ndarray:
+    """sqrt(largest / smallest principal second moment) of binary masks from their raw moments
+    (m00, m10, m01, m20, m02, m11), shape (K, 6): shape (K,)."""
+    m00, m10, m01, m20, m02, m11 = moments.T
+    mean_x, mean_y = m10 / m00, m01 / m00
+    # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
+    a = m20 / m00 - mean_x ** 2 + 1.0 / 12.0
+    c = m02 / m00 - mean_y ** 2 + 1.0 / 12.0
+    b = m11 / m00 - mean_x * mean_y
+    spread = np.hypot(a - c, 2.0 * b) / 2.0
+    return np.sqrt(((a + c) / 2.0 + spread) / ((a + c) / 2.0 - spread))
+
+
+def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,
+             config: WhiteBlobsConfig) -> tuple[BlobStatus, str]:
+    m = config.border_margin_px
+    if x < m or y < m or x + w > width - m or y + h > height - m:
+        return "border", f"within {m} px of the image border"
+    if fill_ratio < config.min_fill_ratio:
+        return "shape", f"fill ratio {fill_ratio:.2f} < min_fill_ratio {config.min_fill_ratio:g}"
+    if aspect > config.max_aspect:
+        return "shape", f"aspect {aspect:.2f} > max_aspect {config.max_aspect:g}"
+    return "ok", ""
