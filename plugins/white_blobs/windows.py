@@ -11,6 +11,8 @@ the extractor searches the full frame instead.
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -23,9 +25,9 @@ Window = tuple[int, int, int, int]
 
 def window_around(position: np.ndarray, half_size: float, width: int, height: int) -> Window:
     """The square window of half side `half_size` px centred on `position` (u, v), clipped to the image."""
-    u, v = position
-    x0, y0 = max(int(np.floor(u - half_size)), 0), max(int(np.floor(v - half_size)), 0)
-    x1, y1 = min(int(np.ceil(u + half_size)), width), min(int(np.ceil(v + half_size)), height)
+    u, v = position.tolist()
+    x0, y0 = max(math.floor(u - half_size), 0), max(math.floor(v - half_size), 0)
+    x1, y1 = min(math.ceil(u + half_size), width), min(math.ceil(v + half_size), height)
     return x0, y0, x1, y1
 
 
