@@ -578,3 +578,16 @@ def test_windows_search_only_while_every_dot_is_tracked():
     extract(scene(centres), extractor, seq=4)
     extract(scene(centres), extractor, seq=5)
     assert extractor.diagnostics().search == "windows"
+
+
+def test_tracking_led_astray_by_a_fast_motion_gives_way_to_the_cue():
+    """The target moves by one dot spacing in a frame: tracking matches dots 3 and 4 to the blobs
+    of dots 2 and 1 and loses 1 and 2. The cue's four blobs have the target's shape, so its labels
+    win (a distractor standing in for a dot would not have it)."""
+    extractor = WhiteBlobs()
+    track(extractor, [square_target((300, 240), half_side=30)] * 2)
+    moved = square_target((360, 240), half_side=30)
+    features = extract(scene(moved), extractor, seq=2)
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, moved, atol=0.03)
+    assert extractor.diagnostics().relabelled

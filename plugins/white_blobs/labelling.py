@@ -62,6 +62,11 @@ def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: 
 # what it had (scaled by the target's image scale since): partly uncovered, its centroid is biased.
 RETURN_MASS_TOLERANCE = 0.15
 
+# N blobs have the target's shape when a similarity maps the last whole view onto them within this
+# fraction of the target's size (RMS distance of the dots from their centroid): far more than the
+# perspective change between frames, far less than where a distractor stands in for a dot.
+SHAPE_TOLERANCE = 0.1
+
 
 def similarity_from(reference: np.ndarray, current: np.ndarray) -> tuple[complex, complex, complex]:
     """The 2-D similarity (rotation, scale, translation) that best maps `reference` points onto
@@ -176,22 +181,36 @@ class Labeller:
 
     def _cue_overrides(self, tracked: Labelling, dots: list[Blob], guesses: dict[int, np.ndarray],
                        hidden: dict[int, tuple[np.ndarray, float]]) -> bool:
-        """The cue's labels replace tracking's when tracking is inconsistent or has no valid label,
-        or when they agree with every label tracking holds and put each dot it could not place
-        where it was expected (a hidden dot: with its size too). Otherwise a blob other than a dot
-        completes the N (a distractor standing in for a hidden dot, or a hidden dot still partly
-        covered): tracking, which knows where the dots are, is kept."""
+        """Whether the cue's labels replace tracking's. Yes when tracking is inconsistent or has no
+        valid label. Never when a hidden dot's blob does not have the dot's size (a distractor, or
+        the dot still partly covered). Otherwise when the cue agrees with every label tracking
+        holds and puts each dot tracking could not place where it was expected, or when the cue's
+        N blobs have the shape of the target as last seen whole (tracking lost its way in a fast
+        motion). What is left is a blob other than a dot completing the N (a distractor standing
+        in for a hidden dot): tracking, which knows where the dots are, is kept."""
         if tracked.inconsistent or not tracked.valid.any():
             return True
+        if any(abs(dots[label].mass / max(mass, 1e-12) - 1.0) > RETURN_MASS_TOLERANCE
+               for label, (_, mass) in hidden.items()):
+            return False
         jump = self.config.track_max_jump_px
-        for label, (carried, blob) in enumerate(zip(tracked.blobs, dots)):
-            if carried is not None and carried is not blob:
-                return False
-            if carried is None and label in guesses and np.linalg.norm(blob.position - guesses[label]) > jump:
-                return False
-            if label in hidden and abs(blob.mass / max(hidden[label][1], 1e-12) - 1.0) > RETURN_MASS_TOLERANCE:
-                return False
-        return True
+        agrees = all(blob is carried if carried is not None else
+                     label not in guesses or np.linalg.norm(blob.position - guesses[label]) <= jump
+                     for label, (carried, blob) in enumerate(zip(tracked.blobs, dots)))
+        return agrees or self._has_the_whole_views_shape(dots)
+
+    def _has_the_whole_views_shape(self, dots: list[Blob]) -> bool:
+        """Whether these N blobs, in label order, are the last whole view moved by a similarity
+        (within SHAPE_TOLERANCE of the target's size in the image)."""
+        if len(self._whole) != self.count:
+            return True
+        reference = np.array([self._whole[label].position for label in range(self.count)])
+        current = np.array([blob.position for blob in dots])
+        a, ref_mean, cur_mean = similarity_from(reference, current)
+        z = a * (reference[:, 0] + 1j * reference[:, 1] - ref_mean) + cur_mean
+        residual = np.abs(z - (current[:, 0] + 1j * current[:, 1])).max()
+        size = np.sqrt(np.mean(np.sum((current - current.mean(axis=0)) ** 2, axis=1)))
+        return bool(residual <= SHAPE_TOLERANCE * size)
 
     def accept(self, result: Labelling, timestamp: float) -> None:
         """Make `result` (from `propose` with the same timestamp) the tracking state."""
