@@ -90,15 +90,28 @@ def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     margin = config.window_margin_px
     rows = [labelling.stats[k].tolist() for labelling, k in components]
     boxes = [measuring_window(row, margin, width, height) for row in rows]
-    groups: dict[int, list[int]] = {}
-    for i, (x0, y0, x1, y1) in enumerate(boxes):  # a lamp is not padded out to with the dots
-        groups.setdefault(((x1 - x0) * (y1 - y0)).bit_length() // 2, []).append(i)
     measured: dict[int, Blob] = {}
-    for members in groups.values():
+    for members in size_groups([(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes]):
         group = measure_group(grey, [components[i] for i in members], [rows[i] for i in members],
                               [boxes[i] for i in members], config, image_background)
         measured.update(zip(members, group))
     return [measured[i] for i in range(len(components))]
+
+
+# Windows are measured in one batch while the largest is at most this many times the smallest
+# in area: the dots of a target together, a lamp not padded out to with them.
+GROUP_AREA_RATIO = 8
+
+
+def size_groups(areas: list[int]) -> list[list[int]]:
+    """Indices into `areas`, in groups of similar size (see GROUP_AREA_RATIO)."""
+    groups: list[list[int]] = []
+    for i in sorted(range(len(areas)), key=areas.__getitem__):
+        if groups and areas[i] <= GROUP_AREA_RATIO * areas[groups[-1][0]]:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return groups
 
 
 def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", int]], rows: list[list[int]],
@@ -134,8 +147,9 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     np.maximum(weights, 0.0, out=weights)
     moments = weights.reshape(count, h * w).astype(np.float64) @ basis[:, :3]  # mass, sum w x, sum w y
     masses = moments[:, 0]
-    with np.errstate(invalid="ignore", divide="ignore"):  # a zero mass cannot happen above threshold
-        us, vs = moments[:, 1] / masses, moments[:, 2] / masses
+    # A zero mass needs a fixed threshold below the image's median; such a blob's centroid is NaN.
+    divisor = np.where(masses > 0, masses, 1.0)
+    us, vs = moments[:, 1] / divisor, moments[:, 2] / divisor
     blobs = []
     for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes)):
         fill_ratio = area / float(bw * bh)
