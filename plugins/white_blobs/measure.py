@@ -7,57 +7,12 @@ top-left pixel, so pixel (row i, col j) is centred at (j + 0.5, i + 0.5).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import cv2
 import numpy as np
 
+from .centroid import Blob, BlobStatus, measure_blobs, where
 from .config import WhiteBlobsConfig
-
-BlobStatus = Literal["ok", "border", "shape"]
-
-# Fewer background pixels than this in a window's outer ring and the local background estimate
-# is too noisy; the image's median grey level is used instead.
-MIN_RING_PIXELS = 8
-
-_DILATE_KERNEL = np.ones((3, 3), np.uint8)
-
-
-@dataclass(frozen=True)
-class Blob:
-    """One connected bright component that passed the area gate.
-
-    u, v : intensity-weighted centroid, px (pixel-centre convention)
-    area_px : foreground (above-threshold) pixel count
-    mass : sum of background-subtracted intensity over the blob's window, grey levels x px;
-        proportional to the area for equally bright dots, and smooth under sub-pixel motion
-    fill_ratio : area_px / bounding-box area (pi/4 for a disc)
-    aspect : sqrt(largest / smallest principal second moment) of the foreground (1 for a disc)
-    background : grey level subtracted before weighting
-    bbox : (x, y, w, h) of the foreground, px indices
-    status : "ok" (a usable dot), "border" (clipped by the image edge: centroid biased) or
-        "shape" (failed the fill-ratio / aspect gates)
-    note : why the status is not "ok"
-    """
-
-    u: float
-    v: float
-    area_px: int
-    mass: float
-    fill_ratio: float
-    aspect: float
-    background: float
-    bbox: tuple[int, int, int, int]
-    status: BlobStatus
-    note: str = ""
-
-    @property
-    def position(self) -> np.ndarray:
-        return np.array([self.u, self.v])
-
-    def where(self) -> str:
-        return f"({self.u:.1f}, {self.v:.1f})"
-
 
 @dataclass(frozen=True)
 class Detection:
@@ -146,10 +101,13 @@ def detect_blobs(grey: np.ndarray, config: WhiteBlobsConfig) -> Detection:
     threshold = choose_threshold(histogram, config, background)
     _, mask = cv2.threshold(grey, threshold, 255, cv2.THRESH_BINARY)
     components = ComponentLabels.of(mask)
-    areas = components.stats[:, cv2.CC_STAT_AREA]
-    in_range = np.flatnonzero((areas >= config.min_area_px) & (areas <= config.max_area_px))
-    blobs = [measure_blob(grey, components, int(k), config, background) for k in in_range]
+    blobs = measure_blobs(grey, [(components, k) for k in area_gated(components, config)], config, background)
     return Detection(blobs, threshold, background)
+
+
+def area_gated(components: ComponentLabels, config: WhiteBlobsConfig) -> list[int]:
+    areas = components.stats[:, cv2.CC_STAT_AREA]
+    return [int(k) for k in np.flatnonzero((areas >= config.min_area_px) & (areas <= config.max_area_px))]
 
 
 def true_runs(flags: np.ndarray) -> np.ndarray:
@@ -177,14 +135,16 @@ def foreground_boxes(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
 
 @dataclass(frozen=True)
 class ComponentLabels:
-    """8-connected components of a foreground mask.
+    """8-connected components of a foreground mask, over the whole image or one region of it.
 
-    labels : ndarray, shape (H, W), int32: 0 = background, k + 1 = component k
+    labels : ndarray, shape (h, w), int32: 0 = background, k + 1 = component k
     stats : ndarray, shape (K, 5), (x, y, w, h, area) of component k in image coordinates
+    origin : (x, y) of labels[0, 0] in the image
     """
 
     labels: np.ndarray
     stats: np.ndarray
+    origin: tuple[int, int] = (0, 0)
 
     @classmethod
     def of(cls, mask: np.ndarray) -> "ComponentLabels":
@@ -201,76 +161,15 @@ class ComponentLabels:
             all_stats.append(stats)
         return cls(labels, np.concatenate(all_stats))
 
-
-def measure_blob(grey: np.ndarray, components: ComponentLabels, k: int, config: WhiteBlobsConfig,
-                 image_background: float) -> Blob:
-    """Measure component k: shape gates, border test and intensity-weighted centroid."""
-    x, y, w, h, area = (int(value) for value in components.stats[k])
-    height, width = grey.shape
-    margin = config.window_margin_px
-    x0, y0 = max(x - margin, 0), max(y - margin, 0)
-    x1, y1 = min(x + w + margin, width), min(y + h + margin, height)
-    window = grey[y0:y1, x0:x1].astype(np.float32)
-    window_labels = components.labels[y0:y1, x0:x1]
-    own = (window_labels == k + 1).astype(np.uint8)
-    aspect = elongation(own)
-    fill_ratio = area / float(w * h)
-    # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
-    # leaves at least a one-pixel ring of pure background at the window's edge.
-    support = cv2.dilate(own, _DILATE_KERNEL, iterations=margin - 1).astype(bool)
-    unclaimed = window_labels == 0
-    ring = unclaimed & ~support
-    background = ring_median(window, ring) if np.count_nonzero(ring) >= MIN_RING_PIXELS else image_background
-    weights = np.where(support & (unclaimed | own.astype(bool)), np.maximum(window - background, 0.0), 0.0)
-    u, v, mass = weighted_centroid(weights, x0, y0)
-
-    status, note = classify(x, y, w, h, width, height, fill_ratio, aspect, config)
-    return Blob(u, v, area, mass, fill_ratio, aspect, background, (x, y, w, h), status, note)
-
-
-def ring_median(window: np.ndarray, ring: np.ndarray) -> float:
-    """Median of the window's background ring (np.partition: np.median's overhead is 4x larger here)."""
-    values = window[ring]
-    middle = len(values) // 2
-    ordered = np.partition(values, [middle - 1, middle])
-    return float(ordered[middle] if len(values) % 2 else 0.5 * (ordered[middle - 1] + ordered[middle]))
-
-
-def weighted_centroid(weights: np.ndarray, x0: int, y0: int) -> tuple[float, float, float]:
-    """Centroid (u, v) in image px of a window whose top-left pixel is (x0, y0), and its mass.
-
-    weights : ndarray, shape (h, w), non-negative
-    """
-    mass = float(weights.sum())
-    if mass <= 0.0:  # cannot happen for a component above threshold, but never divide by zero
-        return float("nan"), float("nan"), 0.0
-    columns = np.arange(x0, x0 + weights.shape[1]) + 0.5
-    rows = np.arange(y0, y0 + weights.shape[0]) + 0.5
-    u = float(weights.sum(axis=0) @ columns) / mass
-    v = float(weights.sum(axis=1) @ rows) / mass
-    return u, v, mass
-
-
-def elongation(own: np.ndarray) -> float:
-    """sqrt(largest / smallest principal second moment) of a binary mask (uint8, 0/1)."""
-    moments = cv2.moments(own, binaryImage=True)
-    m00 = moments["m00"]
-    # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
-    a = moments["mu20"] / m00 + 1.0 / 12.0
-    c = moments["mu02"] / m00 + 1.0 / 12.0
-    b = moments["mu11"] / m00
-    spread = np.hypot(a - c, 2.0 * b) / 2.0
-    largest, smallest = (a + c) / 2.0 + spread, (a + c) / 2.0 - spread
-    return float(np.sqrt(largest / smallest))
-
-
-def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,
-             config: WhiteBlobsConfig) -> tuple[BlobStatus, str]:
-    m = config.border_margin_px
-    if x < m or y < m or x + w > width - m or y + h > height - m:
-        return "border", f"within {m} px of the image border"
-    if fill_ratio < config.min_fill_ratio:
-        return "shape", f"fill ratio {fill_ratio:.2f} < min_fill_ratio {config.min_fill_ratio:g}"
-    if aspect > config.max_aspect:
-        return "shape", f"aspect {aspect:.2f} > max_aspect {config.max_aspect:g}"
-    return "ok", ""
+    @classmethod
+    def of_region(cls, mask: np.ndarray, origin: tuple[int, int]) -> "ComponentLabels":
+        """Components of a region's mask whose top-left pixel is at `origin` in the image."""
+        # connectedComponentsWithStats costs ~5x connectedComponents on a small region; a
+        # tracking window holds one or two components, whose stats are cheap to take one by one.
+        n, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
+        stats = np.zeros((n - 1, 5), np.int32)
+        for k in range(1, n):
+            own = mask if n == 2 else (labels == k).view(np.uint8)
+            x, y, w, h = cv2.boundingRect(own)
+            stats[k - 1] = (x + origin[0], y + origin[1], w, h, cv2.countNonZero(own))
+        return cls(labels, stats, origin)
