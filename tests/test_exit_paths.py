@@ -12,18 +12,19 @@ from uvs_core.runtime.runner import run_pipeline
 
 ZERO = [0.0] * 6
 SLOW = realtime_fakes.ESTIMATOR + ", fail_at_update: 10"
+NEVER_DONE = {"tolerance_px": 1e-9}  # the run is still going when the injected failure comes, however fast it is
 
 # name: (pipeline parts, exit status, words in the end reason)
 PATHS = {
     "converged": ({}, ExitCode.OK, "< 0.1 px"),
     "not converged": ({"max_steps": 40}, ExitCode.NOT_CONVERGED, "not converged after 40 steps"),
-    "controller raises": ({"controller": "type: failing_proportional, gain: 3.0, fail_at_step: 20"},
+    "controller raises": ({"controller": "type: failing_proportional, gain: 3.0, fail_at_step: 20", **NEVER_DONE},
                           ExitCode.STAGE_FAILED, "injected failure at step 20"),
-    "estimator raises": ({"estimator": SLOW.replace("type: kalman", "type: failing_kalman")},
+    "estimator raises": ({"estimator": SLOW.replace("type: kalman", "type: failing_kalman"), **NEVER_DONE},
                          ExitCode.STAGE_FAILED, "failing_kalman: bug at update"),
-    "feature extractor raises": ({"features": "raise_at_frame: 120"}, ExitCode.STAGE_FAILED,
+    "feature extractor raises": ({"features": "raise_at_frame: 120", **NEVER_DONE}, ExitCode.STAGE_FAILED,
                                  "fake_dots: bug at frame 120"),
-    "camera raises": ({"camera": "raise_at_frame: 120"}, ExitCode.STAGE_FAILED, "USB transfer failed"),
+    "camera raises": ({"camera": "raise_at_frame: 120", **NEVER_DONE}, ExitCode.STAGE_FAILED, "USB transfer failed"),
     "a probe cannot start": ({"features": "lose_after_frames: 5"}, ExitCode.ABORTED,
                              "before exploratory move"),
     "teaching fails": ({"features": "lose_after_frames: 0"}, ExitCode.ABORTED, "goal image"),
