@@ -1,6 +1,5 @@
 """The serial arm protocol's framing and payloads, and the worked examples in docs/serial-protocol.md."""
 
-import binascii
 import random
 import re
 from pathlib import Path
@@ -40,12 +39,24 @@ EXAMPLES = [
 ]
 
 
+def bitwise_crc16_ccitt_false(data: bytes) -> int:
+    """The CRC from its definition, one bit at a time: an independent reference."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
 def test_crc_is_ccitt_false():
     assert proto.crc16_ccitt_false(b"123456789") == 0x29B1
+    assert proto.crc16_ccitt_false(b"") == 0xFFFF
     rng = random.Random(1)
     for _ in range(50):
         data = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 80)))
-        assert proto.crc16_ccitt_false(data) == binascii.crc_hqx(data, 0xFFFF)
+        assert proto.crc16_ccitt_false(data) == bitwise_crc16_ccitt_false(data)
 
 
 def test_documented_examples_match_the_encoders_byte_for_byte():

@@ -6,6 +6,7 @@ with the CRC-16/CCITT-FALSE computed over LEN, TYPE, SEQ and PAYLOAD.
 
 from __future__ import annotations
 
+import binascii
 from dataclasses import dataclass
 
 PROTOCOL_VERSION = 1
@@ -34,26 +35,10 @@ def type_name(frame_type: int) -> str:
     return TYPE_NAMES.get(frame_type, f"type 0x{frame_type:02x}")
 
 
-def _crc_table() -> list[int]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-        table.append(crc & 0xFFFF)
-    return table
-
-
-_CRC_TABLE = _crc_table()
-
-
 def crc16_ccitt_false(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, no final xor.
-    crc16_ccitt_false(b"123456789") == 0x29B1."""
-    crc = 0xFFFF
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[(crc >> 8) ^ byte]
-    return crc
+    """CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, no final xor, which is what
+    binascii.crc_hqx computes from that initial value. crc16_ccitt_false(b"123456789") == 0x29B1."""
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 @dataclass(frozen=True)
