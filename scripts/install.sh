@@ -12,6 +12,9 @@ case "${1:-}" in
 esac
 bash scripts/install-system.sh
 [ -x .venv/bin/python ] || python3 -m venv .venv
+# The distribution was called `uvs` before it became uvs-servo: a .venv installed before the rename
+# would declare every built-in plugin twice.
+if .venv/bin/python -m pip show -q uvs >/dev/null 2>&1; then .venv/bin/python -m pip uninstall -q -y uvs; fi
 .venv/bin/python -m pip install -q -e ".[$extras]"
 # sapien's wheel requires opencv-python, which installs the same cv2 files as the
 # opencv-python-headless uvs uses; installing it without deps keeps one cv2 (its other

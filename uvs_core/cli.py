@@ -9,12 +9,14 @@ import sys
 import traceback
 from pathlib import Path
 
+from . import DISTRIBUTION, __version__
 from .errors import ConfigError, ExitCode, UvsError, exit_code_for
 
 
 def build_parser(host) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uvs", description="Uncalibrated visual servoing pipelines.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of handled errors")
+    parser.add_argument("--version", action="version", version=f"uvs ({DISTRIBUTION}) {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = commands.add_parser("run", help="run a pipeline file")

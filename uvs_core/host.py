@@ -16,13 +16,12 @@ from typing import Literal
 
 import pluggy
 
-from . import hookspecs
+from . import DISTRIBUTION, hookspecs
 from .errors import PluginError
 from .stages import STAGE_BASES, Stage
 
 ENTRY_POINT_GROUP = "uvs"
 DISABLE_ENV = "UVS_DISABLE_PLUGINS"
-BUILTIN_DISTRIBUTION = "uvs"
 
 
 @dataclass
@@ -116,7 +115,7 @@ class PluginHost:
     def _load_entry_points(self, builtin_only: bool) -> None:
         for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
             package = ep.dist.name if ep.dist else "?"
-            if builtin_only and package != BUILTIN_DISTRIBUTION:
+            if builtin_only and package != DISTRIBUTION:
                 continue
             info = PluginInfo(ep.name, package, ep.dist.version if ep.dist else "?")
             self.plugins[ep.name] = info

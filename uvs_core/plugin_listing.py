@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from . import DISTRIBUTION
 from .host import PluginHost
 
 
 def plugin_rows(host: PluginHost) -> list[dict]:
     registry = host.registry  # building it runs the registration hooks and records their failures
     rows = []
-    for info in sorted(host.plugins.values(), key=lambda p: (p.package != "uvs", p.name)):
+    for info in sorted(host.plugins.values(), key=lambda p: (p.package != DISTRIBUTION, p.name)):
         stages = []
         for kind, name in info.stages:
             cls = registry.get(kind, name)

@@ -30,7 +30,8 @@ def import_sapien():
     except ImportError as exc:
         raise DependencyNotInstalled(
             f"the sapien_sim plugin needs SAPIEN 3.0.3 ({exc}): run scripts/install.sh, or "
-            "`pip install --no-deps sapien==3.0.3` plus `pip install -e '.[sim]'` in the uvs checkout") from None
+            "`pip install 'uvs-servo[sim]'` plus `pip install --no-deps sapien==3.0.3` "
+            "(in the uvs checkout: `pip install -e '.[sim]'`)") from None
     return sapien
 
 

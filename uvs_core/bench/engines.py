@@ -74,7 +74,8 @@ def run_ray(trials: list[Trial], jobs: int, on_row: OnRow, address: str | None) 
     try:
         import ray
     except ImportError:
-        raise DependencyNotInstalled("--engine ray needs Ray: pip install ray (or, in the uvs checkout, pip install -e '.[ray]')") from None
+        raise DependencyNotInstalled("--engine ray needs Ray: pip install 'uvs-servo[ray]' "
+                                     "(in the uvs checkout: pip install -e '.[ray]')") from None
     started = time.perf_counter()
     try:
         if address:
