@@ -1,64 +1,48 @@
-"""A real third-party plugin: README's example distribution is built, pip-installed into a
-throwaway directory, discovered through the `uvs` entry-point group, validated and run."""
+"""A real third-party plugin: README's example distribution is pip-installed, with its dependency on
+uvs resolved to a wheel of this checkout (tests/installed_wheel.py), discovered through the `uvs`
+entry-point group, validated and run."""
 
 import json
-import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from readme import readme_block
-
-ROOT = Path(__file__).resolve().parent.parent
+from installed_wheel import ROOT
 
 
-@pytest.fixture(scope="module")
-def plugin_site(tmp_path_factory):
-    """A directory holding the installed example plugin; put it on PYTHONPATH to 'install' it."""
-    source = tmp_path_factory.mktemp("uvs-broyden-example")
-    (source / "uvs_broyden_example.py").write_text(readme_block("example-plugin-module"))
-    (source / "pyproject.toml").write_text(readme_block("example-plugin-pyproject"))
-    site = tmp_path_factory.mktemp("site")
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-                    "--target", str(site), str(source)], check=True, capture_output=True)
-    return site
+def uvs(installed, *args, check=True):
+    return subprocess.run([str(installed.uvs), *args], capture_output=True, text=True, cwd=ROOT, check=check)
 
 
-def uvs(site, *args, check=True):
-    env = {**os.environ, "PYTHONPATH": str(site)}
-    return subprocess.run([sys.executable, "-m", "uvs_core.cli", *args], capture_output=True, text=True,
-                          env=env, cwd=ROOT, check=check)
-
-
-def test_uvs_plugins_lists_the_installed_plugin(plugin_site):
-    rows = json.loads(uvs(plugin_site, "plugins", "--json").stdout)
+def test_uvs_plugins_lists_the_installed_plugin(installed_venv):
+    rows = json.loads(uvs(installed_venv, "plugins", "--json").stdout)
     row = next(r for r in rows if r["name"] == "broyden_example")
     assert row["package"] == "uvs-broyden-example" and row["version"] == "0.1.0" and row["status"] == "ok"
+    assert {r["package"] for r in rows} == {"uvs-broyden-example", "uvs-servo"}  # its dependency, not PyPI's `uvs`
     assert row["stages"] == [{"kind": "estimator", "name": "broyden_example",
                               "class": "uvs_broyden_example.GuardedBroyden"}]
 
 
-def test_the_plugin_passes_conformance(plugin_site):
+def test_the_plugin_passes_conformance(installed_venv):
     code = ("import uvs_broyden_example as m; from uvs_core.testing import check_stage_class; "
             "check_stage_class(m.GuardedBroyden); print('conforms')")
-    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(plugin_site)},
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([str(installed_venv.python), "-c", code], capture_output=True, text=True, check=True).stdout
     assert "conforms" in out
 
 
-def test_pipeline_selecting_it_validates_and_its_options_are_checked(plugin_site):
+def test_pipeline_selecting_it_validates_and_its_options_are_checked(installed_venv):
     example = "examples/four_dots.yaml"
-    ok = uvs(plugin_site, "validate", example, "--set", "estimator={type: broyden_example, alpha: 0.2}")
+    ok = uvs(installed_venv, "validate", example, "--set", "estimator={type: broyden_example, alpha: 0.2}")
     assert "estimator=broyden_example" in ok.stdout
-    bad = uvs(plugin_site, "validate", example, "--set", "estimator={type: broyden_example, alpah: 0.2}", check=False)
+    bad = uvs(installed_venv, "validate", example, "--set", "estimator={type: broyden_example, alpah: 0.2}", check=False)
     assert bad.returncode == 2 and "estimator.alpah" in bad.stderr and "did you mean 'alpha'" in bad.stderr
 
 
 @pytest.mark.sim
-def test_a_run_executes_the_plugin_code(plugin_site, tmp_path):
-    result = uvs(plugin_site, "run", "examples/four_dots.yaml", "--set", "estimator={type: broyden_example}",
+def test_a_run_executes_the_plugin_code(installed_venv, tmp_path):
+    if not installed_venv.has_sapien:
+        pytest.skip("SAPIEN is not installed in the test environment, so not in the fresh one either")
+    result = uvs(installed_venv, "run", "examples/four_dots.yaml", "--set", "estimator={type: broyden_example}",
                  "--set", "task.max_steps=25", "--set", f"record.dir={tmp_path}", "--set", "record.name=broyden",
                  "--set", "record.plots=false", check=False)
     run_dir = tmp_path / "broyden"
