@@ -32,7 +32,8 @@ from uvs_plugins.proportional import Proportional  # noqa: E402
 def measure(iterations: int) -> list[dict]:
     rng = np.random.default_rng(0)
     J_true = rng.normal(0, 300, (8, 6))
-    joints, limits, ranges = JointState(np.zeros(6), np.zeros(6), 0.0, 1), np.full(6, 3.15), np.tile([-3.0, 3.0], (6, 1))
+    joints = JointState(np.zeros(6), np.zeros(6), 0.0, 1)
+    limits, ranges = np.full(6, 3.15), np.tile([-3.0, 3.0], (6, 1))
     f, f_star = rng.normal(300, 50, 8), np.full(8, 300.0)
     controller = Proportional.from_options(jacobian="mean")
     rows = []

@@ -64,9 +64,11 @@ def main() -> None:
     args = parser.parse_args()
     geometry, truth = scenario_truth()
     joints = [PAPER_DESIRED_JOINTS, PAPER_START_JOINTS]
-    joints += [random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS) for seed in range(args.poses - 2)]
+    joints += [random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS)
+               for seed in range(args.poses - 2)]
     print(f"{len(joints)} poses x 4 dots: centroid error against the true projection of each dot centre (px)\n")
-    print("| supersample | white_blobs mean | max | binary-centroid baseline mean | max | baseline / white_blobs | render ms (median) |")
+    print("| supersample | white_blobs mean | max | binary-centroid baseline mean | max | baseline / white_blobs "
+          "| render ms (median) |")
     print("|---|---|---|---|---|---|---|")
     for supersample in (1, 2):
         r = measure(supersample, joints)

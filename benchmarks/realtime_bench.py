@@ -67,10 +67,11 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
     (m = 8, n = 6), against the paper-form filter and numpy's pinv: back to back ("hot") and
     after a 20 ms busy gap, as once per control period in the loop ("cold": on this VM a call
     after any gap runs several times slower, caches being shared with other tenants)."""
+    from test_kalman import paper_form_update  # the test's reference: Algorithm 1 over all m*n states
+
     from uvs_core.records import ControlInput, Increment, JointState
     from uvs_plugins.estimators import KalmanJacobian
     from uvs_plugins.proportional import Proportional
-    from test_kalman import paper_form_update  # the test's reference: Algorithm 1 over all m*n states
 
     rng = np.random.default_rng(0)
     estimator, controller = KalmanJacobian(), Proportional()
@@ -95,7 +96,7 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
     rows = []
     for gap_s in (0.0, 0.02):
         times = {"uvs": [], "baseline": []}
-        for k in range(iterations if gap_s == 0 else iterations // 5):
+        for _ in range(iterations if gap_s == 0 else iterations // 5):
             dq = rng.normal(0, 0.01, 6)
             df = J0 @ dq + rng.normal(0, 0.1, 8)
             for name, step in (("uvs", uvs_step), ("baseline", baseline_step)):
@@ -136,7 +137,8 @@ def timing_row(name: str, summary: dict) -> dict:
         "ctrl compute p50/p99 ms": f"{c['compute_ms']['p50']:.3f}/{c['compute_ms']['p99']:.3f}",
         "est compute p50/p99 ms": f"{e['compute_ms']['p50']:.3f}/{e['compute_ms']['p99']:.3f}",
         "frame period p50/p99 ms": f"{f['achieved_period_ms']['p50']:.0f}/{f['achieved_period_ms']['p99']:.0f}",
-        "feature latency p50/p99 ms": f"{timing['feature_latency_ms']['p50']:.0f}/{timing['feature_latency_ms']['p99']:.0f}",
+        "feature latency p50/p99 ms": (f"{timing['feature_latency_ms']['p50']:.0f}/"
+                                       f"{timing['feature_latency_ms']['p99']:.0f}"),
     }
 
 
@@ -144,6 +146,7 @@ def fake_world_summary(work: Path, steps: int) -> dict:
     """The same threads and stages (Kalman, proportional) on tests/realtime_fakes.py's kinematic
     world, whose 8 ms 'render' sleeps without the GIL: what the schedule itself achieves."""
     import realtime_fakes
+
     from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
 

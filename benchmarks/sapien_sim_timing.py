@@ -7,6 +7,7 @@ the image, centroid accuracy and random_start's rejection rate.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import time
 
@@ -45,7 +46,10 @@ def per_call_ms(fn, repeats: int) -> str:
 def centroid_noise(arm, camera) -> str:
     rng, errors = np.random.default_rng(5), []
     for k in range(30):
-        q = random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS) if k % 2 else PAPER_DESIRED_JOINTS + rng.normal(0, 0.01, 6)
+        if k % 2:
+            q = random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS)
+        else:
+            q = PAPER_DESIRED_JOINTS + rng.normal(0, 0.01, 6)
         arm.place(q)
         blobs = blob_centroids(camera.read().image)
         for u, v in arm.ground_truth().features.reshape(-1, 2):
@@ -72,13 +76,14 @@ def main() -> None:
         resources, arm, camera = world_with_camera(k)
         arm.place(PAPER_DESIRED_JOINTS)
         print(f"render, supersample {k}: {per_call_ms(camera.read, 30)} per frame")
-        print(f"  centroid error vs truth over 30 poses (desired +- 0.01 rad, random starts): {centroid_noise(arm, camera)}")
+        print("  centroid error vs truth over 30 poses (desired +- 0.01 rad, random starts): "
+              f"{centroid_noise(arm, camera)}")
         if k == 2:
             print(f"ground_truth(): {per_call_ms(arm.ground_truth, 200)}")
             arm.send_velocity(np.full(6, 0.05))
             steps = round(0.02 * arm.world.config.physics_rate_hz)
             print(f"advance(0.02 s) = {steps} physics steps (PD + gravity comp + step): "
-                  f"{per_call_ms(lambda: arm.advance(0.02), 50)}")
+                  f"{per_call_ms(functools.partial(arm.advance, 0.02), 50)}")
             for label, q in (("desired", PAPER_DESIRED_JOINTS), ("start", PAPER_START_JOINTS)):
                 arm.place(q)
                 gt = arm.ground_truth()
@@ -88,7 +93,8 @@ def main() -> None:
                 print(f"  true dots (u, v) px: {np.round(gt.features.reshape(-1, 2), 2).tolist()}")
                 print(f"  dot radii px: {np.round(radii, 1).tolist()}; blob areas px: {[b[2] for b in blobs]}")
                 errors = [min(np.hypot(b[0] - u, b[1] - v) for u, v in gt.features.reshape(-1, 2)) for b in blobs]
-                print(f"  centroid error vs truth px: {np.round(errors, 4).tolist()}; cond(J) {np.linalg.cond(gt.jacobian):.0f}")
+                print(f"  centroid error vs truth px: {np.round(errors, 4).tolist()}; "
+                      f"cond(J) {np.linalg.cond(gt.jacobian):.0f}")
             stats: dict = {}
             rng = np.random.default_rng(0)
             t = time.perf_counter()
@@ -96,7 +102,8 @@ def main() -> None:
                       for _ in range(args.starts)]
             rejected = stats["draws"] - len(starts)
             print(f"random_start: {len(starts)} starts from {stats['draws']} draws, rejected {rejected} "
-                  f"({100 * rejected / stats['draws']:.1f}%): {stats}; {(time.perf_counter() - t) / len(starts) * 1e3:.1f} ms each")
+                  f"({100 * rejected / stats['draws']:.1f}%): {stats}; "
+                  f"{(time.perf_counter() - t) / len(starts) * 1e3:.1f} ms each")
         arm.close()
         camera.close()
         resources.close()

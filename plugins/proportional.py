@@ -41,7 +41,8 @@ class AdaptiveGain(StageConfig):
     @model_validator(mode="after")
     def _falls(self):
         if self.gain_at_infinity > self.gain_at_zero:
-            raise ValueError(f"gain_at_infinity ({self.gain_at_infinity}) must not exceed gain_at_zero ({self.gain_at_zero})")
+            raise ValueError(f"gain_at_infinity ({self.gain_at_infinity}) must not exceed "
+                             f"gain_at_zero ({self.gain_at_zero})")
         return self
 
     def at(self, error_inf_px: float) -> float:
@@ -77,7 +78,8 @@ class ProportionalConfig(StageConfig):
                                     "(null: off)")
     rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J below rcond * the largest are ignored "
                          "in the pseudo-inverse")
-    max_joint_velocity_rad_s: float | None = Field(None, gt=0, description="extra clamp below the arm's own limits, rad/s")
+    max_joint_velocity_rad_s: float | None = Field(None, gt=0,
+                                                   description="extra clamp below the arm's own limits, rad/s")
 
 
 def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float, damping: Damping | None = None) -> np.ndarray:

@@ -12,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 
 from readme import readme_block
+
 from uvs_core import DISTRIBUTION
 
 ROOT = Path(__file__).resolve().parent.parent

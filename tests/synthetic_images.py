@@ -47,7 +47,7 @@ def render_discs(shape: tuple[int, int], centres, radii, supersample: int = 16, 
     """
     height, width = shape
     image = np.full(shape, background, dtype=float)
-    for (u, v), radius in zip(np.asarray(centres, float), np.asarray(radii, float)):
+    for (u, v), radius in zip(np.asarray(centres, float), np.asarray(radii, float), strict=True):
         r0, r1 = max(int(np.floor(v - radius)) - 1, 0), min(int(np.ceil(v + radius)) + 2, height)
         c0, c1 = max(int(np.floor(u - radius)) - 1, 0), min(int(np.ceil(u + radius)) + 2, width)
         if r0 >= r1 or c0 >= c1:

@@ -38,7 +38,7 @@ def test_lockstep_is_deterministic_on_the_default_probe_path(uvs_host, tmp_path)
     (goal_a, first), (goal_b, second) = run("a"), run("b")
     assert len(goal_a["probes"]) == 6 and goal_a["probes"] == goal_b["probes"] and goal_a["J0"] == goal_b["J0"]
     assert len(first) == len(second) == 40
-    for a, b in zip(first, second):
+    for a, b in zip(first, second, strict=True):
         assert (a["t"], a["q"], a["f"], a["u"], a["J_hat"]) == (b["t"], b["q"], b["f"], b["u"], b["J_hat"])
 
 
@@ -68,6 +68,6 @@ def test_a_run_is_fixed_by_its_seed_including_dither_and_faults(uvs_host, tmp_pa
 
     (first, a), (second, b), (_, c) = run("a", 5), run("b", 5), run("c", 6)
     assert len(a) == len(b) == 40 and first["faults_injected"] == second["faults_injected"] > 0
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert (x["t"], x["q"], x["f"], x["u"], x["J_hat"]) == (y["t"], y["q"], y["f"], y["u"], y["J_hat"])
-    assert any(x["u"] != z["u"] for x, z in zip(a, c))  # another seed: another dither and other faults
+    assert any(x["u"] != z["u"] for x, z in zip(a, c, strict=False))  # another seed: another dither and other faults

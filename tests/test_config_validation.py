@@ -66,7 +66,8 @@ def test_duplicate_key_is_an_error(uvs_host):
 
 
 def test_overrides_are_validated_like_the_file(uvs_host):
-    pipeline = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["controller.gain=0.3", "schedule.mode=realtime"])
+    overrides = ["controller.gain=0.3", "schedule.mode=realtime"]
+    pipeline = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, overrides)
     assert pipeline.stage_configs["controller"].gain == 0.3
     assert pipeline.config.schedule.mode == "realtime"
     problems = problems_of(GOOD, uvs_host, ["controller.gain=-1", "controller.gian=2"])
@@ -117,7 +118,8 @@ def test_vector_sizes_are_checked_at_load_time(uvs_host):
     assert [p.split(" at ")[0] for p in joints] == ["task.desired.from_joints", "task.start.joints"], joints
     assert "expected 6 joint angles" in joints[0] and "got 5" in joints[0] and "got 2" in joints[1]
     goal = problems_of(GOOD.replace("gain: 0.5", "gain: 0.5\n  jacobian: goal"), uvs_host)
-    assert len(goal) == 1 and "uses the goal Jacobian" in goal[0] and goal[0].startswith("task.desired.features at"), goal
+    assert len(goal) == 1 and "uses the goal Jacobian" in goal[0], goal
+    assert goal[0].startswith("task.desired.features at"), goal
 
 
 def test_an_override_of_a_whole_block_is_located_at_the_override(uvs_host):

@@ -11,6 +11,6 @@ def test_every_registered_stage_conforms(uvs_host):
 
 
 def test_no_builtin_plugin_failed(uvs_host):
-    uvs_host.registry
+    _ = uvs_host.registry  # building it runs the registration hooks
     failed = {name: info.error for name, info in uvs_host.plugins.items() if info.status != "ok"}
     assert not failed

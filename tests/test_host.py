@@ -41,7 +41,7 @@ def test_builtins_are_registered_by_kind_and_name(uvs_host):
 def test_duplicate_name_names_both_providers(uvs_host):
     uvs_host.register(plugin_module("mine", OtherKalman), name="my_plugin", package="my-dist")
     with pytest.raises(PluginError) as caught:
-        uvs_host.registry
+        _ = uvs_host.registry  # building it runs the hooks
     assert "'kalman'" in str(caught.value) and "'kalman'" in str(caught.value)
     assert "by plugin 'estimators'" in str(caught.value) and "by plugin 'my_plugin'" in str(caught.value)
 
@@ -49,7 +49,7 @@ def test_duplicate_name_names_both_providers(uvs_host):
 def test_registering_a_non_stage_is_an_error(bare_uvs_host):
     bare_uvs_host.register(plugin_module("bad", dict), name="bad")
     with pytest.raises(PluginError, match="not a stage class"):
-        bare_uvs_host.registry
+        _ = bare_uvs_host.registry  # building it runs the hooks
 
 
 def test_failing_plugin_is_reported_and_others_still_work(uvs_host):

@@ -65,7 +65,8 @@ class TestOutlierGate:
         moved = gate.check(sample([[20, 15], [60, 15]], [0.1, 0.05]), self.J)  # J dq = (10, 5) per point
         assert moved.features.all_valid
         jumped = gate.check(sample([[40, 15], [60, 15]], [0.1, 0.05]), self.J)  # point 1 20 px off
-        assert jumped.features.valid.tolist() == [False, True] and "point 1 jumped 20.0 px" in jumped.features.lost_reason
+        assert jumped.features.valid.tolist() == [False, True]
+        assert "point 1 jumped 20.0 px" in jumped.features.lost_reason
         assert gate.rejected == 1
 
     def test_a_point_that_stays_away_is_accepted_after_a_few_frames(self):
@@ -136,7 +137,8 @@ class TestProportionalLevers:
         assert gain.at(15.0) == pytest.approx(1.5 * np.exp(-1.0) + 0.5)
         error = np.zeros(8)
         error[3] = -15.0  # ||e||_inf = 15 px
-        law = Proportional.from_options(adaptive_gain={"gain_at_zero": 2.0, "gain_at_infinity": 0.5, "slope_at_zero": 0.1})
+        gains = {"gain_at_zero": 2.0, "gain_at_infinity": 0.5, "slope_at_zero": 0.1}
+        law = Proportional.from_options(adaptive_gain=gains)
         inputs = control_input(self.J, error=error)
         np.testing.assert_allclose(law.command(inputs), gain.at(15.0) * np.linalg.pinv(self.J) @ error, rtol=1e-9)
 

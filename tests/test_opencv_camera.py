@@ -67,7 +67,7 @@ def test_every_frame_of_a_file_is_read_in_order_with_increasing_seq_and_timestam
     with camera(source=str(dots_video)) as cam:
         frames = [cam.read() for _ in range(N_FRAMES)]
         counters = cam.counters
-    for frame, expected in zip(frames, reference):
+    for frame, expected in zip(frames, reference, strict=True):
         assert frame.image.dtype == np.uint8 and frame.image.shape == SIZE  # grey by default
         np.testing.assert_array_equal(frame.image, cv2.cvtColor(expected, cv2.COLOR_BGR2GRAY))
     assert [f.seq for f in frames] == list(range(N_FRAMES))
@@ -184,7 +184,7 @@ def test_reads_the_video_uvs_records_from_the_simulator(sim_video, uvs_host):
         with pytest.raises(DeviceError, match="end of video file after 30 frames"):
             cam.read()
     assert [f.seq for f in frames] == list(range(SIM_FRAMES))
-    for frame, original in zip(frames, originals):
+    for frame, original in zip(frames, originals, strict=True):
         assert frame.image.shape == original.shape and frame.image.dtype == np.uint8
         # MJPG is lossy: the four dots must still be found where the simulator's frame has them
         seen, rendered = extractor.extract(frame), extractor.extract(Frame(original, 0.0, 0))

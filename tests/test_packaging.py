@@ -1,7 +1,8 @@
 """Packaging: every package folder is listed in pyproject.toml, and the schema is current."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 from uvs_core.schema import schema_files
 

@@ -6,13 +6,13 @@ import json
 
 import numpy as np
 import pytest
-
 import realtime_fakes
 from realtime_fakes import FAILURE_TIMES, WORLDS, fake_pipeline
+
 from uvs_core.records import JointState
+from uvs_core.runtime import loop as servo_loop
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
-from uvs_core.runtime import loop as servo_loop
 from uvs_core.runtime.servo import FeatureSample
 
 CONTROL_PERIOD_S = 0.02
@@ -188,7 +188,8 @@ def test_latency_compensation_moves_the_features_on_by_the_joint_motion_since_ca
     sample = FeatureSample(features, JointState(np.array([0.1, 0.2]), np.zeros(2), 1.0, 1))
     now = JointState(np.array([0.15, 0.1]), np.zeros(2), 1.08, 2)
     for compensate in (False, True):
-        commander = Commander(Recording(), np.zeros(2), np.ones(2), np.tile([-3.0, 3.0], (2, 1)), 0.02, 0.25, compensate)
+        ranges = np.tile([-3.0, 3.0], (2, 1))
+        commander = Commander(Recording(), np.zeros(2), np.ones(2), ranges, 0.02, 0.25, compensate)
         u, reason = commander.command(sample, JacobianEstimate(J, 1.0, 1), now, 1.08)
         assert reason is None
     np.testing.assert_allclose(seen[0], [10.0, 20.0])  # the paper's law: the features as seen

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import realtime_fakes
+
 from uvs_core.config import load_pipeline
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline

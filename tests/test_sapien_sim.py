@@ -14,18 +14,16 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from uvs_core.capabilities import GroundTruthSource, Placeable, RealtimeSimulation, Steppable
 from uvs_core.errors import ConfigError, DependencyNotInstalled, DeviceError
 from uvs_core.resources import Resources
-from uvs_core.capabilities import GroundTruthSource, Placeable, RealtimeSimulation, Steppable
 from uvs_core.testing import check_arm_driver, check_camera_driver, check_stage_class
-from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim import scene_setup
+from uvs_plugins.sapien_sim import SapienArm, SapienCamera, scene_setup
 from uvs_plugins.sapien_sim.eye_renderer import WINDOW_PX, window_corners
 from uvs_plugins.sapien_sim.render_process import RenderProcess
+from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, derive_paper_joints, random_start
 from uvs_plugins.sapien_sim.world import SimWorld
 from uvs_plugins.sapien_sim.world_config import WorldConfig
-from uvs_plugins.sapien_sim.scenario import (PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, derive_paper_joints,
-                                             random_start)
 
 
 def _why_no_simulator() -> str | None:

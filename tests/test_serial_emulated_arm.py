@@ -111,7 +111,7 @@ def test_fault_injector_corrupts_every_frame_at_probability_one_and_counts_it():
     for _ in range(100):
         damaged = injector.damage(frame)
         assert damaged[:2] == proto.SOF and damaged != frame
-        assert sum(bin(a ^ b).count("1") for a, b in zip(damaged, frame)) == 1
+        assert sum(bin(a ^ b).count("1") for a, b in zip(damaged, frame, strict=True)) == 1
     assert injector.replies_corrupted == 100
     dropper = FaultInjector(Faults(drop_p=0.5, seed=3))
     assert len(dropper.damage(frame)) + dropper.bytes_dropped == len(frame)

@@ -6,7 +6,6 @@ import json
 import subprocess
 
 import pytest
-
 from installed_wheel import ROOT
 
 
@@ -34,7 +33,8 @@ def test_pipeline_selecting_it_validates_and_its_options_are_checked(installed_v
     example = "examples/four_dots.yaml"
     ok = uvs(installed_venv, "validate", example, "--set", "estimator={type: broyden_example, alpha: 0.2}")
     assert "estimator=broyden_example" in ok.stdout
-    bad = uvs(installed_venv, "validate", example, "--set", "estimator={type: broyden_example, alpah: 0.2}", check=False)
+    bad = uvs(installed_venv, "validate", example, "--set", "estimator={type: broyden_example, alpah: 0.2}",
+              check=False)
     assert bad.returncode == 2 and "estimator.alpah" in bad.stderr and "did you mean 'alpha'" in bad.stderr
 
 

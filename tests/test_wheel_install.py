@@ -8,9 +8,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from installed_wheel import ROOT
+
 from uvs_core import DISTRIBUTION, __version__
+from uvs_core.errors import ExitCode
 
 BUILTIN_PLUGINS = {"estimators", "opencv_camera", "proportional", "sapien_sim", "serial_arm", "white_blobs"}
 
@@ -60,7 +61,8 @@ def test_a_short_lockstep_run_stops_cleanly_not_converged(installed_venv, outsid
         pytest.skip("SAPIEN is not installed in the test environment, so not in the fresh one either")
     result = uvs(installed_venv, outside, "run", "examples/four_dots.yaml", "--set", "task.max_steps=5",
                  "--set", "record.dir=runs", "--set", "record.name=short", "--set", "record.plots=false")
-    assert result.returncode == 1 and "NOT CONVERGED" in result.stdout, result.stdout + result.stderr
+    assert result.returncode == ExitCode.NOT_CONVERGED, result.stdout + result.stderr
+    assert "NOT CONVERGED" in result.stdout
     run_dir = outside / "runs" / "short"
     assert len((run_dir / "steps.jsonl").read_text().splitlines()) == 5
     assert json.loads((run_dir / "summary.json").read_text())["converged"] is False

@@ -44,8 +44,8 @@ def build_parser(host) -> argparse.ArgumentParser:
     plot.add_argument("run_dir", type=Path)
     plot.set_defaults(handler=cmd_plot)
 
-    from .bench import command as bench_command
     from . import replay as replay_command
+    from .bench import command as bench_command
     bench = commands.add_parser("bench", help="run a benchmark suite (or `uvs bench report RESULTS`)")
     bench_command.add_arguments(bench)
     bench.set_defaults(handler=bench_command.cmd_bench)
@@ -130,7 +130,10 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser(host).parse_args(argv)
         return args.handler(args, host)
     except (UvsError, KeyboardInterrupt) as exc:
-        problems = exc.problems if isinstance(exc, ConfigError) else [exc if isinstance(exc, UvsError) else "interrupted"]
+        if isinstance(exc, ConfigError):
+            problems = exc.problems
+        else:
+            problems = [exc if isinstance(exc, UvsError) else "interrupted"]
         for problem in problems:
             print(f"error: {problem}", file=sys.stderr)
         if debug:

@@ -168,7 +168,8 @@ class PluginHost:
         found: list[tuple[str, str, object, object]] = []
         for impl in self.pm.hook.uvs_register_commands.get_hookimpls():
             try:
-                impl.function(register=lambda name, help, add_arguments, run: found.append((name, help, add_arguments, run)))
+                impl.function(register=lambda name, help, add_arguments, run:
+                              found.append((name, help, add_arguments, run)))
             except Exception as exc:
                 info = self.plugins.get(impl.plugin_name)
                 if info:

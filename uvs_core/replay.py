@@ -15,6 +15,7 @@ estimator with its recorded options therefore reproduces the recorded J_hat exac
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,7 +108,8 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
     return cls(config), int((doc.data.get("schedule") or {}).get("seed", 0))
 
 
-def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, overrides: list[str] = ()) -> ReplayResult:
+def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None,
+           overrides: Sequence[str] = ()) -> ReplayResult:
     run_dir, begun = Path(run_dir), time.perf_counter()
     if not (run_dir / "steps.jsonl").exists() or not (run_dir / "pipeline.yaml").exists():
         raise UvsError(f"{run_dir}: not a run directory (needs steps.jsonl and pipeline.yaml)")
@@ -139,8 +141,10 @@ def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None, o
         J_true = (row.get("truth") or {}).get("J")
         steps.append({"step": row["step"], "t": row["t"],
                       "error_recorded": relative_error(J_recorded, J_true) if J_true is not None else None,
-                      "error_replayed": relative_error(J_replayed, J_true) if J_true is not None and J_replayed is not None else None,
-                      "max_abs_diff": float(np.max(np.abs(J_replayed - J_recorded))) if J_replayed is not None else None})
+                      "error_replayed": (relative_error(J_replayed, J_true)
+                                         if J_true is not None and J_replayed is not None else None),
+                      "max_abs_diff": (float(np.max(np.abs(J_replayed - J_recorded)))
+                                       if J_replayed is not None else None)})
     increments = sum(len(r["increments"]) for r in rows)
     return ReplayResult(steps, increments, spent, estimator.name, time.perf_counter() - begun)
 
@@ -167,7 +171,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--estimator", help="estimator type to replay (default: the one the run recorded)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="estimator.KEY=VALUE",
                         help="estimator option, e.g. --set estimator.forgetting=0.9 (repeatable)")
-    parser.add_argument("--out", type=Path, help="folder for replay.jsonl and replay.png (default: RUN_DIR/replay-TYPE)")
+    parser.add_argument("--out", type=Path,
+                        help="folder for replay.jsonl and replay.png (default: RUN_DIR/replay-TYPE)")
 
 
 def cmd_replay(args, host: PluginHost) -> int:

@@ -76,7 +76,8 @@ class ProbedEstimator(JacobianEstimator[ProbedT]):
                 finite = False
             if not finite:
                 vars(self).update(before)  # all of it: a covariance left non-finite would poison every later update
-                raise FloatingPointError(f"{self.name}: the increment with dq={dq.tolist()} made the estimate non-finite")
+                raise FloatingPointError(f"{self.name}: the increment with dq={dq.tolist()} "
+                                         "made the estimate non-finite")
             self.updates += changed is not False
         return self.estimate()
 

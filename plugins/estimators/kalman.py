@@ -26,8 +26,10 @@ from .common import ProbedConfig, ProbedEstimator, shared_rows
 
 
 class KalmanConfig(ProbedConfig):
-    measurement_noise_px: float = Field(0.1, gt=0, description="std of each feature increment's noise, px (R = std^2 I)")
-    state_noise: float = Field(1.0, gt=0, description="std of each Jacobian entry's random walk per update, px/rad (Q = std^2 I)")
+    measurement_noise_px: float = Field(0.1, gt=0, description="std of each feature increment's noise, px "
+                                        "(R = std^2 I)")
+    state_noise: float = Field(1.0, gt=0, description="std of each Jacobian entry's random walk per update, px/rad "
+                               "(Q = std^2 I)")
     initial_std: float = Field(1.0, gt=0, description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
 
 
@@ -58,7 +60,8 @@ class KalmanJacobian(ProbedEstimator[KalmanConfig]):
 
     def _correct(self, increment: Increment) -> None:
         self.J, self.P_row, innovation = kalman_rows_step(
-            self.J, self.P_row, increment.dq, increment.df, self.config.state_noise**2, self.config.measurement_noise_px**2)
+            self.J, self.P_row, increment.dq, increment.df, self.config.state_noise**2,
+            self.config.measurement_noise_px**2)
         self.last_innovation_px = float(np.sqrt(np.mean(innovation**2)))
 
 

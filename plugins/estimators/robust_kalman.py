@@ -80,7 +80,8 @@ class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
         scale = 1.4826 * float(np.median(np.abs(nu))) + c.measurement_noise_px
         size = np.abs(nu)
         if c.loss == "huber":
-            weights = np.where(size <= c.huber_threshold * scale, 1.0, c.huber_threshold * scale / np.maximum(size, 1e-300))
+            bound = c.huber_threshold * scale
+            weights = np.where(size <= bound, 1.0, bound / np.maximum(size, 1e-300))
         else:
             weights = np.ones_like(nu)
             for _ in range(c.iterations):

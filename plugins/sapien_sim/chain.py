@@ -77,7 +77,8 @@ class SerialChain:
         axis = np.array([float(v) for v in (a.get("xyz") if a is not None else "1 0 0").split()])
         lim = element.find("limit")
         get = (lambda key, default: float(lim.get(key, default))) if lim is not None else (lambda key, default: default)
-        lower, upper = (get("lower", -math.inf), get("upper", math.inf)) if kind == "revolute" else (-math.inf, math.inf)
+        revolute = kind == "revolute"
+        lower, upper = (get("lower", -math.inf), get("upper", math.inf)) if revolute else (-math.inf, math.inf)
         return ChainJoint(name, transform(xyz, rpy), axis / np.linalg.norm(axis), lower, upper,
                           get("velocity", math.inf), get("effort", math.inf))
 
@@ -97,12 +98,12 @@ class SerialChain:
     def upper(self) -> np.ndarray:
         return np.array([j.upper for j in self.active])
 
-    def _frames(self, q: np.ndarray, base: np.ndarray):
+    def _frames(self, q: np.ndarray, base: np.ndarray | None):
         """Tip pose and, per active joint, (axis in world, joint origin in world)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,):
             raise ValueError(f"joint positions: expected shape ({self.n},), got {q.shape}")
-        T, axes, k = np.array(base, dtype=float), [], 0
+        T, axes, k = np.eye(4) if base is None else np.array(base, dtype=float), [], 0
         for joint in self.joints:
             T = T @ joint.origin
             if joint.axis is not None:
@@ -111,16 +112,16 @@ class SerialChain:
                 k += 1
         return T, axes
 
-    def tip_pose(self, q: np.ndarray, base: np.ndarray = np.eye(4)) -> np.ndarray:
-        """Pose (4, 4) of the tip link for joint positions q (n,), given the root pose `base`."""
+    def tip_pose(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """Pose (4, 4) of the tip link for joint positions q (n,), given the root pose `base` (default identity)."""
         return self._frames(q, base)[0]
 
-    def body_jacobian(self, q: np.ndarray, base: np.ndarray = np.eye(4)) -> np.ndarray:
+    def body_jacobian(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """Body Jacobian (6, n) of the tip: rows [v; w], the tip origin's linear and the angular
         velocity, both expressed in the tip frame (pinocchio's LOCAL convention)."""
         return self.pose_and_body_jacobian(q, base)[1]
 
-    def pose_and_body_jacobian(self, q: np.ndarray, base: np.ndarray = np.eye(4)) -> tuple[np.ndarray, np.ndarray]:
+    def pose_and_body_jacobian(self, q: np.ndarray, base: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Tip pose (4, 4) and body Jacobian (6, n) from one forward pass."""
         T, axes = self._frames(q, base)
         w = np.array([axis for axis, _ in axes]).T  # (3, n) joint axes in world

@@ -38,7 +38,8 @@ class EyeRenderer:
         self.full = mount(intrinsics, supersample) if supersample > 1 else None
         self.window_size = Intrinsics(WINDOW_PX, WINDOW_PX, intrinsics.fx, intrinsics.fy)
         fits = min(intrinsics.width, intrinsics.height) >= WINDOW_PX
-        self.windows = [mount(self.window_size, supersample) for _ in range(MAX_WINDOWS)] if supersample > 1 and fits else []
+        windowed = supersample > 1 and fits
+        self.windows = [mount(self.window_size, supersample) for _ in range(MAX_WINDOWS)] if windowed else []
         self.full_renders = 0  # frames that fell back to one full k x render
 
     def render(self) -> np.ndarray:
@@ -51,11 +52,12 @@ class EyeRenderer:
         if corners is None:
             self.full_renders += 1
             return self.render_full()
-        for camera, (x0, y0) in zip(self.windows, corners):
+        # one window per bright region: with fewer regions than windows, the rest stay unused
+        for camera, (x0, y0) in zip(self.windows, corners, strict=False):
             # full k x camera: cx = k W / 2; the window's pixel (0, 0) is the full one's (k x0, k y0)
             camera.set_principal_point(self.k * (self.intrinsics.cx - x0), self.k * (self.intrinsics.cy - y0))
             camera.take_picture()
-        for camera, (x0, y0) in zip(self.windows, corners):
+        for camera, (x0, y0) in zip(self.windows, corners, strict=False):
             image[y0:y0 + WINDOW_PX, x0:x0 + WINDOW_PX] = scene_setup.picture_to_grey(
                 camera.get_picture("Color"), self.k, self.window_size)
         return image

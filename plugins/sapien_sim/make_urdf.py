@@ -55,8 +55,8 @@ def z_to(direction: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def origin(xyz, R=np.eye(3)) -> str:
-    r, p, y = rpy_of(np.asarray(R))
+def origin(xyz, R=None) -> str:
+    r, p, y = rpy_of(np.eye(3) if R is None else np.asarray(R))
     return f'<origin xyz="{xyz[0]:.12g} {xyz[1]:.12g} {xyz[2]:.12g}" rpy="{r:.17g} {p:.17g} {y:.17g}"/>'
 
 
@@ -76,9 +76,10 @@ def inertial(mass: float, com, axis, length: float, radius: float) -> str:
     """A solid cylinder's inertia about its centre, along `axis` (plausible, not measured)."""
     R = z_to(np.asarray(axis, float))
     transverse = mass * (3 * radius**2 + length**2) / 12
-    I = R @ np.diag([transverse, transverse, mass * radius**2 / 2]) @ R.T
-    return (f'<inertial>{origin(com)}<mass value="{mass}"/><inertia ixx="{I[0, 0]:.6g}" ixy="{I[0, 1]:.6g}" '
-            f'ixz="{I[0, 2]:.6g}" iyy="{I[1, 1]:.6g}" iyz="{I[1, 2]:.6g}" izz="{I[2, 2]:.6g}"/></inertial>')
+    inertia = R @ np.diag([transverse, transverse, mass * radius**2 / 2]) @ R.T
+    entries = {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1), "iyz": (1, 2), "izz": (2, 2)}
+    attributes = " ".join(f'{name}="{inertia[index]:.6g}"' for name, index in entries.items())
+    return f'<inertial>{origin(com)}<mass value="{mass}"/><inertia {attributes}/></inertial>'
 
 
 def arm_link(i: int) -> str:

@@ -124,7 +124,8 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
         q, converged = solve_pose(geometry.chain, geometry.robot_base, pose, seed)
         if not converged:
             reason = "ik"
-        elif np.sign(q[2]) != np.sign(desired_joints[2]) or np.sign(math.sin(q[4])) != np.sign(math.sin(desired_joints[4])):
+        elif (np.sign(q[2]) != np.sign(desired_joints[2])
+              or np.sign(math.sin(q[4])) != np.sign(math.sin(desired_joints[4]))):
             reason = "branch"
         elif not truth.inside_image(q, distribution.margin_px):
             reason = "image"
@@ -134,7 +135,8 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
     raise RuntimeError(f"random_start: no acceptable start in {max_draws} draws ({stats})")
 
 
-def scenario_truth(world: WorldConfig | None = None, intrinsics: Intrinsics | None = None) -> tuple[WorldGeometry, TruthModel]:
+def scenario_truth(world: WorldConfig | None = None,
+                   intrinsics: Intrinsics | None = None) -> tuple[WorldGeometry, TruthModel]:
     """The SAPIEN-free geometry and ground truth of a world (default: the default WorldConfig)
     seen by a camera with `intrinsics` (default: sapien_camera's defaults), for drawing starts."""
     from .camera import RenderedImageConfig

@@ -111,7 +111,7 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
 
     def board(builder):
         builder.add_box_visual(Pose([0, 0, -cfg.board_thickness_m / 2]), [half, half, cfg.board_thickness_m / 2], BOARD)
-        for center, radius in zip(geometry.target.centers_world, geometry.target.radii):
+        for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
             local = geometry.board_pose[:3, :3].T @ (center - geometry.board_pose[:3, 3])
             builder.add_cylinder_visual(Pose([local[0], local[1], DOT_HALF_THICKNESS], X_TO_Z),
                                         float(radius), DOT_HALF_THICKNESS, DOT)

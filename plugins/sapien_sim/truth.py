@@ -77,7 +77,8 @@ class TruthModel:
     """True camera pose, projections and Jacobian for joint positions q (n,), rad."""
 
     def __init__(self, chain: SerialChain, robot_base: np.ndarray, target: DotTarget, intrinsics: Intrinsics | None):
-        self.chain, self.robot_base, self.target, self.intrinsics = chain, np.asarray(robot_base, float), target, intrinsics
+        self.chain, self.robot_base = chain, np.asarray(robot_base, float)
+        self.target, self.intrinsics = target, intrinsics
 
     def _need_intrinsics(self) -> Intrinsics:
         if self.intrinsics is None:

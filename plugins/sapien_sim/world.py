@@ -91,7 +91,8 @@ class SimWorld:
         if q.shape != (self.n,) or not np.all(np.isfinite(q)):
             raise ValueError(f"place: expected {self.n} finite joint positions, got {q.tolist()}")
         if np.any(q < self.lower) or np.any(q > self.upper):
-            raise ValueError(f"place: q={q.tolist()} outside the joint limits [{self.lower.tolist()}, {self.upper.tolist()}]")
+            raise ValueError(f"place: q={q.tolist()} outside the joint limits "
+                             f"[{self.lower.tolist()}, {self.upper.tolist()}]")
         with self.lock:
             self._check_open()
             self.robot.set_qpos(q.astype(np.float32))
@@ -121,7 +122,7 @@ class SimWorld:
         self._steps += 1
 
     def _apply_drive(self, velocity: np.ndarray) -> None:
-        for joint, target, speed in zip(self._joints, self._reference, velocity):
+        for joint, target, speed in zip(self._joints, self._reference, velocity, strict=True):
             joint.set_drive_target(float(target))
             joint.set_drive_velocity_target(float(speed))
 
@@ -154,7 +155,8 @@ class SimWorld:
         if renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         if self._render_process is None:
-            self._render_process = RenderProcess(self.config, renderer.intrinsics, renderer.k, renderer.near, renderer.far)
+            self._render_process = RenderProcess(self.config, renderer.intrinsics, renderer.k, renderer.near,
+                                                 renderer.far)
 
     def render(self) -> tuple[np.ndarray, float]:
         """Render the current state: (grey image (H, W) uint8, sim time of capture, s)."""

@@ -162,7 +162,7 @@ class Labeller:
             result = Labelling([good[i] for i in order], np.ones(self.count, bool))
             result.relabelled = tracked is not None and (tracked.inconsistent or any(
                 was_valid and carried is not blob
-                for was_valid, carried, blob in zip(tracked.valid, tracked.blobs, result.blobs)))
+                for was_valid, carried, blob in zip(tracked.valid, tracked.blobs, result.blobs, strict=True)))
         elif tracked is not None:
             result = tracked
             if cue_problem and not result.valid.all():

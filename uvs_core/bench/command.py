@@ -43,7 +43,8 @@ def cmd_bench(args, host: PluginHost) -> int:
         print(write_report(args.results))
         return 0
     if args.results is not None:
-        raise UvsError(f"uvs bench: unexpected argument {args.results}; did you mean `uvs bench report {args.results}`?")
+        raise UvsError(f"uvs bench: unexpected argument {args.results}; "
+                       f"did you mean `uvs bench report {args.results}`?")
     if args.jobs < 1:
         raise UvsError(f"--jobs must be at least 1, got {args.jobs}")
     loaded = load_suite(args.suite, host)

@@ -53,7 +53,8 @@ def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
         "true_error_median_px": _median([r["final_true_error_px"] for r in won]),
         "reprobes_median": _median([r["reprobes"] for r in ok]),
         "J_hat_error_median": _median([r["J_hat_error_median"] for r in ok]),
-        "J_hat_error_max": max((r["J_hat_error_max"] for r in ok if r.get("J_hat_error_max") is not None), default=None),
+        "J_hat_error_max": max((r["J_hat_error_max"] for r in ok if r.get("J_hat_error_max") is not None),
+                               default=None),
         "compute_ms_median": _median([r["compute_ms"] for r in ok]),
         "converged": sum(bool(r.get("converged")) for r in ok),
         "ended_clean": sum(bool(r.get("ended_clean")) for r in ok),
@@ -133,7 +134,8 @@ def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
             for row in table:
                 writer.writerow({"scenario": scenario, **row})
     plots = plot_report(rows, out)
-    return note + text + f"\nreport files: {out / 'report.md'}, {out / 'report.csv'}, " + ", ".join(str(p) for p in plots)
+    files = [out / "report.md", out / "report.csv", *plots]
+    return note + text + "\nreport files: " + ", ".join(str(p) for p in files)
 
 
 def _mixed_code_note(rows: list[dict]) -> str:

@@ -79,7 +79,8 @@ class Suite(Strict):
         for scenario in self.scenarios:
             unknown = sorted(set(scenario.variants or ()) - known)
             if unknown:
-                raise ValueError(f"scenario {scenario.name!r} names unknown variants {unknown}; variants: {sorted(known)}")
+                raise ValueError(f"scenario {scenario.name!r} names unknown variants {unknown}; "
+                                 f"variants: {sorted(known)}")
         if self.baseline is not None and self.baseline not in known:
             raise ValueError(f"baseline {self.baseline!r} is not a variant; variants: "
                              + ", ".join(v.name for v in self.variants))

@@ -164,7 +164,8 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     shutil.rmtree(run_dir, ignore_errors=True)  # a trial interrupted earlier left a partial directory
     pipeline = _load(trial, overrides)
     result = run_pipeline(pipeline, progress_stream=None)
-    if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):  # interrupted, not finished: must not be stored as a result
+    # interrupted, not finished: must not be stored as a result
+    if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
     rows = read_steps(result.run_dir)
@@ -176,7 +177,8 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
     true_error = summary.get("final_true_error_px")
     converged = bool(summary["converged"])
     success = converged and (true_error is None or true_error < tolerance_px)
-    j_error = np.array([r["truth"]["J_hat_error"] for r in rows if (r.get("truth") or {}).get("J_hat_error") is not None])
+    j_error = np.array([r["truth"]["J_hat_error"] for r in rows
+                        if (r.get("truth") or {}).get("J_hat_error") is not None])
     per_step = summary.get("wall_ms_per_control_step") or {}
     path = None
     if j_error.size:

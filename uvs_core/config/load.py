@@ -15,7 +15,7 @@ from ..host import PluginHost
 from ..stages import Stage, StageConfig
 from .model import STAGE_BLOCKS, PipelineConfig
 from .requirements import requirement_problems
-from .yaml_positions import PositionedYaml, Position, parse_yaml
+from .yaml_positions import Position, PositionedYaml, parse_yaml
 
 
 @dataclass(frozen=True)

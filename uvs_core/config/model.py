@@ -42,7 +42,8 @@ class DesiredFeatures(Strict):
 
 
 class StartPose(Strict):
-    joints: list[float] | None = Field(None, description="joint positions, rad, to start from; omit to start where the arm is")
+    joints: list[float] | None = Field(None, description="joint positions, rad, to start from; "
+                                       "omit to start where the arm is")
 
 
 class TaskConfig(Strict):
@@ -56,7 +57,8 @@ class TaskConfig(Strict):
 
 
 class ScheduleConfig(Strict):
-    mode: Literal["lockstep", "realtime"] = Field("lockstep", description="lockstep: simulated clock, deterministic; realtime: threads on the wall clock")
+    mode: Literal["lockstep", "realtime"] = Field("lockstep", description="lockstep: simulated clock, deterministic; "
+                                                  "realtime: threads on the wall clock")
     control_period_s: float = Field(0.02, gt=0, description="controller period T_c")
     estimator_period_s: float = Field(0.04, gt=0, description="Jacobian estimator period")
     feature_period_s: float = Field(0.02, gt=0, description="camera + feature extraction period")
@@ -64,10 +66,12 @@ class ScheduleConfig(Strict):
     feature_loss_timeout_s: float = Field(2.0, gt=0, description="while features are lost or stale the arm holds "
                                           "still; after this long the run ends (exit 3), s")
     probe_duration_s: float = Field(0.5, gt=0, description="time each exploratory move of the estimator takes")
-    probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this close to the image border")
+    probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this "
+                                   "close to the image border")
     reprobe_on_stall: bool = Field(True, description="repeat the estimator's exploratory moves at the current pose "
                                    "when the error stops falling (uvs's addition to the paper's method)")
-    stall_window_s: float = Field(2.0, gt=0, description="the error has stalled when it fell by less than stall_ratio over this time")
+    stall_window_s: float = Field(2.0, gt=0, description="the error has stalled when it fell by less than "
+                                  "stall_ratio over this time")
     stall_ratio: float = Field(0.8, gt=0, lt=1, description="see stall_window_s")
     max_reprobes: int = Field(10, ge=0, description="at most this many re-probes per run")
     rate_factor: float = Field(1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
@@ -75,7 +79,8 @@ class ScheduleConfig(Strict):
                                        "J_hat (q_now - q_at_capture), so a frame's age does not act as a loop delay "
                                        "(uvs's addition; false: the paper's law on the features as seen)")
     os_priority: bool = Field(True, description="realtime: run the controller and arm threads at SCHED_FIFO priority "
-                              "when the OS allows it (root or CAP_SYS_NICE); the timing report says whether they got it")
+                              "when the OS allows it (root or CAP_SYS_NICE); the timing report says whether "
+                              "they got it")
     outlier_gate_px: float | None = Field(None, gt=0, description="mark a point invalid for a frame when it is "
                                           "this far (px, plus outlier_gate_motion_ratio times its predicted motion) "
                                           "from where the joint motion since the last sample puts it (null: off)")

@@ -36,7 +36,8 @@ def _stage_needs(doc: PositionedYaml, classes: dict[str, type[Stage]]) -> list[P
             wrong_type = bool(need.types) and other.name not in need.types
             lacking = need.capability is not None and not has_capability(other, need.capability)
             if wrong_type or lacking:
-                wanted = " or ".join(repr(t) for t in need.types) if wrong_type else f"one that is {need.capability.__name__}"
+                wanted = (" or ".join(repr(t) for t in need.types) if wrong_type
+                          else f"one that is {need.capability.__name__}")
                 problems.append(Problem(f"{block}.type", f"{cls.name!r} needs {need.block} type {wanted}"
                                         + (f" ({need.why})" if need.why else "") + f"; the pipeline has {other.name!r}",
                                         doc.where((block, "type"))))

@@ -84,7 +84,8 @@ class ServoLoop:
             session.controller, self.goal.f_star, session.arm.velocity_limits, session.arm.position_limits,
             config.schedule.control_period_s, config.schedule.max_feature_age_s, config.schedule.latency_compensation,
             self.goal.jacobian,
-            Excitation(excitation, seeded_rng(config.schedule.seed, "excitation")) if excitation.amplitude > 0 else None)
+            Excitation(excitation, seeded_rng(config.schedule.seed, "excitation"))
+            if excitation.amplitude > 0 else None)
         self.recorder.write_json("goal.json", {
             "f_star": self.goal.f_star, "probes": [increment_row(p) for p in probes], "J0": self.J_hat,
             "goal_jacobian": self.goal.jacobian, "goal_probes": [increment_row(p) for p in self.goal.probes],
@@ -175,19 +176,23 @@ class ServoLoop:
                 and bool(self.session.estimator.probe_moves(self.session.arm.n_joints)))
 
     # ----- recording and judging ------------------------------------------------------------------
-    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
+    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray,
+                      reason: str | None) -> None:
         """Record the step just commanded (with self.estimate, the estimate it used); decide
         whether the run is over."""
         task, estimate = self.config.task, self.estimate
         self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
         f = sample.features.f if sample is not None else np.full_like(self.goal.f_star, np.nan)
-        error = self.session.controller.error_norm(f, self.goal.f_star) if reason is None or sample is not None else float("nan")
+        measured = reason is None or sample is not None
+        error = self.session.controller.error_norm(f, self.goal.f_star) if measured else float("nan")
         row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
-               "f_star": self.goal.f_star, "error_px": error, "valid": None if sample is None else sample.features.valid,
+               "f_star": self.goal.f_star, "error_px": error,
+               "valid": None if sample is None else sample.features.valid,
                "feature_age_s": None if sample is None else now - sample.features.timestamp,
                "J_hat": estimate.J, "J_hat_seq": estimate.seq, "cond_J_hat": float(np.linalg.cond(estimate.J)),
-               "J_std": None if estimate.covariance is None else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2)),
+               "J_std": (None if estimate.covariance is None
+                         else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2))),
                "estimator_info": estimate.info, "zero_reason": reason}
         if self._pending_init is not None:
             row["estimator_init"] = {"probes": [increment_row(p) for p in self._pending_init]}

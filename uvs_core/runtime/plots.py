@@ -56,13 +56,15 @@ def panel_drawers(rows: list[dict], goal: dict) -> dict:
     error only where the run recorded ground truth."""
     steps = _column(rows, "step")
     drawers = {
-        "image_trajectories": lambda ax: _image_trajectories(ax, _column(rows, "f"), np.asarray(goal.get("f_star", []), float)),
+        "image_trajectories": lambda ax: _image_trajectories(ax, _column(rows, "f"),
+                                                             np.asarray(goal.get("f_star", []), float)),
         "feature_error": lambda ax: _feature_error(ax, steps, _column(rows, "f_star") - _column(rows, "f")),
         "camera_path": lambda ax: _camera_path(ax, _column(rows, "truth", "cam2world"), goal),
         "pose_error": lambda ax: _pose_error(ax, steps, _column(rows, "truth", "translation_error_mm"),
                                              _column(rows, "truth", "rotation_error_deg")),
         "joint_angles": lambda ax: _per_joint(ax, steps, _column(rows, "q"), "joint angle (rad)", "(e) joint angles"),
-        "joint_velocities": lambda ax: _per_joint(ax, steps, _column(rows, "u"), "command (rad/s)", "(f) joint velocity commands"),
+        "joint_velocities": lambda ax: _per_joint(ax, steps, _column(rows, "u"), "command (rad/s)",
+                                                  "(f) joint velocity commands"),
     }
     if "truth" not in rows[0]:
         del drawers["camera_path"], drawers["pose_error"]

@@ -25,7 +25,8 @@ def print_summary(result: RunResult, stream=None) -> None:
         f"  final error {_px(s['final_error_px'])} measured, {_px(s['final_true_error_px'])} true",
     ]
     if s.get("final_translation_error_mm") is not None:
-        lines.append(f"  camera pose error {s['final_translation_error_mm']:.2f} mm, {s['final_rotation_error_deg']:.3f} deg")
+        lines.append(f"  camera pose error {s['final_translation_error_mm']:.2f} mm, "
+                     f"{s['final_rotation_error_deg']:.3f} deg")
     lines.append(f"  peak joint velocity {s['peak_joint_velocity_rad_s']:.3f} rad/s")
     per_step = s.get("wall_ms_per_control_step") or {}
     if per_step:

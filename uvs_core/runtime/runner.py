@@ -89,7 +89,8 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "steps": steps,
         "sim_time_s": row.get("t"),
         "start_time_s": loop.t_start if loop is not None else None,
-        "time_to_converge_s": row["t"] - loop.t_start if loop is not None and loop.converged and error is None else None,
+        "time_to_converge_s": (row["t"] - loop.t_start
+                               if loop is not None and loop.converged and error is None else None),
         "goal_probe_time_s": loop.goal.probe_time_s if loop is not None and loop.goal is not None else None,
         "faults_injected": loop.faults.injected if loop is not None else 0,
         "frames_repeated": loop.frames_repeated if loop is not None else 0,

@@ -67,11 +67,13 @@ def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleC
     wants_jacobian = session.controller.uses_goal_jacobian
     if task.desired.features is not None:
         if wants_jacobian:
-            raise ConfigError.at("controller", f"{session.controller.name!r} uses the goal Jacobian, which is probed at "
-                                 "the goal pose: give task.desired.from_joints instead of task.desired.features")
+            raise ConfigError.at("controller", f"{session.controller.name!r} uses the goal Jacobian, which is "
+                                 "probed at the goal pose: give task.desired.from_joints instead of "
+                                 "task.desired.features")
         f_star = np.asarray(task.desired.features, float)
         if f_star.shape != (m,):
-            raise ConfigError.at("task.desired.features", f"expected {m} numbers (u, v of {m // 2} points), got {f_star.size}")
+            raise ConfigError.at("task.desired.features",
+                                 f"expected {m} numbers (u, v of {m // 2} points), got {f_star.size}")
         return Goal(f_star, None)
     arm = _placeable(session, "task.desired.from_joints")
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))

@@ -9,7 +9,7 @@ from pydantic import BaseModel
 from ..context import RunContext, seeded_rng
 from ..host import PluginHost
 from ..records import ControlInput, Features, Frame, GroundTruth, Increment, JacobianEstimate, JointState
-from ..stages import (ArmDriver, CameraDriver, Controller, Driver, FeatureExtractor, JacobianEstimator, Stage)
+from ..stages import ArmDriver, CameraDriver, Controller, Driver, FeatureExtractor, JacobianEstimator, Stage
 
 M, N = 8, 6
 
@@ -78,7 +78,8 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
         q1 = q + rng.normal(scale=0.01, size=N)
         estimate = estimator.update(Increment.between(q, J_true @ q, 0.04 * step, q1, J_true @ q1, 0.04 * (step + 1)))
         q = q1
-        if not isinstance(estimate, JacobianEstimate) or np.shape(estimate.J) != (M, N) or not np.all(np.isfinite(estimate.J)):
+        if (not isinstance(estimate, JacobianEstimate) or np.shape(estimate.J) != (M, N)
+                or not np.all(np.isfinite(estimate.J))):
             _fail(cls, "update must give a JacobianEstimate with a finite J of shape (m, n)")
         if estimate.covariance is not None and np.shape(estimate.covariance) != (M, N, N):
             _fail(cls, f"a covariance must have shape (m, n, n) = ({M}, {N}, {N}), got {np.shape(estimate.covariance)}")
@@ -104,7 +105,8 @@ def _check_controller(cls, controller: Controller) -> None:
     goal = J * 1.1 if controller.uses_goal_jacobian else None
 
     def command(f):
-        return controller.command(ControlInput(f, f_star, JacobianEstimate(J, 0.0, 0), joints, limits, ranges, 0.02, goal))
+        estimate = JacobianEstimate(J, 0.0, 0)
+        return controller.command(ControlInput(f, f_star, estimate, joints, limits, ranges, 0.02, goal))
 
     u = command(f_star + rng.normal(scale=50, size=M))
     if np.shape(u) != (N,) or not np.all(np.isfinite(u)):
@@ -146,7 +148,8 @@ def check_arm_driver(arm: ArmDriver) -> None:
     n, limits = arm.n_joints, np.asarray(arm.velocity_limits, float)
     ranges = np.asarray(arm.position_limits, float)
     if ranges.shape != (n, 2) or np.any(np.isnan(ranges)) or np.any(ranges[:, 0] >= ranges[:, 1]):
-        _fail(cls, f"position_limits must be (n, 2) = ({n}, 2) [lower, upper] with lower < upper, got {ranges.tolist()}")
+        _fail(cls, f"position_limits must be (n, 2) = ({n}, 2) [lower, upper] with lower < upper, "
+              f"got {ranges.tolist()}")
     state = arm.read_state()
     if state.q.shape != (n,) or state.q_dot.shape != (n,):
         _fail(cls, f"read_state must give q and q_dot of shape ({n},)")
