@@ -59,32 +59,32 @@ class OpenCVCamera(CameraDriver):
     name = "opencv_camera"
 
     class Config(StageConfig):
-        source: int | str = Field(0, description=(
+        source: int | str = Field(default=0, description=(
             "Device index (0 = first camera; a string of digits counts as an index), a video file path, "
             "or a stream URL (rtsp://, http://, ...). Files are replayed one frame per read(), none skipped."))
-        width: int | None = Field(None, gt=0, description=(
+        width: int | None = Field(default=None, gt=0, description=(
             "Image width to request, px; connecting fails if the frames come out another size (the "
             "desired features are pixel coordinates at one resolution). None: the device's default."))
-        height: int | None = Field(None, gt=0, description="Image height to request, px; see width.")
-        fps: float | None = Field(None, gt=0, description=(
+        height: int | None = Field(default=None, gt=0, description="Image height to request, px; see width.")
+        fps: float | None = Field(default=None, gt=0, description=(
             "Frame rate to request from a live device. Dropped frames are counted against the rate "
             "the device then reports (this value when it reports none). None: the device's default."))
-        exposure: float | None = Field(None, description=(
+        exposure: float | None = Field(default=None, description=(
             "Manual exposure in the backend's units (V4L2: 100 us steps; DirectShow: log2 seconds); "
             "None keeps auto exposure. Live devices only."))
-        backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(
+        backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(default=
             None, description="VideoCapture backend to force; None lets OpenCV choose.")
-        read_timeout_s: float = Field(1.0, gt=0, description=(
+        read_timeout_s: float = Field(default=1.0, gt=0, description=(
             "read() raises DeviceError when no new frame arrives within this, s (a stall). It also bounds "
             "connect's wait for the first frame. Make it longer than a reconnection if reconnecting should "
             "be invisible to the caller."))
-        reconnect_attempts: int = Field(3, ge=0, description=(
+        reconnect_attempts: int = Field(default=3, ge=0, description=(
             "After a live source fails (a read returns nothing), reopen it up to this many times before "
             "giving up with a DeviceError; 0: fail at once. Files are not reopened."))
-        reconnect_delay_s: float = Field(0.5, ge=0, description="Wait before each reconnection attempt, s.")
-        loop: bool = Field(False, description=(
+        reconnect_delay_s: float = Field(default=0.5, ge=0, description="Wait before each reconnection attempt, s.")
+        loop: bool = Field(default=False, description=(
             "Video files: rewind at the end instead of raising DeviceError('... end of video file ...')."))
-        grey: bool = Field(True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
+        grey: bool = Field(default=True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
 
         @field_validator("source")
         @classmethod

@@ -34,9 +34,10 @@ from uvs_core.stages import Controller, StageConfig
 
 
 class AdaptiveGain(StageConfig):
-    gain_at_zero: float = Field(2.0, gt=0, description="l0: the gain at zero error, 1/s")
-    gain_at_infinity: float = Field(0.5, gt=0, description="linf: the gain far from the goal, 1/s")
-    slope_at_zero: float = Field(0.1, gt=0, description="l0': minus the slope of the gain at zero error, 1/(s px)")
+    gain_at_zero: float = Field(default=2.0, gt=0, description="l0: the gain at zero error, 1/s")
+    gain_at_infinity: float = Field(default=0.5, gt=0, description="linf: the gain far from the goal, 1/s")
+    slope_at_zero: float = Field(default=0.1, gt=0,
+                                 description="l0': minus the slope of the gain at zero error, 1/(s px)")
 
     @model_validator(mode="after")
     def _falls(self):
@@ -53,9 +54,9 @@ class AdaptiveGain(StageConfig):
 
 
 class Damping(StageConfig):
-    max_px_rad: float = Field(10.0, gt=0, description="mu at a singular J, px/rad")
-    threshold_px_rad: float = Field(20.0, gt=0, description="damping starts when the smallest singular value "
-                                    "of J falls below this, px/rad")
+    max_px_rad: float = Field(default=10.0, gt=0, description="mu at a singular J, px/rad")
+    threshold_px_rad: float = Field(default=20.0, gt=0, description="damping starts when the smallest singular value "
+                                                                    "of J falls below this, px/rad")
 
     def mu2(self, s_min: float) -> float:
         ratio = s_min / self.threshold_px_rad
@@ -63,22 +64,27 @@ class Damping(StageConfig):
 
 
 class ProportionalConfig(StageConfig):
-    gain: float = Field(0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t) "
-                        "(ignored when adaptive_gain is set)")
-    adaptive_gain: AdaptiveGain | None = Field(None, description="ViSP's adaptive gain instead of a constant one "
-                                               "(null: constant `gain`)")
-    jacobian: Literal["estimate", "goal", "mean", "blend"] = Field(
+    gain: float = Field(default=0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t) "
+                                                       "(ignored when adaptive_gain is set)")
+    adaptive_gain: AdaptiveGain | None = Field(default=None,
+                                               description="ViSP's adaptive gain instead of a constant one "
+                                                           "(null: constant `gain`)")
+    jacobian: Literal["estimate", "goal", "mean", "blend"] = Field(default=
         "estimate", description="the J the law inverts: J_hat, J* probed at the goal pose, (J_hat + J*) / 2, or "
-        "blend: the mean far from the goal, J* within blend_px of it")
-    blend_px: float = Field(10.0, gt=0, description="jacobian: blend: below this error (||e||_2, px) the weight of "
-                            "J_hat falls from 1/2 in proportion to the error")
-    max_error_px: float | None = Field(None, gt=0, description="trust region: the law acts on e scaled down to at "
-                                       "most this norm, px (null: no cap)")
-    damping: Damping | None = Field(None, description="damped least squares instead of the plain pseudo-inverse "
-                                    "(null: off)")
-    rcond: float = Field(1e-3, gt=0, lt=1, description="singular values of J below rcond * the largest are ignored "
-                         "in the pseudo-inverse")
-    max_joint_velocity_rad_s: float | None = Field(None, gt=0,
+                                "blend: the mean far from the goal, J* within blend_px of it")
+    blend_px: float = Field(default=10.0, gt=0,
+                            description="jacobian: blend: below this error (||e||_2, px) the weight of "
+                                        "J_hat falls from 1/2 in proportion to the error")
+    max_error_px: float | None = Field(default=None, gt=0,
+                                       description="trust region: the law acts on e scaled down to at "
+                                                   "most this norm, px (null: no cap)")
+    damping: Damping | None = Field(default=None,
+                                    description="damped least squares instead of the plain pseudo-inverse "
+                                                "(null: off)")
+    rcond: float = Field(default=1e-3, gt=0, lt=1,
+                         description="singular values of J below rcond * the largest are ignored "
+                                     "in the pseudo-inverse")
+    max_joint_velocity_rad_s: float | None = Field(default=None, gt=0,
                                                    description="extra clamp below the arm's own limits, rad/s")
 
 

@@ -3,7 +3,7 @@ pydantic `Config` (a StageConfig: extra keys forbidden) holding their options, e
 generic parameter, which also types `self.config` in an editor:
 
     class MyEstimatorConfig(StageConfig):
-        gain: float = Field(0.5, description="...")
+        gain: float = Field(default=0.5, description="...")
 
     class MyEstimator(JacobianEstimator[MyEstimatorConfig]):
         name = "my_estimator"          # Config is MyEstimatorConfig

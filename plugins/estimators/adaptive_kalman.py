@@ -33,15 +33,18 @@ from .kalman import kalman_rows_step
 
 
 class AdaptiveKalmanConfig(ProbedConfig):
-    method: Literal["sage_husa", "fading"] = Field("sage_husa", description="how the innovations adapt the filter "
-                                                   "(module docstring)")
-    measurement_noise_px: float = Field(0.05, gt=0, description="r: std of each feature increment's noise, px")
-    state_noise_per_rad: float = Field(1000.0, gt=0, description="sigma_0: initial std of each entry's change per "
-                                       "rad of joint travel, px/rad per rad")
-    min_state_noise_per_rad: float = Field(50.0, gt=0, description="lower clip of sigma, px/rad per rad")
-    max_state_noise_per_rad: float = Field(20000.0, gt=0, description="upper clip of sigma, px/rad per rad")
-    forgetting: float = Field(0.95, gt=0, lt=1, description="b: Sage-Husa forgetting factor (0.95-0.99)")
-    initial_std: float = Field(1.0, gt=0, description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
+    method: Literal["sage_husa", "fading"] = Field(default="sage_husa",
+                                                   description="how the innovations adapt the filter "
+                                                               "(module docstring)")
+    measurement_noise_px: float = Field(default=0.05, gt=0, description="r: std of each feature increment's noise, px")
+    state_noise_per_rad: float = Field(default=1000.0, gt=0,
+                                       description="sigma_0: initial std of each entry's change per "
+                                                   "rad of joint travel, px/rad per rad")
+    min_state_noise_per_rad: float = Field(default=50.0, gt=0, description="lower clip of sigma, px/rad per rad")
+    max_state_noise_per_rad: float = Field(default=20000.0, gt=0, description="upper clip of sigma, px/rad per rad")
+    forgetting: float = Field(default=0.95, gt=0, lt=1, description="b: Sage-Husa forgetting factor (0.95-0.99)")
+    initial_std: float = Field(default=1.0, gt=0,
+                               description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
 
 
 class AdaptiveKalman(ProbedEstimator[AdaptiveKalmanConfig]):

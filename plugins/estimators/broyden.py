@@ -20,11 +20,14 @@ from .common import ProbedConfig, ProbedEstimator
 
 
 class BroydenConfig(ProbedConfig):
-    alpha: float = Field(0.5, gt=0, le=1, description="update gain (1: the new J reproduces df exactly along dq)")
-    max_change_ratio: float | None = Field(0.2, gt=0, description="trust region: one update changes J by at most "
-                                           "this times ||J||_F (null: no cap)")
-    max_condition: float | None = Field(1e4, gt=1, description="revert an update that makes cond(J) larger than "
-                                        "this (null: never)")
+    alpha: float = Field(default=0.5, gt=0, le=1,
+                         description="update gain (1: the new J reproduces df exactly along dq)")
+    max_change_ratio: float | None = Field(default=0.2, gt=0,
+                                           description="trust region: one update changes J by at most "
+                                                       "this times ||J||_F (null: no cap)")
+    max_condition: float | None = Field(default=1e4, gt=1,
+                                        description="revert an update that makes cond(J) larger than "
+                                                    "this (null: never)")
 
 
 class Broyden(ProbedEstimator[BroydenConfig]):

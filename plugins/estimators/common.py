@@ -25,11 +25,13 @@ from uvs_core.stages import JacobianEstimator, StageConfig
 class ProbedConfig(StageConfig):
     """Options of the initial estimate and the small-move guard (every built-in estimator has them)."""
 
-    init: Literal["identity", "explore"] = Field("explore", description="identity: J0 = I (m x n); explore: J0 "
-                                                 "from one small move per joint")
-    explore_step_rad: float = Field(0.01, gt=0, le=0.2, description="amplitude of each exploratory joint move, rad")
-    min_dq_rad: float = Field(2e-4, gt=0, description="skip increments whose ||dq|| is below this, rad: the feature "
-                              "change would be mostly noise (and dq = 0 carries no information at all)")
+    init: Literal["identity", "explore"] = Field(default="explore", description="identity: J0 = I (m x n); explore: J0 "
+                                                                                "from one small move per joint")
+    explore_step_rad: float = Field(default=0.01, gt=0, le=0.2,
+                                    description="amplitude of each exploratory joint move, rad")
+    min_dq_rad: float = Field(default=2e-4, gt=0,
+                              description="skip increments whose ||dq|| is below this, rad: the feature "
+                                          "change would be mostly noise (and dq = 0 carries no information at all)")
 
 
 ProbedT = TypeVar("ProbedT", bound=ProbedConfig)

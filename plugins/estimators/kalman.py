@@ -26,11 +26,13 @@ from .common import ProbedConfig, ProbedEstimator, shared_rows
 
 
 class KalmanConfig(ProbedConfig):
-    measurement_noise_px: float = Field(0.1, gt=0, description="std of each feature increment's noise, px "
-                                        "(R = std^2 I)")
-    state_noise: float = Field(1.0, gt=0, description="std of each Jacobian entry's random walk per update, px/rad "
-                               "(Q = std^2 I)")
-    initial_std: float = Field(1.0, gt=0, description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
+    measurement_noise_px: float = Field(default=0.1, gt=0, description="std of each feature increment's noise, px "
+                                                                       "(R = std^2 I)")
+    state_noise: float = Field(default=1.0, gt=0,
+                               description="std of each Jacobian entry's random walk per update, px/rad "
+                                           "(Q = std^2 I)")
+    initial_std: float = Field(default=1.0, gt=0,
+                               description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
 
 
 class KalmanJacobian(ProbedEstimator[KalmanConfig]):

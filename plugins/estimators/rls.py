@@ -28,16 +28,21 @@ from .common import ProbedConfig, ProbedEstimator, shared_rows
 
 
 class RlsConfig(ProbedConfig):
-    forgetting: float = Field(0.95, gt=0, le=1, description="rho: weight of the past per increment (1: ordinary "
-                              "least squares, 0.9: memory of ~10 increments)")
-    mode: Literal["bounded", "directional"] = Field("bounded", description="bounded: exponential forgetting with the "
-                                                    "covariance capped; directional: forget only along dq")
-    max_covariance: float = Field(1e6, gt=0, description="bounded mode: the largest eigenvalue allowed for A^-1, "
-                                  "rad^-2")
-    initial_information: float = Field(1e-6, gt=0, description="added to the probes' information dq dq^T at the "
-                                       "start (times I), rad^2")
-    measurement_noise_px: float = Field(0.1, gt=0, description="nominal std of a feature increment, px: scales the "
-                                        "reported covariance only")
+    forgetting: float = Field(default=0.95, gt=0, le=1,
+                              description="rho: weight of the past per increment (1: ordinary "
+                                          "least squares, 0.9: memory of ~10 increments)")
+    mode: Literal["bounded", "directional"] = Field(default="bounded",
+                                                    description="bounded: exponential forgetting with the "
+                                                                "covariance capped; directional: forget only along dq")
+    max_covariance: float = Field(default=1e6, gt=0,
+                                  description="bounded mode: the largest eigenvalue allowed for A^-1, "
+                                              "rad^-2")
+    initial_information: float = Field(default=1e-6, gt=0,
+                                       description="added to the probes' information dq dq^T at the "
+                                                   "start (times I), rad^2")
+    measurement_noise_px: float = Field(default=0.1, gt=0,
+                                        description="nominal std of a feature increment, px: scales the "
+                                                    "reported covariance only")
 
 
 class RecursiveLeastSquares(ProbedEstimator[RlsConfig]):

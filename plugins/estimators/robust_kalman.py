@@ -33,15 +33,18 @@ from .common import ProbedConfig, ProbedEstimator, shared_rows
 
 
 class RobustKalmanConfig(ProbedConfig):
-    loss: Literal["huber", "correntropy"] = Field("huber", description="how large innovations are down-weighted")
-    huber_threshold: float = Field(3.0, gt=0, description="c: innovations beyond c * scale are down-weighted (huber)")
-    kernel_px: float = Field(2.0, gt=0, description="Gaussian kernel width of the correntropy loss, px")
-    gate: float = Field(8.0, gt=0, description="rows whose innovation exceeds gate * scale are ignored")
-    measurement_noise_px: float = Field(0.05, gt=0, description="r: std of each feature increment's noise, px")
-    state_noise_per_rad: float = Field(1000.0, gt=0, description="std of each entry's change per rad of joint "
-                                       "travel, px/rad per rad")
-    initial_std: float = Field(1.0, gt=0, description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
-    iterations: int = Field(3, ge=1, le=20, description="fixed-point iterations of the correntropy weights")
+    loss: Literal["huber", "correntropy"] = Field(default="huber",
+                                                  description="how large innovations are down-weighted")
+    huber_threshold: float = Field(default=3.0, gt=0,
+                                   description="c: innovations beyond c * scale are down-weighted (huber)")
+    kernel_px: float = Field(default=2.0, gt=0, description="Gaussian kernel width of the correntropy loss, px")
+    gate: float = Field(default=8.0, gt=0, description="rows whose innovation exceeds gate * scale are ignored")
+    measurement_noise_px: float = Field(default=0.05, gt=0, description="r: std of each feature increment's noise, px")
+    state_noise_per_rad: float = Field(default=1000.0, gt=0, description="std of each entry's change per rad of joint "
+                                                                         "travel, px/rad per rad")
+    initial_std: float = Field(default=1.0, gt=0,
+                               description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
+    iterations: int = Field(default=3, ge=1, le=20, description="fixed-point iterations of the correntropy weights")
 
 
 class RobustKalman(ProbedEstimator[RobustKalmanConfig]):

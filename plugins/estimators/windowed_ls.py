@@ -23,8 +23,8 @@ from .common import ProbedConfig, ProbedEstimator
 
 
 class WindowedLeastSquaresConfig(ProbedConfig):
-    window: int = Field(10, ge=1, le=1000, description="how many recent increments the fit uses")
-    ridge_rad2: float = Field(1e-4, gt=0, description="mu: weight of the previous estimate, rad^2")
+    window: int = Field(default=10, ge=1, le=1000, description="how many recent increments the fit uses")
+    ridge_rad2: float = Field(default=1e-4, gt=0, description="mu: weight of the previous estimate, rad^2")
 
 
 class WindowedLeastSquares(ProbedEstimator[WindowedLeastSquaresConfig]):

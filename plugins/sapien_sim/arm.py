@@ -32,9 +32,9 @@ class SapienArm(ArmDriver):
     name = "sapien_arm"
 
     class Config(WorldConfig):
-        joint_velocity_limit_rad_s: float | list[float] = Field(
+        joint_velocity_limit_rad_s: float | list[float] = Field(default=
             3.15, description="speed limit per joint, rad/s (one number for all, or one per joint); commands "
-            "above it are scaled down as a whole, keeping their direction")
+                              "above it are scaled down as a whole, keeping their direction")
 
         @field_validator("joint_velocity_limit_rad_s")
         @classmethod

@@ -19,14 +19,14 @@ from .truth import Intrinsics
 class RenderedImageConfig(StageConfig):
     """The image a simulated camera renders (shared by sapien_camera and sapien_mirror_camera)."""
 
-    width: int = Field(640, ge=16, le=4096, description="image width, px")
-    height: int = Field(480, ge=16, le=4096, description="image height, px")
-    focal_px: float = Field(600.0, gt=0, description="focal length fx = fy, px")
-    supersample: int = Field(2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
+    width: int = Field(default=640, ge=16, le=4096, description="image width, px")
+    height: int = Field(default=480, ge=16, le=4096, description="image height, px")
+    focal_px: float = Field(default=600.0, gt=0, description="focal length fx = fy, px")
+    supersample: int = Field(default=2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
                              "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
-    near_m: float = Field(0.01, gt=0, description="near clipping distance, m")
-    far_m: float = Field(10.0, gt=0, description="far clipping distance, m")
-    render_process: Literal["auto", "always", "never"] = Field(
+    near_m: float = Field(default=0.01, gt=0, description="near clipping distance, m")
+    far_m: float = Field(default=10.0, gt=0, description="far clipping distance, m")
+    render_process: Literal["auto", "always", "never"] = Field(default=
         "auto", description="render in a child process: 'auto' in the realtime schedule (SAPIEN keeps the GIL "
         "for a whole render, 10-45 ms, which would stall the controller thread), 'always', or 'never'")
 
@@ -61,10 +61,12 @@ class SapienCamera(CameraDriver):
     needs = (Needs("arm", types=("sapien_arm",), why="it renders the simulated world that sapien_arm creates"),)
 
     class Config(RenderedImageConfig):
-        latency_s: float = Field(0.0, ge=0, le=1.0, description="realtime mode only: frames stream from a capture "
+        latency_s: float = Field(default=0.0, ge=0, le=1.0,
+                                 description="realtime mode only: frames stream from a capture "
                                  "thread and each is delivered this long (sim time) after its capture, the frame rate "
-                                 "unchanged; its timestamp stays the capture time")
-        timeout_s: float = Field(5.0, gt=0, description="realtime mode: how long read() waits for a delayed frame")
+                                             "unchanged; its timestamp stays the capture time")
+        timeout_s: float = Field(default=5.0, gt=0,
+                                 description="realtime mode: how long read() waits for a delayed frame")
 
     def __init__(self, config=None):
         super().__init__(config)

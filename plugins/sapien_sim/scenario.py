@@ -59,12 +59,12 @@ class StartDistribution(BaseModel):
     the desired optical axis. Every dot's rim must then be at least margin_px inside the image."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # NaN or inf in a file is a mistake
-    roll_deg: tuple[float, float] = Field((-100.0, 100.0), description="roll about the optical axis, deg")
-    tilt_deg: float = Field(10.0, ge=0, lt=90, description="largest tilt of the optical axis, deg")
-    lateral_m: float = Field(0.05, ge=0, description="largest shift along optical x and y, each, m")
-    distance_m: tuple[float, float] = Field((0.6, 0.85), description="camera-to-board distance along the "
-                                            "desired optical axis, m")
-    margin_px: float = Field(30.0, ge=0, description="every dot's rim at least this far inside the image, px")
+    roll_deg: tuple[float, float] = Field(default=(-100.0, 100.0), description="roll about the optical axis, deg")
+    tilt_deg: float = Field(default=10.0, ge=0, lt=90, description="largest tilt of the optical axis, deg")
+    lateral_m: float = Field(default=0.05, ge=0, description="largest shift along optical x and y, each, m")
+    distance_m: tuple[float, float] = Field(default=(0.6, 0.85), description="camera-to-board distance along the "
+                                                                             "desired optical axis, m")
+    margin_px: float = Field(default=30.0, ge=0, description="every dot's rim at least this far inside the image, px")
 
     @model_validator(mode="after")
     def _ordered(self):

@@ -21,34 +21,35 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 class WorldConfig(StageConfig):
-    urdf: str = Field("builtin:ur5_like", description="robot URDF: 'builtin:<name>' for a file shipped in "
+    urdf: str = Field(default="builtin:ur5_like", description="robot URDF: 'builtin:<name>' for a file shipped in "
                       "uvs_plugins/sapien_sim, or a path to a URDF file (primitive or package-relative meshes)")
-    camera_link: str = Field("camera_optical", description="link whose frame is the camera's OpenCV optical "
-                             "frame (z forward, x right, y down)")
-    physics_rate_hz: float = Field(500.0, gt=0, le=20000, description="physics steps per simulated second")
-    solver: Literal["pgs", "tgs"] = Field("pgs", description="PhysX solver; PGS tracks the drive reference "
+    camera_link: str = Field(default="camera_optical", description="link whose frame is the camera's OpenCV optical "
+                                                                   "frame (z forward, x right, y down)")
+    physics_rate_hz: float = Field(default=500.0, gt=0, le=20000, description="physics steps per simulated second")
+    solver: Literal["pgs", "tgs"] = Field(default="pgs", description="PhysX solver; PGS tracks the drive reference "
                                           "~1000x closer than TGS here (measured: 5e-8 vs 1e-4 rad at 0.1 rad/s)")
-    gravity_compensation: bool = Field(True, description="apply the passive (gravity + Coriolis) joint forces "
-                                       "each step, as an industrial arm's controller does")
-    drive_stiffness: float = Field(1.0e7, gt=0, description="PD drive stiffness toward the integrated reference, "
+    gravity_compensation: bool = Field(default=True, description="apply the passive (gravity + Coriolis) joint forces "
+                                                                 "each step, as an industrial arm's controller does")
+    drive_stiffness: float = Field(default=1.0e7, gt=0,
+                                   description="PD drive stiffness toward the integrated reference, "
                                    "1/s^2 (acceleration-mode drive: the same bandwidth on every joint; PhysX drives "
                                    "are implicit, so gains above 1/dt^2 stay stable). 1e7: an abrupt stop from "
-                                   "0.1 rad/s on all joints leaves <= 6e-5 rad transient error (1e4: 5e-3)")
-    drive_damping: float = Field(6325.0, ge=0, description="PD drive damping on the velocity error, 1/s "
-                                 "(2 sqrt(stiffness): critically damped)")
-    robot_base_xyz: tuple[float, float, float] = Field((0.0, 0.0, 0.4), description="robot base position in "
+                                               "0.1 rad/s on all joints leaves <= 6e-5 rad transient error (1e4: 5e-3)")
+    drive_damping: float = Field(default=6325.0, ge=0, description="PD drive damping on the velocity error, 1/s "
+                                                                   "(2 sqrt(stiffness): critically damped)")
+    robot_base_xyz: tuple[float, float, float] = Field(default=(0.0, 0.0, 0.4), description="robot base position in "
                                                        "world, m (it stands on a pedestal of this height)")
-    robot_base_yaw_deg: float = Field(0.0, description="robot base rotation about world z, deg")
-    board_center_xy: tuple[float, float] = Field((-0.45, 0.0), description="centre of the target board on the "
+    robot_base_yaw_deg: float = Field(default=0.0, description="robot base rotation about world z, deg")
+    board_center_xy: tuple[float, float] = Field(default=(-0.45, 0.0), description="centre of the target board on the "
                                                  "floor, world x y, m (in front of a UR5, which faces -x)")
-    board_yaw_deg: float = Field(180.0, description="board rotation about world z, deg; the board's +x points "
-                                 "from dots 2-3 toward dots 1-4")
-    board_size_m: float = Field(0.30, gt=0, description="side of the square dark board, m")
-    board_thickness_m: float = Field(0.005, gt=0, description="board thickness, m (it lies on the floor)")
-    dot_spacing_m: float = Field(0.10, gt=0, description="side of the square of dot centres, m")
-    dot_radius_m: float = Field(0.011, gt=0, description="radius of dots 2-4, m")
-    big_dot_scale: float = Field(1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
-    render_device: str = Field("auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
+    board_yaw_deg: float = Field(default=180.0, description="board rotation about world z, deg; the board's +x points "
+                                                            "from dots 2-3 toward dots 1-4")
+    board_size_m: float = Field(default=0.30, gt=0, description="side of the square dark board, m")
+    board_thickness_m: float = Field(default=0.005, gt=0, description="board thickness, m (it lies on the floor)")
+    dot_spacing_m: float = Field(default=0.10, gt=0, description="side of the square of dot centres, m")
+    dot_radius_m: float = Field(default=0.011, gt=0, description="radius of dots 2-4, m")
+    big_dot_scale: float = Field(default=1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
+    render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
 

@@ -73,15 +73,15 @@ class SerialArm(ArmDriver):
     class Config(StageConfig):
         port: str = Field(description="Serial device of the arm controller, e.g. /dev/ttyUSB0, or the "
                                       "path `uvs arm-emulator` prints.")
-        baudrate: int = Field(115200, gt=0, description="Line speed, bit/s (8N1).")
-        timeout_s: float = Field(0.1, gt=0, description="How long to wait for each reply before retrying, s.")
-        retries: int = Field(2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
-                                                  "before a DeviceError.")
-        connect_timeout_s: float = Field(2.0, gt=0, description="How long connect() keeps sending HELLO, s "
+        baudrate: int = Field(default=115200, gt=0, description="Line speed, bit/s (8N1).")
+        timeout_s: float = Field(default=0.1, gt=0, description="How long to wait for each reply before retrying, s.")
+        retries: int = Field(default=2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
+                                                          "before a DeviceError.")
+        connect_timeout_s: float = Field(default=2.0, gt=0, description="How long connect() keeps sending HELLO, s "
                                          "(boards that reset when the port opens take ~2 s to answer).")
-        n_joints: int | None = Field(None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
+        n_joints: int | None = Field(default=None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
                                      "connect() fails if the arm reports another. None: accept the arm's.")
-        joint_velocity_limit_rad_s: float | list[float] | None = Field(
+        joint_velocity_limit_rad_s: float | list[float] | None = Field(default=
             None, description="Speed limit, rad/s: one for all joints or one per joint. Commands are scaled "
                               "down (direction kept) to this and to the arm's own limits. None: the arm's.")
 

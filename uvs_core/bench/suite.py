@@ -33,7 +33,8 @@ from ..host import PluginHost
 
 class Variant(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the variant's name in tables and paths")
-    pipeline: str | None = Field(None, description="pipeline file, relative to the suite file (default: the suite's)")
+    pipeline: str | None = Field(default=None,
+                                 description="pipeline file, relative to the suite file (default: the suite's)")
     set: list[str] = Field(default_factory=list, description="--set style overrides, KEY.PATH=VALUE")
 
 
@@ -44,12 +45,13 @@ class RandomStart(Strict):
 
 class Scenario(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the scenario's name in tables and paths")
-    start: Literal["pipeline"] | RandomStart = Field("pipeline", description="'pipeline': the pipeline's own "
+    start: Literal["pipeline"] | RandomStart = Field(default="pipeline", description="'pipeline': the pipeline's own "
                                                      "task.start; or {random: {...}}: a start drawn from each seed")
-    trials: int | None = Field(None, ge=1, description="trials of this scenario (default: the suite's)")
+    trials: int | None = Field(default=None, ge=1, description="trials of this scenario (default: the suite's)")
     set: list[str] = Field(default_factory=list, description="overrides for every trial of this scenario "
-                           "(e.g. faults), applied after the variant's")
-    variants: list[str] | None = Field(None, description="run only these variants in this scenario (default: all)")
+                                                             "(e.g. faults), applied after the variant's")
+    variants: list[str] | None = Field(default=None,
+                                       description="run only these variants in this scenario (default: all)")
 
 
 METRICS = ("success", "time_to_converge_s", "final_true_error_px", "reprobes", "J_hat_error", "compute_ms")
@@ -59,14 +61,15 @@ class Suite(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the suite's name: its results file")
     pipeline: str = Field(description="base pipeline file, relative to the suite file")
     set: list[str] = Field(default_factory=list, description="overrides for every trial")
-    trials: int = Field(10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
-    first_seed: int = Field(0, ge=0, description="seed of the first trial")
-    baseline: str | None = Field(None, description="variant the time ratios are taken against")
+    trials: int = Field(default=10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
+    first_seed: int = Field(default=0, ge=0, description="seed of the first trial")
+    baseline: str | None = Field(default=None, description="variant the time ratios are taken against")
     variants: list[Variant] = Field(min_length=1)
     scenarios: list[Scenario] = Field(min_length=1)
-    metrics: list[Literal[METRICS]] = Field(list(METRICS), description="columns of the report")  # type: ignore[valid-type]
-    keep_runs: Literal["none", "failed", "all"] = Field("failed", description="which trials' run directories to "
-                                                        "keep next to the results (all: ~5 MB a trial)")
+    metrics: list[Literal[METRICS]] = Field(default=list(METRICS), description="columns of the report")  # type: ignore[valid-type]
+    keep_runs: Literal["none", "failed", "all"] = Field(default="failed",
+                                                        description="which trials' run directories to "
+                                                                    "keep next to the results (all: ~5 MB a trial)")
 
     @model_validator(mode="after")
     def _names(self):

@@ -31,8 +31,9 @@ class StageBlock(BaseModel):
 class DesiredFeatures(Strict):
     """The goal f*: taught from the image at joint positions (simulation or a hardware move) or given."""
 
-    from_joints: list[float] | None = Field(None, description="joint positions, rad, where the goal image is taken")
-    features: list[float] | None = Field(None, description="f* given directly, [u1, v1, ...] px")
+    from_joints: list[float] | None = Field(default=None,
+                                            description="joint positions, rad, where the goal image is taken")
+    features: list[float] | None = Field(default=None, description="f* given directly, [u1, v1, ...] px")
 
     @model_validator(mode="after")
     def _exactly_one(self):
@@ -42,71 +43,81 @@ class DesiredFeatures(Strict):
 
 
 class StartPose(Strict):
-    joints: list[float] | None = Field(None, description="joint positions, rad, to start from; "
-                                       "omit to start where the arm is")
+    joints: list[float] | None = Field(default=None, description="joint positions, rad, to start from; "
+                                                                 "omit to start where the arm is")
 
 
 class TaskConfig(Strict):
     desired: DesiredFeatures
     start: StartPose = StartPose()
-    tolerance_px: float = Field(0.1, gt=0, description="stop when ||f* - f||_2 over all coordinates is below this, px")
-    hold_steps: int = Field(3, ge=1, description="consecutive control steps the error must stay below tolerance")
-    max_steps: int = Field(4000, ge=1, description="control steps before giving up")
-    goal_probe_step_rad: float = Field(0.01, gt=0, le=0.2, description="when the controller uses the goal Jacobian "
+    tolerance_px: float = Field(default=0.1, gt=0,
+                                description="stop when ||f* - f||_2 over all coordinates is below this, px")
+    hold_steps: int = Field(default=3, ge=1,
+                            description="consecutive control steps the error must stay below tolerance")
+    max_steps: int = Field(default=4000, ge=1, description="control steps before giving up")
+    goal_probe_step_rad: float = Field(default=0.01, gt=0, le=0.2,
+                                       description="when the controller uses the goal Jacobian "
                                        "J*: the move of each joint that probes it at task.desired.from_joints, rad")
 
 
 class ScheduleConfig(Strict):
-    mode: Literal["lockstep", "realtime"] = Field("lockstep", description="lockstep: simulated clock, deterministic; "
-                                                  "realtime: threads on the wall clock")
-    control_period_s: float = Field(0.02, gt=0, description="controller period T_c")
-    estimator_period_s: float = Field(0.04, gt=0, description="Jacobian estimator period")
-    feature_period_s: float = Field(0.02, gt=0, description="camera + feature extraction period")
-    max_feature_age_s: float = Field(0.25, gt=0, description="older features make the controller command zero velocity")
-    feature_loss_timeout_s: float = Field(2.0, gt=0, description="while features are lost or stale the arm holds "
-                                          "still; after this long the run ends (exit 3), s")
-    probe_duration_s: float = Field(0.5, gt=0, description="time each exploratory move of the estimator takes")
-    probe_margin_px: float = Field(15.0, ge=0, description="an exploratory move stops when a point comes this "
-                                   "close to the image border")
-    reprobe_on_stall: bool = Field(True, description="repeat the estimator's exploratory moves at the current pose "
-                                   "when the error stops falling (uvs's addition to the paper's method)")
-    stall_window_s: float = Field(2.0, gt=0, description="the error has stalled when it fell by less than "
-                                  "stall_ratio over this time")
-    stall_ratio: float = Field(0.8, gt=0, lt=1, description="see stall_window_s")
-    max_reprobes: int = Field(10, ge=0, description="at most this many re-probes per run")
-    rate_factor: float = Field(1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
-    latency_compensation: bool = Field(True, description="the controller uses the latest features moved on by "
+    mode: Literal["lockstep", "realtime"] = Field(default="lockstep",
+                                                  description="lockstep: simulated clock, deterministic; "
+                                                              "realtime: threads on the wall clock")
+    control_period_s: float = Field(default=0.02, gt=0, description="controller period T_c")
+    estimator_period_s: float = Field(default=0.04, gt=0, description="Jacobian estimator period")
+    feature_period_s: float = Field(default=0.02, gt=0, description="camera + feature extraction period")
+    max_feature_age_s: float = Field(default=0.25, gt=0,
+                                     description="older features make the controller command zero velocity")
+    feature_loss_timeout_s: float = Field(default=2.0, gt=0,
+                                          description="while features are lost or stale the arm holds "
+                                                      "still; after this long the run ends (exit 3), s")
+    probe_duration_s: float = Field(default=0.5, gt=0, description="time each exploratory move of the estimator takes")
+    probe_margin_px: float = Field(default=15.0, ge=0, description="an exploratory move stops when a point comes this "
+                                                                   "close to the image border")
+    reprobe_on_stall: bool = Field(default=True,
+                                   description="repeat the estimator's exploratory moves at the current pose "
+                                               "when the error stops falling (uvs's addition to the paper's method)")
+    stall_window_s: float = Field(default=2.0, gt=0, description="the error has stalled when it fell by less than "
+                                                                 "stall_ratio over this time")
+    stall_ratio: float = Field(default=0.8, gt=0, lt=1, description="see stall_window_s")
+    max_reprobes: int = Field(default=10, ge=0, description="at most this many re-probes per run")
+    rate_factor: float = Field(default=1.0, gt=0, description="realtime simulation: simulated seconds per wall second")
+    latency_compensation: bool = Field(default=True, description="the controller uses the latest features moved on by "
                                        "J_hat (q_now - q_at_capture), so a frame's age does not act as a loop delay "
                                        "(uvs's addition; false: the paper's law on the features as seen)")
-    os_priority: bool = Field(True, description="realtime: run the controller and arm threads at SCHED_FIFO priority "
+    os_priority: bool = Field(default=True,
+                              description="realtime: run the controller and arm threads at SCHED_FIFO priority "
                               "when the OS allows it (root or CAP_SYS_NICE); the timing report says whether "
-                              "they got it")
-    outlier_gate_px: float | None = Field(None, gt=0, description="mark a point invalid for a frame when it is "
+                                          "they got it")
+    outlier_gate_px: float | None = Field(default=None, gt=0, description="mark a point invalid for a frame when it is "
                                           "this far (px, plus outlier_gate_motion_ratio times its predicted motion) "
                                           "from where the joint motion since the last sample puts it (null: off)")
-    outlier_gate_motion_ratio: float = Field(0.5, ge=0, description="see outlier_gate_px: the allowance for J_hat's "
-                                             "error per px of predicted motion")
-    seed: int = Field(0, description="seed for everything random in a run")
+    outlier_gate_motion_ratio: float = Field(default=0.5, ge=0,
+                                             description="see outlier_gate_px: the allowance for J_hat's "
+                                                         "error per px of predicted motion")
+    seed: int = Field(default=0, description="seed for everything random in a run")
 
 
 class ExcitationConfig(Strict):
     """A dither at right angles to the commanded joint motion, for the estimator (see
     uvs_core/runtime/excitation.py). Off by default: the paper's method has none."""
 
-    amplitude: float = Field(0.0, ge=0, le=2, description="dither speed as a fraction of the commanded speed "
-                             "||u|| (dimensionless; 0: off)")
-    period_s: float = Field(0.08, gt=0, description="each random dither direction lasts this long, s: the first "
-                            "half one way, the second half back")
-    fade_below_px: float = Field(5.0, ge=0, description="below this feature error the dither shrinks in "
-                                 "proportion to the error, px (0: never)")
+    amplitude: float = Field(default=0.0, ge=0, le=2, description="dither speed as a fraction of the commanded speed "
+                                                                  "||u|| (dimensionless; 0: off)")
+    period_s: float = Field(default=0.08, gt=0,
+                            description="each random dither direction lasts this long, s: the first "
+                                        "half one way, the second half back")
+    fade_below_px: float = Field(default=5.0, ge=0, description="below this feature error the dither shrinks in "
+                                                                "proportion to the error, px (0: never)")
 
 
 class OutlierFaults(Strict):
     """Impulsive feature outliers: in a fraction of frames one point is displaced."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="fraction of frames with one displaced point (0: off)")
-    min_px: float = Field(5.0, ge=0, description="smallest displacement, px")
-    max_px: float = Field(20.0, ge=0, description="largest displacement, px")
+    rate: float = Field(default=0.0, ge=0, le=1, description="fraction of frames with one displaced point (0: off)")
+    min_px: float = Field(default=5.0, ge=0, description="smallest displacement, px")
+    max_px: float = Field(default=20.0, ge=0, description="largest displacement, px")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -138,23 +149,28 @@ class SafetyConfig(Strict):
     """Limits the core enforces on every command to every arm (uvs_core/runtime/safety.py), on top
     of the arm's own velocity limits."""
 
-    position_margin_rad: float = Field(0.02, ge=0, description="keep every joint this far inside its range, rad; "
+    position_margin_rad: float = Field(default=0.02, ge=0,
+                                       description="keep every joint this far inside its range, rad; "
                                        "a joint moving toward a limit is slowed so that it can stop before it")
-    max_acceleration_rad_s2: float | None = Field(40.0, gt=0, description="largest change of a joint's commanded "
+    max_acceleration_rad_s2: float | None = Field(default=40.0, gt=0,
+                                                  description="largest change of a joint's commanded "
                                                   "velocity per second, rad/s^2 (null: none); stops for safety "
-                                                  "are not ramped")
-    max_run_time_s: float | None = Field(None, gt=0, description="end the run, not converged, this long after the "
+                                                              "are not ramped")
+    max_run_time_s: float | None = Field(default=None, gt=0,
+                                         description="end the run, not converged, this long after the "
                                          "first move at the start pose, on the run's clock, s (null: no limit)")
-    workspace: Workspace | None = Field(None, description="simulation: abort the run (arm stopped) when the camera "
-                                        "leaves this box")
+    workspace: Workspace | None = Field(default=None,
+                                        description="simulation: abort the run (arm stopped) when the camera "
+                                                    "leaves this box")
 
 
 class RecordConfig(Strict):
-    dir: str = Field("runs", description="parent folder of run directories")
-    name: str | None = Field(None, description="run directory name; default: a timestamp")
-    plots: bool = Field(True, description="write the paper's Fig. 5 panels as PNG")
-    video: bool = Field(False, description="also write the camera frames to camera.avi (MJPG) in the run directory")
-    progress: bool = Field(True, description="live progress line on the terminal")
+    dir: str = Field(default="runs", description="parent folder of run directories")
+    name: str | None = Field(default=None, description="run directory name; default: a timestamp")
+    plots: bool = Field(default=True, description="write the paper's Fig. 5 panels as PNG")
+    video: bool = Field(default=False,
+                        description="also write the camera frames to camera.avi (MJPG) in the run directory")
+    progress: bool = Field(default=True, description="live progress line on the terminal")
 
 
 class PipelineConfig(Strict):
