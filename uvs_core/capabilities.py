@@ -18,6 +18,7 @@ class Steppable(Protocol):
     @property
     def sim_time(self) -> float:
         """Simulated seconds since connect."""
+        ...
 
     def advance(self, duration_s: float) -> None:
         """Advance the simulated world by duration_s (a whole number of physics steps)."""
@@ -33,9 +34,11 @@ class Placeable(Protocol):
 class GroundTruthSource(Protocol):
     def ground_truth(self) -> GroundTruth:
         """The true camera pose, feature projections and joint-image Jacobian now."""
+        ...
 
     def true_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The true joint-image Jacobian (m, n), px/rad, at joint positions q (n,), rad."""
+        ...
 
 
 @runtime_checkable
@@ -51,6 +54,7 @@ class RandomStarts(Protocol):
                      distribution) -> np.ndarray:
         """A start q (n,), rad, for a trial that servos to desired_joints; `configs` holds the
         pipeline's validated stage configs by block ("arm", "camera", ...)."""
+        ...
 
 
 @runtime_checkable

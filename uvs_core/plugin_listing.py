@@ -13,7 +13,7 @@ def plugin_rows(host: PluginHost) -> list[dict]:
         stages = []
         for kind, name in info.stages:
             cls = registry.get(kind, name)
-            stage = {"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"}
+            stage: dict[str, str | bool] = {"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"}
             if getattr(cls, "calibrated", False):  # uses ground truth: a baseline, not an uncalibrated method
                 stage["calibrated_baseline"] = True
             stages.append(stage)

@@ -30,6 +30,7 @@ from .host import PluginHost
 from .jacobian import relative_error
 from .records import GroundTruth, Increment
 from .runtime.record import read_steps, to_jsonable
+from .stages import JacobianEstimator, as_kind
 
 
 def increment_from_row(row: dict) -> Increment:
@@ -46,6 +47,8 @@ class RecordedTruth:
         self.current: dict | None = self.rows[0] if self.rows else None
 
     def ground_truth(self) -> GroundTruth:
+        if self.current is None:
+            raise UvsError("the record has no ground truth")  # replay() refuses such a run for a calibrated estimator
         truth = self.current["truth"]
         return GroundTruth(np.asarray(truth["cam2world"], float), np.asarray(truth["f"], float),
                            np.asarray(truth["J"], float))
@@ -105,7 +108,7 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
     except ValidationError as exc:
         raise ConfigError([describe(doc, ("estimator", *err["loc"]), err, cls.Config, skip=1, plugin=cls.name)
                            for err in exc.errors()]) from None
-    return cls(config), int((doc.data.get("schedule") or {}).get("seed", 0))
+    return as_kind(cls(config), JacobianEstimator), int((doc.data.get("schedule") or {}).get("seed", 0))
 
 
 def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None,

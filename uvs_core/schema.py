@@ -4,7 +4,7 @@ plugins' Configs (selected by `type`), so editors can complete and check pipelin
 from __future__ import annotations
 
 import json
-from typing import Literal, Union
+from typing import Any, Literal, Union
 
 from pydantic import Field, create_model
 
@@ -17,16 +17,17 @@ def _block_model(block: str, host: PluginHost):
     choices = []
     for name in registry.names(block):
         cls = registry.get(block, name)
+        type_field: Any = (Literal[name], Field(description=f"{block} plugin {name!r}"))  # built at run time
         choices.append(create_model(f"{block}_{name}", __base__=cls.Config,
                                     __doc__=(cls.__doc__ or cls.Config.__doc__ or "").strip() or None,
-                                    type=(Literal[name], Field(description=f"{block} plugin {name!r}"))))
+                                    type=type_field))
     if not choices:
         return PipelineConfig.model_fields[block].annotation
     return choices[0] if len(choices) == 1 else Union[tuple(choices)]
 
 
 def pipeline_schema(host: PluginHost) -> dict:
-    fields = {block: (_block_model(block, host), ...) for block in STAGE_BLOCKS}
+    fields: dict[str, Any] = {block: (_block_model(block, host), ...) for block in STAGE_BLOCKS}
     model = create_model("Pipeline", __base__=PipelineConfig, **fields)
     schema = model.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"

@@ -67,7 +67,9 @@ class Stage(ABC, Generic[ConfigT]):
     needs: ClassVar[tuple[Needs, ...]] = ()  # what it needs from the other blocks (checked at load time)
 
     def __init__(self, config: ConfigT | None = None):
-        self.config: ConfigT = config if config is not None else self.Config()  # type: ignore[assignment]
+        # Config is the generic parameter (set by __init_subclass__), which the class attribute's
+        # declared type cannot say.
+        self.config: ConfigT = config if config is not None else typing.cast(ConfigT, self.Config())
         self.context: RunContext = context_for(getattr(self, "kind", "stage"))
 
     def __init_subclass__(cls, **kwargs):
@@ -84,7 +86,7 @@ class Stage(ABC, Generic[ConfigT]):
     @classmethod
     def from_options(cls, **options):
         """Build the stage from plain options, validated by its Config."""
-        return cls(cls.Config(**options))
+        return cls(typing.cast(ConfigT, cls.Config(**options)))  # Config is ConfigT: see __init__
 
     def start_run(self, context: RunContext) -> None:
         """Called once at the start of every run, before anything moves. Stages that draw random
@@ -260,3 +262,13 @@ STAGE_BASES: dict[str, type[Stage]] = {
     base.kind: base
     for base in (ArmDriver, CameraDriver, FeatureExtractor, JacobianEstimator, Controller)
 }
+
+S = TypeVar("S", bound=Stage)
+
+
+def as_kind(stage: Stage, kind: type[S]) -> S:
+    """`stage` typed as the base class of its kind (the registry files each class under its kind,
+    so a mismatch is a bug, not a user error)."""
+    if not isinstance(stage, kind):
+        raise TypeError(f"{type(stage).__qualname__} is not a {kind.__name__}")
+    return stage

@@ -73,6 +73,7 @@ def run_ray(trials: list[Trial], jobs: int, on_row: OnRow, address: str | None) 
     Returns {"startup_s": ...}."""
     try:
         import ray
+        import ray.exceptions
     except ImportError:
         raise DependencyNotInstalled("--engine ray needs Ray: pip install 'uvs-servo[ray]' "
                                      "(in the uvs checkout: pip install -e '.[ray]')") from None

@@ -49,7 +49,7 @@ def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
         "variant": variant, "trials": len(rows), "failed": len(rows) - len(ok),
         "success_pct": 100.0 * len(won) / len(rows) if rows else float("nan"),
         "time_median_s": _median(times), "time_p90_s": _quantile(times, 0.9),
-        "ratio_to_baseline": (_median([a for a, _ in paired]) / _median([b for _, b in paired])) if paired else None,
+        "ratio_to_baseline": _ratio(_median([a for a, _ in paired]), _median([b for _, b in paired])),
         "true_error_median_px": _median([r["final_true_error_px"] for r in won]),
         "reprobes_median": _median([r["reprobes"] for r in ok]),
         "J_hat_error_median": _median([r["J_hat_error_median"] for r in ok]),
@@ -75,6 +75,10 @@ def _largest(values) -> float | None:
 
 def _clean(values) -> list[float]:
     return [float(v) for v in values if v is not None and np.isfinite(v)]
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return a / b if a is not None and b is not None else None
 
 
 def _median(values) -> float | None:
@@ -141,7 +145,7 @@ def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
 def _mixed_code_note(rows: list[dict]) -> str:
     """A warning when the rows come from more than one version of the code (a file that several
     suite runs with edits in between appended to)."""
-    codes = sorted({row.get("code") for row in rows if row.get("code")})
+    codes = sorted({str(row["code"]) for row in rows if row.get("code")})
     if len(codes) <= 1:
         return ""
     return (f"note: these rows come from {len(codes)} versions of the code ({', '.join(codes)}); "

@@ -19,6 +19,7 @@ and how many seeded trials each. Validated like pipelines: every problem as
 
 from __future__ import annotations
 
+import typing
 from pathlib import Path
 from typing import Literal
 
@@ -127,7 +128,6 @@ def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
 def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
     """Second phase: every (variant, scenario) pipeline validates with all its overrides, and
     every random start validates against that pipeline's arm's start distribution."""
-    from ..capabilities import RandomStarts
     suite, problems = loaded.suite, []
     for v_index, variant in enumerate(suite.variants):
         for s_index, scenario in enumerate(suite.scenarios):
@@ -143,26 +143,28 @@ def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: 
                 continue
             loaded.pipelines[(variant.name, scenario.name)] = pipeline
             if isinstance(scenario.start, RandomStart):
-                problems += _start_problems(doc, s_index, scenario, variant, pipeline, RandomStarts)
+                problems += _start_problems(doc, s_index, scenario.start, variant, pipeline)
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)))
 
 
-def _start_problems(doc, s_index: int, scenario: Scenario, variant: Variant, pipeline: ValidatedPipeline,
-                    RandomStarts) -> list[Problem]:
+def _start_problems(doc, s_index: int, start: RandomStart, variant: Variant,
+                    pipeline: ValidatedPipeline) -> list[Problem]:
+    from ..capabilities import RandomStarts
     key = ("scenarios", s_index, "start", "random")
     name, where = ".".join(map(str, key)), doc.where(key)
     arm = pipeline.stage_classes["arm"]
     if not isinstance(arm, RandomStarts):
         return [Problem(name, f"arm type {arm.name!r} of variant {variant.name!r} cannot draw random starts "
                         "(a simulated arm such as sapien_arm can)", where)]
+    distribution = typing.cast(RandomStarts, arm).StartDistribution  # the class itself provides the protocol
     problems = []
     if pipeline.config.task.desired.from_joints is None:
         problems.append(Problem(name, f"random starts need the goal pose: variant {variant.name!r} gives "
                                 "task.desired.features, not from_joints", where))
     try:
-        arm.StartDistribution.model_validate(scenario.start.random)
+        distribution.model_validate(start.random)
     except ValidationError as exc:
-        problems += [describe(doc, (*key, *err["loc"]), err, arm.StartDistribution, skip=len(key))
+        problems += [describe(doc, (*key, *err["loc"]), err, distribution, skip=len(key))
                      for err in exc.errors()]
     return problems

@@ -10,11 +10,13 @@ import shutil
 import sys
 import time
 import traceback
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..capabilities import RandomStarts
 from ..errors import ExitCode
 from .suite import LoadedSuite, RandomStart
 
@@ -156,7 +158,8 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     start = None
     if trial.random_start is not None:
         base = _load(trial, overrides)
-        arm = base.stage_classes["arm"]
+        # load_suite checked that the arm class provides RandomStarts
+        arm = typing.cast(RandomStarts, base.stage_classes["arm"])
         distribution = arm.StartDistribution.model_validate(trial.random_start)
         start = arm.random_start(base.stage_configs, np.asarray(base.config.task.desired.from_joints),
                                  np.random.default_rng(trial.seed), distribution)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import difflib
 import typing
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -36,7 +38,7 @@ class ValidatedPipeline:
         return {block: self.stage_classes[block](self.stage_configs[block]) for block in STAGE_BLOCKS}
 
 
-def load_pipeline(path: str | Path, host: PluginHost, overrides: list[str] = ()) -> ValidatedPipeline:
+def load_pipeline(path: str | Path, host: PluginHost, overrides: Sequence[str] = ()) -> ValidatedPipeline:
     path = Path(path)
     return validate_pipeline(parse_yaml(read_text_file(path, "pipeline file"), str(path)), host, overrides)
 
@@ -55,7 +57,7 @@ def read_text_file(path: Path, what: str) -> str:
                              f"a {what} is YAML text", f"{path}:{line}:1") from None
 
 
-def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str] = ()) -> ValidatedPipeline:
+def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: Sequence[str] = ()) -> ValidatedPipeline:
     if not isinstance(doc.data, dict):
         raise ConfigError.at("", "a pipeline file must be a mapping of sections", f"{doc.filename}:1:1")
     apply_overrides(doc, overrides)
@@ -91,10 +93,11 @@ def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: list[str
         problems += requirement_problems(doc, config, classes, configs)
     if problems:
         raise ConfigError(sorted(problems, key=lambda problem: problem.line))
+    assert config is not None, "the skeleton's problems were raised above"
     return ValidatedPipeline(config, classes, configs, doc.filename, doc)
 
 
-def describe(doc: PositionedYaml, loc: tuple, err: dict, model: type[BaseModel],
+def describe(doc: PositionedYaml, loc: tuple, err: Mapping[str, Any], model: type[BaseModel],
              skip: int = 0, plugin: str | None = None) -> Problem:
     """The problem pydantic reported as `err` for key path `loc`; `model` validated loc[skip:]."""
     key = ".".join(str(part) for part in loc) or "(top level)"
@@ -125,7 +128,7 @@ def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
     return [name for name in model.model_fields if model.model_config.get("extra") == "forbid"]
 
 
-def apply_overrides(doc: PositionedYaml, overrides: list[str]) -> None:
+def apply_overrides(doc: PositionedYaml, overrides: Sequence[str]) -> None:
     """Apply `a.b.c=value` overrides (value parsed as YAML) in place; their position is the option."""
     for override in overrides:
         key, sep, raw_value = override.partition("=")

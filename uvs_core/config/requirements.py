@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from ..capabilities import GroundTruthSource, Placeable, RealtimeSimulation, Steppable, has_capability
 from ..errors import ConfigError, Problem
-from ..stages import Stage, StageConfig
+from ..stages import Controller, FeatureExtractor, S, Stage, StageConfig, as_kind
 from .model import PipelineConfig
 from .yaml_positions import PositionedYaml
 
@@ -36,8 +36,11 @@ def _stage_needs(doc: PositionedYaml, classes: dict[str, type[Stage]]) -> list[P
             wrong_type = bool(need.types) and other.name not in need.types
             lacking = need.capability is not None and not has_capability(other, need.capability)
             if wrong_type or lacking:
-                wanted = (" or ".join(repr(t) for t in need.types) if wrong_type
-                          else f"one that is {need.capability.__name__}")
+                if wrong_type:
+                    wanted = " or ".join(repr(t) for t in need.types)
+                else:
+                    assert need.capability is not None  # not the wrong type, so lacking the capability
+                    wanted = f"one that is {need.capability.__name__}"
                 problems.append(Problem(f"{block}.type", f"{cls.name!r} needs {need.block} type {wanted}"
                                         + (f" ({need.why})" if need.why else "") + f"; the pipeline has {other.name!r}",
                                         doc.where((block, "type"))))
@@ -94,7 +97,8 @@ def _joint_vector_sizes(doc: PositionedYaml, config: PipelineConfig, arm, arm_co
 
 def _feature_vector_size(doc: PositionedYaml, config: PipelineConfig, classes: dict[str, type[Stage]],
                          configs: dict[str, StageConfig]) -> list[Problem]:
-    features, controller = _built(classes, configs, "features"), _built(classes, configs, "controller")
+    features = _built(classes, configs, "features", FeatureExtractor)
+    controller = _built(classes, configs, "controller", Controller)
     desired = config.task.desired.features
     if desired is None:
         return []
@@ -110,8 +114,8 @@ def _feature_vector_size(doc: PositionedYaml, config: PipelineConfig, classes: d
     return problems
 
 
-def _built(classes: dict[str, type[Stage]], configs: dict[str, StageConfig], block: str):
+def _built(classes: dict[str, type[Stage]], configs: dict[str, StageConfig], block: str, kind: type[S]) -> S | None:
     """The stage of `block` built from its options (no device is touched), or None if it has none."""
     cls = classes.get(block)
-    return cls(configs[block]) if cls is not None else None
+    return as_kind(cls(configs[block]), kind) if cls is not None else None
 

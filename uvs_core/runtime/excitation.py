@@ -36,7 +36,9 @@ class Excitation:
         if half // 2 != self._period_index or self._direction.size != u.size:
             fade = min(1.0, error_px / c.fade_below_px) if c.fade_below_px else 1.0
             self._period_index, self._direction = half // 2, self.rng.normal(size=u.size)
-            self._speed = c.amplitude * self._smoothed_speed * fade
+            smoothed = self._smoothed_speed
+            assert smoothed is not None, "_smooth() above sets it"
+            self._speed = c.amplitude * smoothed * fade
         if self._speed == 0.0 or not np.any(u):
             return u
         d = self._direction - u * (u @ self._direction) / (u @ u)

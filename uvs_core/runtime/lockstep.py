@@ -21,6 +21,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
     clock = SimulatedTime(session.arm)
     schedule = config.schedule
     loop.prepare(clock)
+    assert loop.estimate is not None, "prepare() initialises the estimate"
     periods = {"features": schedule.feature_period_s, "estimator": schedule.estimator_period_s,
                "controller": schedule.control_period_s}
     t0 = clock.now()

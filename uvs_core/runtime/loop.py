@@ -64,6 +64,7 @@ class ServoLoop:
 
     @property
     def J_hat(self) -> np.ndarray:
+        assert self.estimate is not None, "prepare() sets the estimate"
         return self.estimate.J
 
     def close(self) -> None:
@@ -95,6 +96,7 @@ class ServoLoop:
 
     def _probe_and_initialize(self, clock) -> list[Increment]:
         session = self.session
+        assert self.goal is not None, "prepare() teaches the goal first"
         m, n = self.goal.f_star.size, session.arm.n_joints
         probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
         self.estimate = dataclasses.replace(session.estimator.initialize(m, n, probes), seq=0)
@@ -130,14 +132,17 @@ class ServoLoop:
                 now: float) -> tuple[np.ndarray, str | None]:
         """Controller tick: the command to send, within the safety limits, and why it is zero
         when it is a stop for safety (sent at once, not ramped: see safety.py)."""
-        u, reason = self.commander.command(sample, estimate, joints, now)
+        commander, guard = self.commander, self.session.guard
+        assert commander is not None and guard is not None, "prepare() and connecting the arm create them"
+        u, reason = commander.command(sample, estimate, joints, now)
         if reason is not None:
-            self.session.guard.stopped()
+            guard.stopped()
             return u, reason
-        return self.session.guard.limit(u, joints.q), None
+        return guard.limit(u, joints.q), None
 
     def estimator_tick(self, sample: FeatureSample | None) -> JacobianEstimate | None:
         """Estimator tick: the new estimate from the latest sample, or None when there was none."""
+        assert self.tracker is not None, "prepare() creates the tracker"
         with self.timer.section("estimator"):
             return self.tracker.offer(sample)
 
@@ -153,6 +158,7 @@ class ServoLoop:
             self._probe_and_initialize(clock)
         except ValueError as exc:  # the probes could not excite every joint here: keep the estimate
             self.reprobes[-1]["skipped"] = str(exc)
+            assert self.tracker is not None, "prepare() creates the tracker"
             self.tracker.break_chain()  # but not the last sample: the arm moved since
             if self.gate is not None:
                 self.gate.reset()
@@ -180,14 +186,15 @@ class ServoLoop:
                       reason: str | None) -> None:
         """Record the step just commanded (with self.estimate, the estimate it used); decide
         whether the run is over."""
-        task, estimate = self.config.task, self.estimate
+        task, estimate, goal, tracker = self.config.task, self.estimate, self.goal, self.tracker
+        assert estimate is not None and goal is not None and tracker is not None, "prepare() runs first"
         self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
-        f = sample.features.f if sample is not None else np.full_like(self.goal.f_star, np.nan)
+        f = sample.features.f if sample is not None else np.full_like(goal.f_star, np.nan)
         measured = reason is None or sample is not None
-        error = self.session.controller.error_norm(f, self.goal.f_star) if measured else float("nan")
+        error = self.session.controller.error_norm(f, goal.f_star) if measured else float("nan")
         row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
-               "f_star": self.goal.f_star, "error_px": error,
+               "f_star": goal.f_star, "error_px": error,
                "valid": None if sample is None else sample.features.valid,
                "feature_age_s": None if sample is None else now - sample.features.timestamp,
                "J_hat": estimate.J, "J_hat_seq": estimate.seq, "cond_J_hat": float(np.linalg.cond(estimate.J)),
@@ -197,11 +204,11 @@ class ServoLoop:
         if self._pending_init is not None:
             row["estimator_init"] = {"probes": [increment_row(p) for p in self._pending_init]}
             self._pending_init = None
-        row["increments"] = [increment_row(i) for i in self.tracker.take_fed()]
+        row["increments"] = [increment_row(i) for i in tracker.take_fed()]
         truth = self.session.truth
         if truth is not None:
             with self.timer.section("truth"):
-                row["truth"] = truth_row(truth.ground_truth(), self.goal.truth)
+                row["truth"] = truth_row(truth.ground_truth(), goal.truth)
                 row["truth"]["J_hat_error"] = relative_error(estimate.J, row["truth"]["J"])
         self.recorder.step(row)
         self.last_row = row

@@ -176,6 +176,7 @@ class RealtimeRun:
         if not self._await_newer(self.state.joints, "a joint state from the arm"):
             return
         now = self.clock.now()
+        assert self.loop.estimate is not None, "prepare() initialises the estimate"
         self.state.estimate.publish(self.loop.estimate, now)
         self._spawn("features", self._features_thread)
         if not self._await_newer(self.state.features, "features of a first frame"):
@@ -371,6 +372,8 @@ class RealtimeRun:
         for started in ticker:
             now = self.clock.now()
             features, estimate, joints = state.features.latest(), state.estimate.latest(), state.joints.latest()
+            # _start_threads starts this thread once a joint state and an estimate were published
+            assert estimate is not None and joints is not None
             sample = features.value if features is not None else None
             with loop.timer.section("controller"):
                 u, reason = loop.control(sample, estimate.value, joints.value, now)

@@ -54,7 +54,7 @@ def _f(value, digits: int = 2) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
-def format_timing(report: dict) -> list[str]:
+def format_timing(report: dict | None) -> list[str]:
     """Terminal lines for a timing report (empty for a schedule that has none)."""
     if not report:
         return []

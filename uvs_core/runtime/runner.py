@@ -81,7 +81,7 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
     steps = loop.steps if loop is not None else 0
     timing = loop.timer.summary_ms() if loop is not None else {}
     reason = (f"{type(error).__name__}: {error}" if error is not None and not isinstance(error, UvsError)
-              else str(error) if error is not None else loop.end_reason)
+              else str(error) if error is not None else loop.end_reason if loop is not None else "")
     return {
         "converged": bool(loop is not None and loop.converged and error is None),
         "end_reason": reason,

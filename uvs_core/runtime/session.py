@@ -13,7 +13,7 @@ from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
 from ..errors import ExitCode, RunAborted
 from ..resources import Resources
-from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
+from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator, as_kind
 from .safety import COMMAND_HOLD_PERIODS, CommandGuard
 
 log = logging.getLogger("uvs")
@@ -24,11 +24,11 @@ class RunSession:
         stages = pipeline.build_stages()
         self.pipeline = pipeline
         self.stages = stages
-        self.arm: ArmDriver = stages["arm"]
-        self.camera: CameraDriver = stages["camera"]
-        self.features: FeatureExtractor = stages["features"]
-        self.estimator: JacobianEstimator = stages["estimator"]
-        self.controller: Controller = stages["controller"]
+        self.arm = as_kind(stages["arm"], ArmDriver)
+        self.camera = as_kind(stages["camera"], CameraDriver)
+        self.features = as_kind(stages["features"], FeatureExtractor)
+        self.estimator = as_kind(stages["estimator"], JacobianEstimator)
+        self.controller = as_kind(stages["controller"], Controller)
         self.resources = Resources()
         self.stop_failures: list[str] = []
         self.guard: CommandGuard | None = None  # set once the arm is connected (it needs the arm's limits)

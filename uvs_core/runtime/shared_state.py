@@ -16,14 +16,14 @@ import dataclasses
 import threading
 import time
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 T = TypeVar("T")
 
 
-def frozen(value):
+def frozen(value: Any) -> Any:  # the same structure, with lists as tuples
     """`value` with every numpy array in it replaced by a read-only copy.
 
     Walks frozen dataclasses (the records of uvs_core.records, FeatureSample), tuples, lists and

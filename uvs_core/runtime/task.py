@@ -76,6 +76,7 @@ def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleC
                                  f"expected {m} numbers (u, v of {m // 2} points), got {f_star.size}")
         return Goal(f_star, None)
     arm = _placeable(session, "task.desired.from_joints")
+    assert task.desired.from_joints is not None, "DesiredFeatures validates that one of the two is given"
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
     session.features.reset()
     features, _, _ = grab_at_rest(session)

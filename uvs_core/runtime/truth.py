@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..records import GroundTruth
@@ -16,7 +18,7 @@ def pose_error(cam2world: np.ndarray, goal_cam2world: np.ndarray) -> tuple[float
 
 
 def truth_row(truth: GroundTruth, goal: GroundTruth | None) -> dict:
-    row = {"cam2world": truth.cam2world, "f": truth.features, "J": truth.jacobian}
+    row: dict[str, Any] = {"cam2world": truth.cam2world, "f": truth.features, "J": truth.jacobian}
     if goal is not None:
         row["error_px"] = float(np.linalg.norm(goal.features - truth.features))
         row["translation_error_mm"], row["rotation_error_deg"] = pose_error(truth.cam2world, goal.cam2world)

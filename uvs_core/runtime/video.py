@@ -20,7 +20,7 @@ class FrameVideo:
             image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
         if self._writer is None:
             height, width = image.shape[:2]
-            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"MJPG"), self.fps, (width, height))
+            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter.fourcc(*"MJPG"), self.fps, (width, height))
             if not self._writer.isOpened():
                 raise OSError(f"cannot write video {self.path}")
         self._writer.write(image)

@@ -3,6 +3,8 @@ AssertionError saying which plugin broke which rule."""
 
 from __future__ import annotations
 
+from typing import NoReturn
+
 import numpy as np
 from pydantic import BaseModel
 
@@ -14,7 +16,7 @@ from ..stages import ArmDriver, CameraDriver, Controller, Driver, FeatureExtract
 M, N = 8, 6
 
 
-def _fail(cls, rule: str):
+def _fail(cls, rule: str) -> NoReturn:
     raise AssertionError(f"{cls.__module__}.{cls.__qualname__} ({getattr(cls, 'name', '?')}): {rule}")
 
 
