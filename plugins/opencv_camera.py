@@ -126,7 +126,8 @@ class OpenCVCamera(CameraDriver):
             raise
 
     def _close(self) -> None:
-        self._grabber.stop()
+        if self._grabber is not None:
+            self._grabber.stop()
 
     def _open_capture(self):
         """A new, opened cv2.VideoCapture for the source (the seam tests replace with a fake)."""
@@ -190,7 +191,7 @@ class OpenCVCamera(CameraDriver):
     def read(self) -> Frame:
         """The next frame the grabber publishes (for live sources the newest one), waiting at most
         read_timeout_s; DeviceError naming the device on a stall, end of file or failure."""
-        if not self.is_connected:
+        if not self.is_connected or self._grabber is None:
             raise DeviceError(f"{self.device}: not connected; call connect() first")
         return self._grabber.next_frame(self.config.read_timeout_s)
 
@@ -207,7 +208,7 @@ class _Grabber:
         self._slot: Frame | None = None  # the newest frame not yet taken by read()
         self._error: DeviceError | None = None  # fatal: every later read() raises it
         self._activity = "starting"
-        self._counts = dict.fromkeys(COUNTERS, 0)
+        self._counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self._seq = 0
         self._thread = threading.Thread(target=self._run, args=(capture,), daemon=True,
                                         name=f"opencv_camera grabber ({self.config.source})")
@@ -309,6 +310,7 @@ class _Grabber:
     def _dropped(self, stamp: float, position: float | None) -> int:
         """Frames lost between the previous frame and this one."""
         if position is not None:  # a file: the decoder's position jumped
+            assert self._position is not None, "_start_stream sets it for a file"
             expected, self._position = self._position + 1, position
             return max(0, int(round(position - expected)))
         previous, self._last_stamp = self._last_stamp, stamp

@@ -385,3 +385,9 @@ def test_an_update_that_overflows_is_undone_state_and_all(name):
 def test_a_zero_small_move_guard_is_refused():
     with pytest.raises(Exception, match="greater than 0"):
         probed("rls", {"mode": "directional", "min_dq_rad": 0.0}, np.ones((M, N)))
+
+
+def test_the_package_exports_every_estimator():
+    import uvs_plugins.estimators as package
+    assert {cls.__name__ for cls in package.ESTIMATORS} <= set(package.__all__)
+    assert all(hasattr(package, name) for name in package.__all__)

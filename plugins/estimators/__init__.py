@@ -24,7 +24,8 @@ from .windowed_ls import WindowedLeastSquares
 ESTIMATORS = (KalmanJacobian, Broyden, RecursiveLeastSquares, AdaptiveKalman, RobustKalman, WindowedLeastSquares,
               OracleJacobian)
 
-__all__ = [cls.__name__ for cls in ESTIMATORS] + ["ESTIMATORS", "uvs_register_stages"]
+__all__ = ["AdaptiveKalman", "Broyden", "ESTIMATORS", "KalmanJacobian", "OracleJacobian", "RecursiveLeastSquares",
+           "RobustKalman", "WindowedLeastSquares", "uvs_register_stages"]
 
 
 @hookimpl

@@ -46,19 +46,26 @@ class ChainJoint:
     effort: float = math.inf
 
 
+def _child(joint: ET.Element, tag: str) -> ET.Element:
+    found = joint.find(tag)
+    if found is None:
+        raise ValueError(f"URDF joint {joint.get('name')!r} has no <{tag}>")
+    return found
+
+
 class SerialChain:
     """The joints from the URDF root to `tip_link`, with revolute joints as the variables."""
 
     def __init__(self, urdf_text: str, tip_link: str):
         root = ET.fromstring(urdf_text)
-        by_child = {j.find("child").get("link"): j for j in root.findall("joint")}
+        by_child = {_child(j, "child").get("link"): j for j in root.findall("joint")}
         if tip_link not in {link.get("name") for link in root.findall("link")}:
             raise ValueError(f"URDF has no link named {tip_link!r}")
         path, link = [], tip_link
         while link in by_child:
             joint = by_child[link]
             path.append(self._parse_joint(joint))
-            link = joint.find("parent").get("link")
+            link = _child(joint, "parent").get("link")
         self.root_link, self.tip_link = link, tip_link
         self.joints: list[ChainJoint] = path[::-1]
         self.active = [j for j in self.joints if j.axis is not None]

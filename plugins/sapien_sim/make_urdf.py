@@ -94,8 +94,8 @@ def arm_link(i: int) -> str:
         parts.append(cylinder(knee, end, r * 0.8, GREY))
     longest = end - [0, 0, 0] if np.linalg.norm(end) > 1e-9 else np.array([0, 0, 1.0])
     com = (C @ np.array([*COM_DH[i], 1.0]))[:3]
-    return (f'<link name="link{i + 1}">{inertial(MASS[i], com, longest, max(np.linalg.norm(end), 2 * r), r)}'
-            + "".join(parts) + "</link>")
+    length = max(float(np.linalg.norm(end)), 2 * r)
+    return f'<link name="link{i + 1}">{inertial(MASS[i], com, longest, length, r)}' + "".join(parts) + "</link>"
 
 
 def revolute(i: int, parent: str) -> str:

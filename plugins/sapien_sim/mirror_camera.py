@@ -82,7 +82,7 @@ class SapienMirrorCamera(CameraDriver):
 
     def read(self) -> Frame:
         """Read the arm's joint state, place the simulated robot there and render it."""
-        if self.world is None:
+        if self.world is None or self.arm is None:
             raise DeviceError(f"{self.name}: not connected; call connect() first")
         state = self.arm.read_state()
         try:

@@ -100,7 +100,7 @@ class RenderProcess:
 
     def _died(self, what: str) -> DeviceError:
         return DeviceError(f"sapien_camera: the render process died during {what} "
-                           f"(exit code {self._process.poll()}; its stderr is above)")
+                           f"(exit code {self._process.poll() if self._process else None}; its stderr is above)")
 
     def close(self) -> None:
         """Stop the child (politely, then by force); safe to call twice."""
@@ -141,7 +141,7 @@ def serve(conn: Connection, scene: dict) -> None:
         if request == STOP:
             return
         try:
-            world.robot.set_qpos(np.frombuffer(request, dtype=np.float32))  # as the parent's articulation holds it
+            world.place_as_held(np.frombuffer(request, dtype=np.float32))
             grey, _ = world.render()
         except Exception as exc:  # noqa: BLE001
             conn.send_bytes(ERROR + f"{type(exc).__name__}: {exc}".encode())

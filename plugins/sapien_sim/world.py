@@ -71,14 +71,14 @@ class SimWorld:
     def joint_positions(self) -> np.ndarray:
         """q (n,), rad, float64 of the articulation's float32 positions."""
         with self.lock:
-            self._check_open()
-            return self.robot.get_qpos().astype(np.float64)
+            robot, _ = self._check_open()
+            return robot.get_qpos().astype(np.float64)
 
     def joint_velocities(self) -> np.ndarray:
         """q_dot (n,), rad/s."""
         with self.lock:
-            self._check_open()
-            return self.robot.get_qvel().astype(np.float64)
+            robot, _ = self._check_open()
+            return robot.get_qvel().astype(np.float64)
 
     def set_command(self, u: np.ndarray) -> None:
         """Joint velocities (n,), rad/s, integrated from the next physics step on (already validated)."""
@@ -94,22 +94,28 @@ class SimWorld:
             raise ValueError(f"place: q={q.tolist()} outside the joint limits "
                              f"[{self.lower.tolist()}, {self.upper.tolist()}]")
         with self.lock:
-            self._check_open()
-            self.robot.set_qpos(q.astype(np.float32))
-            self.robot.set_qvel(np.zeros(self.n, dtype=np.float32))
+            robot, _ = self._check_open()
+            robot.set_qpos(q.astype(np.float32))
+            robot.set_qvel(np.zeros(self.n, dtype=np.float32))
             self._command = np.zeros(self.n)
             self._reference = self.joint_positions()  # what the articulation holds, not the float64 ask
             self._apply_drive(np.zeros(self.n))
+
+    def place_as_held(self, q32: np.ndarray) -> None:
+        """Set the articulation's float32 positions exactly as another world's articulation holds
+        them (the render process's kinematic copy; no velocity, drive or limit check)."""
+        with self.lock:
+            robot, _ = self._check_open()
+            robot.set_qpos(q32)
 
     # ----- physics -----------------------------------------------------------------------------
     def step(self, count: int = 1) -> None:
         """Advance `count` physics steps, taking the lock per step (renders may interleave)."""
         for _ in range(count):
             with self.lock:
-                self._check_open()
-                self._physics_step()
+                self._physics_step(*self._check_open())
 
-    def _physics_step(self) -> None:
+    def _physics_step(self, robot, scene) -> None:
         # The reference is integrated in float64: float32 joint positions cannot absorb
         # increments under half an ulp, which made small velocities stall (SIM_NOTES).
         wanted = self._reference + self._command * self.dt
@@ -117,8 +123,8 @@ class SimWorld:
         feed_forward = np.where(self._reference == wanted, self._command, 0.0)  # stop at a limit
         self._apply_drive(feed_forward)
         if self.config.gravity_compensation:
-            self.robot.set_qf(self.robot.compute_passive_force(True, True))
-        self.scene.step()
+            robot.set_qf(robot.compute_passive_force(True, True))
+        scene.step()
         self._steps += 1
 
     def _apply_drive(self, velocity: np.ndarray) -> None:
@@ -126,9 +132,11 @@ class SimWorld:
             joint.set_drive_target(float(target))
             joint.set_drive_velocity_target(float(speed))
 
-    def _check_open(self) -> None:
-        if self.closed:
+    def _check_open(self):
+        """The articulation and the scene, or DeviceError once the world is closed."""
+        if self.closed or self.robot is None or self.scene is None:
             raise DeviceError("sapien_arm: the simulated world is closed")
+        return self.robot, self.scene
 
     # ----- camera ------------------------------------------------------------------------------
     def mount_camera(self, intrinsics: Intrinsics, supersample: int, near: float, far: float) -> None:
@@ -163,10 +171,10 @@ class SimWorld:
         if self._renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         with self.lock:
-            self._check_open()
+            robot, _ = self._check_open()
             if self._render_process is None:
                 return self._renderer.render(), self.sim_time
-            q, captured = self.robot.get_qpos(), self.sim_time
+            q, captured = robot.get_qpos(), self.sim_time
         return self._render_process.render(q), captured  # outside the lock: physics goes on meanwhile
 
     # ----- ground truth ------------------------------------------------------------------------

@@ -154,10 +154,11 @@ class SerialArm(ArmDriver):
         try:
             self.stop()
         except DeviceError as exc:
-            log.warning("%s; the arm's watchdog stops it after %.3f s without commands",
-                        exc, self.device_info.watchdog_s)
+            watchdog_s = self.device_info.watchdog_s if self.device_info is not None else float("nan")
+            log.warning("%s; the arm's watchdog stops it after %.3f s without commands", exc, watchdog_s)
         finally:
-            self._link.close()
+            if self._link is not None:
+                self._link.close()
 
     # -- ArmDriver ---------------------------------------------------------------------------
 

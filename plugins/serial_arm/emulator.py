@@ -150,6 +150,8 @@ class ArmEmulator:
     def inject(self, data: bytes) -> None:
         """Send raw bytes (garbage, partial frames) to the host."""
         with self._lock:
+            if self._pty is None:
+                raise RuntimeError("the emulator is not open: call open() or start() first")
             self._pty.write(data)
 
     # -- the loop ----------------------------------------------------------------------------
@@ -157,16 +159,18 @@ class ArmEmulator:
     def serve_forever(self) -> None:
         if self._pty is None:
             self.open()
+        pty = self._pty
+        assert pty is not None, "open() creates it"
         planned = self.faults.disconnect_after_s
         while not self._stopping.is_set():
             now = time.monotonic()
             if self._unplug.is_set() or (planned is not None and now - self._opened_at >= planned):
                 self._close_pty()
                 return
-            readable, _, _ = select.select([self._pty.master, self._wake_r], [], [], self._wait_s(now))
+            readable, _, _ = select.select([pty.master, self._wake_r], [], [], self._wait_s(now))
             if self._wake_r in readable:
                 os.read(self._wake_r, 64)
-            data = self._pty.read() if self._pty.master in readable else b""
+            data = pty.read() if pty.master in readable else b""
             now = time.monotonic()
             with self._lock:
                 if data:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import NoReturn
 
 from uvs_core.errors import DependencyNotInstalled, DeviceError
 
@@ -120,7 +121,7 @@ class SerialLink:
 
     def _write(self, frame: bytes) -> None:
         try:
-            self._port.write(frame)
+            self._open_port().write(frame)
         except OSError as exc:  # pyserial's SerialException and SerialTimeoutException are OSErrors
             self._fail("write", exc)
 
@@ -154,8 +155,9 @@ class SerialLink:
     def _read(self, wait: bool) -> bytes:
         """What has arrived; if nothing has and `wait`, wait up to the port's short timeout."""
         try:
-            waiting = self._port.in_waiting
-            return self._port.read(waiting) if waiting else self._port.read(1) if wait else b""
+            port = self._open_port()
+            waiting = port.in_waiting
+            return port.read(waiting) if waiting else port.read(1) if wait else b""
         except OSError as exc:
             self._fail("read", exc)
 
@@ -171,7 +173,12 @@ class SerialLink:
                 self.stats.stale_replies += 1
         return None, rejected
 
-    def _fail(self, action: str, exc: Exception) -> None:
+    def _open_port(self):
+        if self._port is None:
+            raise DeviceError(f"{self.describe()}: the port is not open")
+        return self._port
+
+    def _fail(self, action: str, exc: Exception) -> NoReturn:
         self.broken = f"{action} error ({exc})"
         self.close()
         raise DeviceError(f"{self.describe()}: {self.broken}; the port disappeared or the arm was "

@@ -83,7 +83,7 @@ def feature_vector(labelling: Labelling) -> np.ndarray:
     """[u1, v1, ..., uN, vN], NaN for points that are not valid: shape (2N,)."""
     points = np.full((len(labelling.blobs), 2), np.nan)
     for label, blob in enumerate(labelling.blobs):
-        if labelling.valid[label]:
+        if labelling.valid[label] and blob is not None:  # a valid point always has its blob
             points[label] = blob.position
     return points.ravel()
 

@@ -214,10 +214,11 @@ class Labeller:
 
     def _check_dot1_is_largest(self, result: Labelling) -> None:
         """Tracking must keep the large blob as dot 1; if not, the association went wrong."""
-        if not result.valid[0]:
+        first = result.blobs[0]
+        if not result.valid[0] or first is None:
             return
-        dot1 = result.blobs[0].mass
-        rivals = [k for k in range(1, self.count) if result.valid[k] and result.blobs[k].mass >= dot1]
+        rivals = [k for k in range(1, self.count)
+                  if result.valid[k] and (rival := result.blobs[k]) is not None and rival.mass >= first.mass]
         if rivals:
             names = ", ".join(f"dot {k + 1}" for k in rivals)
             result.blobs = [None] * self.count
