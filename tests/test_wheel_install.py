@@ -28,12 +28,22 @@ def uvs(installed, cwd, *args, disable=""):
     return subprocess.run([str(installed.uvs), *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
 
 
-def test_the_package_is_imported_from_the_venv_not_the_checkout(installed_venv, outside):
+def package_files(installed, cwd) -> list[Path]:
+    """The __init__.py files of uvs_core and uvs_plugins as the installed interpreter imports them."""
     code = "import uvs_core, uvs_plugins; print(uvs_core.__file__); print(uvs_plugins.__file__)"
-    files = subprocess.run([str(installed_venv.python), "-c", code], capture_output=True, text=True, cwd=outside,
-                           check=True).stdout.split()
+    out = subprocess.run([str(installed.python), "-c", code], capture_output=True, text=True, cwd=cwd, check=True)
+    return [Path(line) for line in out.stdout.split()]
+
+
+def test_the_package_is_imported_from_the_venv_not_the_checkout(installed_venv, outside):
+    files = package_files(installed_venv, outside)
     venv_dir = installed_venv.python.parent.parent
-    assert all(venv_dir in Path(f).parents and ROOT not in Path(f).parents for f in files), files
+    assert all(venv_dir in f.parents and ROOT not in f.parents for f in files), files
+
+
+def test_the_packages_are_marked_typed(installed_venv, outside):
+    files = package_files(installed_venv, outside)
+    assert all((f.parent / "py.typed").is_file() for f in files), files
 
 
 def test_version_and_plugins(installed_venv, outside):
