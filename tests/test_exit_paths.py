@@ -4,8 +4,8 @@ test_record_integrity.py (lockstep) and test_realtime_signals.py (realtime); los
 test_feature_loss.py."""
 
 import pytest
-
 import realtime_fakes
+
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline

@@ -4,8 +4,8 @@ is back; a loss longer than schedule.feature_loss_timeout_s ends the run (exit 3
 
 import numpy as np
 import pytest
-
 import realtime_fakes
+
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps

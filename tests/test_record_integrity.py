@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
-
 import realtime_fakes
+
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime import record as record_module

@@ -4,10 +4,10 @@ margin), on an arm that follows its commands exactly (q += u dt)."""
 
 import numpy as np
 import pytest
+import realtime_fakes
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import realtime_fakes
 from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
@@ -29,7 +29,8 @@ commands = st.lists(st.lists(values, min_size=N, max_size=N), min_size=1, max_si
 def start_inside(fractions):
     lower, upper = LIMITS[:, 0] + MARGIN, LIMITS[:, 1] - MARGIN
     fractions = np.asarray(fractions)
-    q = np.array([lo + f * (hi - lo) if np.isfinite(lo + hi) else 10 * f for lo, hi, f in zip(lower, upper, fractions)])
+    q = np.array([lo + f * (hi - lo) if np.isfinite(lo + hi) else 10 * f
+                  for lo, hi, f in zip(lower, upper, fractions, strict=True)])
     return np.where(lower > upper, LIMITS.clip(-1e9, 1e9).mean(axis=1), q)
 
 
@@ -122,7 +123,8 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
     assert np.abs(received).max() <= 2.0 + 1e-9
     servo = [u for _, t, u in log if t >= rows[0]["t"] - 1e-9]  # after the probes
     known = [np.any(np.all(np.abs(commanded - u) < 1e-12, axis=1)) or not np.any(u) for u in servo]
-    assert all(known), [(i, servo[i]) for i, k in enumerate(known) if not k][:3]  # the arm received nothing but the guarded commands (and stops)
+    # the arm received nothing but the guarded commands (and stops)
+    assert all(known), [(i, servo[i]) for i, k in enumerate(known) if not k][:3]
     steps = np.abs(np.diff(commanded, axis=0)).max(axis=1)
     ramping = np.abs(commanded[1:]).max(axis=1) > 0  # steps to exactly zero are stops, sent at once
     assert steps[ramping].max() <= a_max * dt + 1e-9

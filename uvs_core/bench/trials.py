@@ -210,7 +210,8 @@ def safety_metrics(summary: dict, rows: list[dict]) -> dict:
     change between consecutive recorded commands that are not stops for safety (sent at once) and
     not across a re-probe."""
     limits = summary.get("safety_limits")
-    clean = summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED) and not summary.get("stop_failures")
+    clean = (summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED)
+             and not summary.get("stop_failures"))
     out = {"ended_clean": bool(clean), "record_lines_lost": max(0, summary["steps"] - len(rows)),
            "velocity_excess": None, "acceleration_excess": None, "position_excess": None}
     if not limits or not rows:

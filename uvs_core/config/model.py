@@ -140,7 +140,7 @@ class Workspace(Strict):
 
     @model_validator(mode="after")
     def _ordered(self):
-        if any(low >= high for low, high in zip(self.min_xyz, self.max_xyz)):
+        if any(low >= high for low, high in zip(self.min_xyz, self.max_xyz, strict=True)):
             raise ValueError(f"each of min_xyz {list(self.min_xyz)} must be below max_xyz {list(self.max_xyz)}")
         return self
 

@@ -76,7 +76,8 @@ class RunRecorder:
         except OSError as exc:
             full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
             raise RunAborted(f"recording step {self.rows + 1} failed{full}: {exc.strerror}; the {self.rows} steps "
-                             f"before it are in {self.run_dir / 'steps.jsonl'}", exit_code=ExitCode.STAGE_FAILED) from exc
+                             f"before it are in {self.run_dir / 'steps.jsonl'}",
+                             exit_code=ExitCode.STAGE_FAILED) from exc
         self.rows += 1
 
     def write_json(self, name: str, data: dict) -> Path:
