@@ -245,6 +245,8 @@ class SerialArm(ArmDriver):
 
     def _joint_state(self, reply: proto.Frame, received_at: float) -> JointState:
         report = msg.decode_state(reply.payload, self.n_joints)  # the link checked its length
+        if self.device_info is None:  # set by connect() before any state is read
+            raise DeviceError(f"serial arm on {self.config.port}: not connected; call connect() first")
         problem = state_problem(report, self.device_info)
         if problem:
             raise DeviceError(f"{self._require_link().describe()}: STATE reply {problem} (CRC valid: the arm "

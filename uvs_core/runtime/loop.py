@@ -24,7 +24,6 @@ from .timing import SectionTimer
 from .truth import truth_row
 from .video import FrameVideo
 
-
 MAX_BRAKING_STEPS = 1000  # the guard ramps to zero in v_max / (a_max dt) steps; this only bounds a bug
 
 
@@ -165,9 +164,10 @@ class ServoLoop:
 
     def _brake(self, clock) -> None:
         """Come to rest within the acceleration limit (a re-probe is no emergency), then stop."""
-        session = self.session
+        session, guard = self.session, self.session.guard
+        assert guard is not None, "connecting the arm creates the guard"
         for _ in range(MAX_BRAKING_STEPS):
-            if not np.any(session.guard.previous):
+            if not np.any(guard.previous):
                 break
             session.send_velocity(np.zeros(session.arm.n_joints))
             clock.wait(self.config.schedule.control_period_s)
@@ -227,7 +227,7 @@ class ServoLoop:
 
     def _judge(self, now: float, error: float, reason: str | None, task) -> None:
         limit_s = self.config.safety.max_run_time_s
-        if limit_s is not None and now - self.t_start > limit_s:
+        if limit_s is not None and self.t_start is not None and now - self.t_start > limit_s:
             self.finish(False, f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
                         f"error {error:.3f} px")
             return

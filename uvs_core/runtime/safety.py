@@ -60,7 +60,7 @@ class CommandGuard:
         self.velocity_limits = np.asarray(self.velocity_limits, float)
         limits = self.hard_limits = np.asarray(self.position_limits, float)
         lower, upper = limits[:, 0] + self.position_margin, limits[:, 1] - self.position_margin
-        finite = np.isfinite(limits).all(axis=1)
+        finite = np.asarray(np.isfinite(limits).all(axis=1))
         middle = np.where(finite, np.where(finite[:, None], limits, 0.0).mean(axis=1), 0.0)
         narrow = lower > upper  # a range narrower than two margins: keep the joint at its middle
         self.lower, self.upper = np.where(narrow, middle, lower), np.where(narrow, middle, upper)
@@ -111,9 +111,11 @@ class CommandGuard:
         it: held for hold_s, then braking by a_max dt per period (v hold + v^2 / (2 a_max) <= room)."""
         room = np.maximum(room, 0.0)
         with np.errstate(invalid="ignore"):  # inf room (no limit) gives inf speed
+            hold = self.hold_s
+            assert hold is not None, "__post_init__ sets it"
             if self.max_acceleration is None:
-                return room / self.hold_s
-            a, hold = self.max_acceleration, self.hold_s
+                return room / hold
+            a = self.max_acceleration
             return np.where(np.isfinite(room), a * (np.sqrt(hold * hold + 2.0 * room / a) - hold), np.inf)
 
     @staticmethod

@@ -69,15 +69,20 @@ class RunSession:
                 log.error("closing %s failed: %s", driver.name, exc)
         self.resources.close()
 
+    def _guard(self) -> CommandGuard:
+        if self.guard is None:
+            raise RuntimeError("the arm is not connected yet: the command guard needs its limits")
+        return self.guard
+
     def send_velocity(self, u: np.ndarray) -> np.ndarray:
         """Command u through the guard (safety.py) at the arm's present joint positions; return
         what the driver sent. The way every command but the control tick's reaches the arm."""
-        return self.arm.send_velocity(self.guard.limit(u, self.arm.read_state().q))
+        return self.arm.send_velocity(self._guard().limit(u, self.arm.read_state().q))
 
     def stop(self) -> None:
         """Command zero velocity at once (raises if the driver fails: for use while running)."""
         self.arm.stop()
-        self.guard.stopped()
+        self._guard().stopped()
 
     def stop_arm(self) -> None:
         """Command zero velocity on an exit path: never raises (failures go to stop_failures)."""
