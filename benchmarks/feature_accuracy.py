@@ -27,8 +27,13 @@ import numpy as np
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import (PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, StartDistribution,
-                                             random_start, scenario_truth)
+from uvs_plugins.sapien_sim.scenario import (
+    PAPER_DESIRED_JOINTS,
+    PAPER_START_JOINTS,
+    StartDistribution,
+    random_start,
+    scenario_truth,
+)
 from uvs_plugins.white_blobs import WhiteBlobs
 
 
@@ -113,14 +118,15 @@ def print_error_against_view(per_dot: list, bins: list[float], key: int, name: s
     print(f"\n| {name} | dots | error mean px | max | perspective shift mean px | max | "
           f"error - shift mean px | max |")
     print("|---|---|---|---|---|---|---|---|")
-    for low, high in zip(bins[:-1], bins[1:]):
+    for low, high in zip(bins[:-1], bins[1:], strict=False):
         inside = (tilts >= low) & (tilts < high)
         if not inside.any():
             continue
         e = np.linalg.norm(errors[inside], axis=1)
         p = np.linalg.norm(shifts[inside], axis=1)
         r = np.linalg.norm(errors[inside] - shifts[inside], axis=1)
-        print(f"| {low:g}-{high:g} | {inside.sum()} | {e.mean():.4f} | {e.max():.4f} | {p.mean():.4f} | {p.max():.4f} | "
+        print(f"| {low:g}-{high:g} | {inside.sum()} | {e.mean():.4f} | {e.max():.4f} | "
+              f"{p.mean():.4f} | {p.max():.4f} | "
               f"{r.mean():.4f} | {r.max():.4f} |")
 
 
@@ -131,9 +137,11 @@ def main() -> None:
     args = parser.parse_args()
     geometry, truth = scenario_truth()
     joints = [PAPER_DESIRED_JOINTS, PAPER_START_JOINTS]
-    joints += [random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS) for seed in range(args.poses - 2)]
+    joints += [random_start(geometry, truth, np.random.default_rng(seed), PAPER_DESIRED_JOINTS)
+               for seed in range(args.poses - 2)]
     print(f"{len(joints)} poses x 4 dots: centroid error against the true projection of each dot centre (px)\n")
-    print("| supersample | white_blobs mean | max | binary-centroid baseline mean | max | baseline / white_blobs | render ms (median) |")
+    print("| supersample | white_blobs mean | max | binary-centroid baseline mean | max | baseline / white_blobs "
+          "| render ms (median) |")
     print("|---|---|---|---|---|---|---|")
     results = [measure(supersample, joints) for supersample in (1, 2)]
     for r in results:
@@ -144,7 +152,8 @@ def main() -> None:
               for seed in range(args.poses)]
     per_dot = results[1]["per_dot"] + measure(2, tilted)["per_dot"]
     print(f"\nAnd {len(tilted)} starts tilted up to {args.max_tilt_deg:g} deg, 0.4-0.9 m from the board:")
-    print("\nSupersample 2, per dot (both pose sets): error against the angle between the line of sight and the board normal (deg)")
+    print("\nSupersample 2, per dot (both pose sets): error against the angle between the line of sight and "
+          "the board normal (deg)")
     print_error_against_view(per_dot, [0, 5, 10, 15, 20, 30, 45, 90], 0, "tilt deg")
     print("\n... and against the dot's depth (m)")
     print_error_against_view(per_dot, [0.0, 0.25, 0.30, 0.35, 0.40, 0.50, 1.0], 1, "depth m")

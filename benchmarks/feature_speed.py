@@ -35,7 +35,8 @@ def start_joints(poses: int) -> list[np.ndarray]:
                      for seed in range(poses - 2)]
 
 
-def render_sequences(starts: list[np.ndarray], frames: int, supersample: int) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+def render_sequences(starts: list[np.ndarray], frames: int,
+                     supersample: int) -> list[list[tuple[np.ndarray, np.ndarray]]]:
     """Per start pose, `frames` (image, true features (4, 2)) pairs along a small joint motion."""
     resources = Resources()
     arm, camera = SapienArm(), SapienCamera(SapienCamera.Config(supersample=supersample))
@@ -109,7 +110,8 @@ def main() -> None:
     print("|---|---|---|---|---|")
     for name, r in (("windows", w), ("full frame", f)):
         print(f"| {name} | {r['median_ms']:.3f} | {r['mean_ms']:.3f} | {r['mean_px']:.4f} | {r['max_px']:.4f} |")
-    print(f"\nfull / windows: {f['median_ms'] / w['median_ms']:.1f}x (median), {f['mean_ms'] / w['mean_ms']:.1f}x (mean)")
+    print(f"\nfull / windows: {f['median_ms'] / w['median_ms']:.1f}x (median), "
+          f"{f['mean_ms'] / w['mean_ms']:.1f}x (mean)")
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "four_dots.yaml"
 OVERRIDES = ["schedule.mode=realtime", "record.plots=false", "record.progress=false", "schedule.probe_duration_s=0.2"]
-VIEW_LINE = re.compile(r"view: logged (\d+) steps and (\d+) frames, ([\d.]+) ms CPU per step .*dropped \(queue full\): (\d+)")
+VIEW_LINE = re.compile(r"view: logged (\d+) steps and (\d+) frames, ([\d.]+) ms CPU per step "
+                       r".*dropped \(queue full\): (\d+)")
 
 
 def free_port() -> int:
@@ -83,7 +84,8 @@ def main() -> int:
     without = [r["ctrl jitter p99 ms"] for r in rows if r["view"] == "no"]
     cost = [r["view ms CPU/step"] for r in rows if r["view"] == "yes"]
     print(f"\ncontroller jitter p99, median of {args.pairs}: without view {statistics.median(without):.3f} ms, "
-          f"with view {statistics.median(with_view):.3f} ms, ratio {statistics.median(with_view) / statistics.median(without):.2f}")
+          f"with view {statistics.median(with_view):.3f} ms, "
+          f"ratio {statistics.median(with_view) / statistics.median(without):.2f}")
     print(f"logging thread CPU per step (rows and frames): median {statistics.median(cost):.2f} ms")
     print(f"run directories: {work}")
     return 0

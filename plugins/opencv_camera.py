@@ -59,32 +59,32 @@ class OpenCVCamera(CameraDriver):
     name = "opencv_camera"
 
     class Config(StageConfig):
-        source: int | str = Field(0, description=(
+        source: int | str = Field(default=0, description=(
             "Device index (0 = first camera; a string of digits counts as an index), a video file path, "
             "or a stream URL (rtsp://, http://, ...). Files are replayed one frame per read(), none skipped."))
-        width: int | None = Field(None, gt=0, description=(
+        width: int | None = Field(default=None, gt=0, description=(
             "Image width to request, px; connecting fails if the frames come out another size (the "
             "desired features are pixel coordinates at one resolution). None: the device's default."))
-        height: int | None = Field(None, gt=0, description="Image height to request, px; see width.")
-        fps: float | None = Field(None, gt=0, description=(
+        height: int | None = Field(default=None, gt=0, description="Image height to request, px; see width.")
+        fps: float | None = Field(default=None, gt=0, description=(
             "Frame rate to request from a live device. Dropped frames are counted against the rate "
             "the device then reports (this value when it reports none). None: the device's default."))
-        exposure: float | None = Field(None, description=(
+        exposure: float | None = Field(default=None, description=(
             "Manual exposure in the backend's units (V4L2: 100 us steps; DirectShow: log2 seconds); "
             "None keeps auto exposure. Live devices only."))
-        backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(
+        backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(default=
             None, description="VideoCapture backend to force; None lets OpenCV choose.")
-        read_timeout_s: float = Field(1.0, gt=0, description=(
+        read_timeout_s: float = Field(default=1.0, gt=0, description=(
             "read() raises DeviceError when no new frame arrives within this, s (a stall). It also bounds "
             "connect's wait for the first frame. Make it longer than a reconnection if reconnecting should "
             "be invisible to the caller."))
-        reconnect_attempts: int = Field(3, ge=0, description=(
+        reconnect_attempts: int = Field(default=3, ge=0, description=(
             "After a live source fails (a read returns nothing), reopen it up to this many times before "
             "giving up with a DeviceError; 0: fail at once. Files are not reopened."))
-        reconnect_delay_s: float = Field(0.5, ge=0, description="Wait before each reconnection attempt, s.")
-        loop: bool = Field(False, description=(
+        reconnect_delay_s: float = Field(default=0.5, ge=0, description="Wait before each reconnection attempt, s.")
+        loop: bool = Field(default=False, description=(
             "Video files: rewind at the end instead of raising DeviceError('... end of video file ...')."))
-        grey: bool = Field(True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
+        grey: bool = Field(default=True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
 
         @field_validator("source")
         @classmethod
@@ -126,7 +126,8 @@ class OpenCVCamera(CameraDriver):
             raise
 
     def _close(self) -> None:
-        self._grabber.stop()
+        if self._grabber is not None:
+            self._grabber.stop()
 
     def _open_capture(self):
         """A new, opened cv2.VideoCapture for the source (the seam tests replace with a fake)."""
@@ -190,7 +191,7 @@ class OpenCVCamera(CameraDriver):
     def read(self) -> Frame:
         """The next frame the grabber publishes (for live sources the newest one), waiting at most
         read_timeout_s; DeviceError naming the device on a stall, end of file or failure."""
-        if not self.is_connected:
+        if not self.is_connected or self._grabber is None:
             raise DeviceError(f"{self.device}: not connected; call connect() first")
         return self._grabber.next_frame(self.config.read_timeout_s)
 
@@ -207,7 +208,7 @@ class _Grabber:
         self._slot: Frame | None = None  # the newest frame not yet taken by read()
         self._error: DeviceError | None = None  # fatal: every later read() raises it
         self._activity = "starting"
-        self._counts = dict.fromkeys(COUNTERS, 0)
+        self._counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self._seq = 0
         self._thread = threading.Thread(target=self._run, args=(capture,), daemon=True,
                                         name=f"opencv_camera grabber ({self.config.source})")
@@ -309,6 +310,7 @@ class _Grabber:
     def _dropped(self, stamp: float, position: float | None) -> int:
         """Frames lost between the previous frame and this one."""
         if position is not None:  # a file: the decoder's position jumped
+            assert self._position is not None, "_start_stream sets it for a file"
             expected, self._position = self._position + 1, position
             return max(0, int(round(position - expected)))
         previous, self._last_stamp = self._last_stamp, stamp

@@ -50,7 +50,7 @@ def test_the_same_seed_gives_the_same_start_and_the_same_steps(env):
     other, _ = env.reset(seed=12)
     for key in ("features", "joints"):
         np.testing.assert_array_equal(first[key], second[key])
-        for a, b in zip(after_first, after_second):
+        for a, b in zip(after_first, after_second, strict=False):
             np.testing.assert_array_equal(a[key], b[key])
     assert not np.array_equal(first["joints"], other["joints"])
     assert env.observation_space.contains(first)
@@ -86,7 +86,7 @@ def test_a_still_arm_is_truncated_at_the_step_limit(env):
 
 def test_losing_the_dots_ends_the_episode_at_the_cost_of_the_steps_left(env):
     env.reset(seed=2)
-    for step in range(1, 41):
+    for step in range(1, 41):  # noqa: B007 - read after the loop
         _, reward, terminated, truncated, info = env.step(env.action_space.high)  # 3.15 rad/s on every joint
         if terminated or truncated:
             break

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
+from . import DISTRIBUTION
 from .host import PluginHost
 
 
 def plugin_rows(host: PluginHost) -> list[dict]:
     registry = host.registry  # building it runs the registration hooks and records their failures
     rows = []
-    for info in sorted(host.plugins.values(), key=lambda p: (p.package != "uvs", p.name)):
+    for info in sorted(host.plugins.values(), key=lambda p: (p.package != DISTRIBUTION, p.name)):
         stages = []
         for kind, name in info.stages:
             cls = registry.get(kind, name)
-            stage = {"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"}
+            stage: dict[str, str | bool] = {"kind": kind, "name": name, "class": f"{cls.__module__}.{cls.__qualname__}"}
             if getattr(cls, "calibrated", False):  # uses ground truth: a baseline, not an uncalibrated method
                 stage["calibrated_baseline"] = True
             stages.append(stage)

@@ -17,7 +17,8 @@ INSTALL_HINT = "pip install 'uvs[gym]' (in the uvs checkout: pip install -e '.[g
 try:
     import gymnasium
 except ImportError as exc:
-    raise DependencyNotInstalled(f"uvs_plugins.gym_env needs gymnasium, the `gym` extra: {INSTALL_HINT} ({exc})") from None
+    raise DependencyNotInstalled(f"uvs_plugins.gym_env needs gymnasium, the `gym` extra: {INSTALL_HINT} "
+                                 f"({exc})") from None
 
 FOUR_DOTS_ID = "uvs/FourDots-v0"
 

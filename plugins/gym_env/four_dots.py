@@ -23,20 +23,22 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
-from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import (
+
+from uvs_core.records import Features, Frame
+from uvs_core.resources import Resources
+
+from ..sapien_sim import SapienArm, SapienCamera
+from ..sapien_sim.scenario import (
     PAPER_DESIRED_JOINTS,
     StartDistribution,
     random_start,
     scenario_truth,
 )
-from uvs_plugins.white_blobs import WhiteBlobs
-
-from uvs_core.records import Features, Frame
-from uvs_core.resources import Resources
+from ..white_blobs import WhiteBlobs
+from ..white_blobs.config import WhiteBlobsConfig
 
 # supersample 1: ~4x cheaper renders than the examples' 2, centroids still within ~0.04 px
-DEFAULT_CAMERA = {"supersample": 1}
+DEFAULT_CAMERA: dict[str, Any] = {"supersample": 1}
 
 
 class FourDotsEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
@@ -53,11 +55,12 @@ class FourDotsEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self.render_mode, self.max_steps = render_mode, max_steps
         self.tolerance_px, self.control_period_s = tolerance_px, control_period_s
         self.starts = StartDistribution(**(starts or {}))
-        arm_config, camera_config = SapienArm.Config(**(arm or {})), SapienCamera.Config(**(DEFAULT_CAMERA | (camera or {})))
+        arm_config = SapienArm.Config(**(arm or {}))
+        camera_config = SapienCamera.Config(**(DEFAULT_CAMERA | (camera or {})))
         self._geometry, self._truth = scenario_truth(arm_config, camera_config.intrinsics)
         self._resources = Resources()
         self.arm, self.camera = SapienArm(arm_config), SapienCamera(camera_config)
-        self.features = WhiteBlobs(WhiteBlobs.Config(**(features or {})))
+        self.features = WhiteBlobs(WhiteBlobsConfig(**(features or {})))
         try:
             self.arm.connect(self._resources)  # creates the SAPIEN world, closed with the resources
             self.camera.connect(self._resources)

@@ -30,7 +30,8 @@ def import_sapien():
     except ImportError as exc:
         raise DependencyNotInstalled(
             f"the sapien_sim plugin needs SAPIEN 3.0.3 ({exc}): run scripts/install.sh, or "
-            "`pip install --no-deps sapien==3.0.3` plus `pip install -e '.[sim]'` in the uvs checkout") from None
+            "`pip install 'uvs-servo[sim]'` plus `pip install --no-deps sapien==3.0.3` "
+            "(in the uvs checkout: `pip install -e '.[sim]'`)") from None
     return sapien
 
 
@@ -110,7 +111,7 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
 
     def board(builder):
         builder.add_box_visual(Pose([0, 0, -cfg.board_thickness_m / 2]), [half, half, cfg.board_thickness_m / 2], BOARD)
-        for center, radius in zip(geometry.target.centers_world, geometry.target.radii):
+        for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
             local = geometry.board_pose[:3, :3].T @ (center - geometry.board_pose[:3, 3])
             builder.add_cylinder_visual(Pose([local[0], local[1], DOT_HALF_THICKNESS], X_TO_Z),
                                         float(radius), DOT_HALF_THICKNESS, DOT)

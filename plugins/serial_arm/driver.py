@@ -73,15 +73,15 @@ class SerialArm(ArmDriver):
     class Config(StageConfig):
         port: str = Field(description="Serial device of the arm controller, e.g. /dev/ttyUSB0, or the "
                                       "path `uvs arm-emulator` prints.")
-        baudrate: int = Field(115200, gt=0, description="Line speed, bit/s (8N1).")
-        timeout_s: float = Field(0.1, gt=0, description="How long to wait for each reply before retrying, s.")
-        retries: int = Field(2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
-                                                  "before a DeviceError.")
-        connect_timeout_s: float = Field(2.0, gt=0, description="How long connect() keeps sending HELLO, s "
+        baudrate: int = Field(default=115200, gt=0, description="Line speed, bit/s (8N1).")
+        timeout_s: float = Field(default=0.1, gt=0, description="How long to wait for each reply before retrying, s.")
+        retries: int = Field(default=2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
+                                                          "before a DeviceError.")
+        connect_timeout_s: float = Field(default=2.0, gt=0, description="How long connect() keeps sending HELLO, s "
                                          "(boards that reset when the port opens take ~2 s to answer).")
-        n_joints: int | None = Field(None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
+        n_joints: int | None = Field(default=None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
                                      "connect() fails if the arm reports another. None: accept the arm's.")
-        joint_velocity_limit_rad_s: float | list[float] | None = Field(
+        joint_velocity_limit_rad_s: float | list[float] | None = Field(default=
             None, description="Speed limit, rad/s: one for all joints or one per joint. Commands are scaled "
                               "down (direction kept) to this and to the arm's own limits. None: the arm's.")
 
@@ -154,10 +154,11 @@ class SerialArm(ArmDriver):
         try:
             self.stop()
         except DeviceError as exc:
-            log.warning("%s; the arm's watchdog stops it after %.3f s without commands",
-                        exc, self.device_info.watchdog_s)
+            watchdog_s = self.device_info.watchdog_s if self.device_info is not None else float("nan")
+            log.warning("%s; the arm's watchdog stops it after %.3f s without commands", exc, watchdog_s)
         finally:
-            self._link.close()
+            if self._link is not None:
+                self._link.close()
 
     # -- ArmDriver ---------------------------------------------------------------------------
 
@@ -244,6 +245,8 @@ class SerialArm(ArmDriver):
 
     def _joint_state(self, reply: proto.Frame, received_at: float) -> JointState:
         report = msg.decode_state(reply.payload, self.n_joints)  # the link checked its length
+        if self.device_info is None:  # set by connect() before any state is read
+            raise DeviceError(f"serial arm on {self.config.port}: not connected; call connect() first")
         problem = state_problem(report, self.device_info)
         if problem:
             raise DeviceError(f"{self._require_link().describe()}: STATE reply {problem} (CRC valid: the arm "

@@ -94,7 +94,7 @@ def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     for members in size_groups([(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes]):
         group = measure_group(grey, [components[i] for i in members], [rows[i] for i in members],
                               [boxes[i] for i in members], config, image_background)
-        measured.update(zip(members, group))
+        measured.update(zip(members, group, strict=False))
     return [measured[i] for i in range(len(components))]
 
 
@@ -127,7 +127,7 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     window = np.zeros((count, h, w), np.float32)
     labels = np.full((count, h, w), -1, np.int32)
     own_label = np.empty((count, 1, 1), np.int32)
-    for i, ((labelling, k), (x0, y0, x1, y1)) in enumerate(zip(components, boxes)):
+    for i, ((labelling, k), (x0, y0, x1, y1)) in enumerate(zip(components, boxes, strict=False)):
         ox, oy = labelling.origin
         window[i, pad:pad + y1 - y0, :x1 - x0] = grey[y0:y1, x0:x1]
         labels[i, pad:pad + y1 - y0, :x1 - x0] = labelling.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
@@ -151,7 +151,7 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     divisor = np.where(masses > 0, masses, 1.0)
     us, vs = moments[:, 1] / divisor, moments[:, 2] / divisor
     blobs = []
-    for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes)):
+    for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes, strict=False)):
         fill_ratio = area / float(bw * bh)
         status, note = classify(x, y, bw, bh, width, height, fill_ratio, float(aspects[i]), config)
         mass = float(masses[i])

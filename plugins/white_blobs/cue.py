@@ -21,8 +21,9 @@ from itertools import combinations
 
 import numpy as np
 
+from .centroid import where
 from .config import WhiteBlobsConfig
-from .measure import Blob, where
+from .measure import Blob
 
 # More candidates than this and trying every N of them costs more than a frame is worth; a scene
 # that bright is reported, not searched.

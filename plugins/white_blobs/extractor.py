@@ -75,7 +75,7 @@ class WhiteBlobs(FeatureExtractor):
     def extract(self, frame: Frame) -> Features:
         grey = as_grey_uint8(frame.image)
         search, (detection, labelling) = "windows", self._track_in_windows(grey, frame.timestamp)
-        if labelling is None:
+        if labelling is None or detection is None:
             search, detection = "full", detect_blobs(grey, self.config)
             self._levels = (detection.threshold, detection.background)
             labelling = self._labeller.propose(detection, frame.timestamp)
@@ -117,7 +117,7 @@ def feature_vector(labelling: Labelling) -> np.ndarray:
     """[u1, v1, ..., uN, vN], NaN for points that are not valid: shape (2N,)."""
     points = np.full((len(labelling.blobs), 2), np.nan)
     for label, blob in enumerate(labelling.blobs):
-        if labelling.valid[label]:
+        if labelling.valid[label] and blob is not None:  # a valid point always has its blob
             points[label] = blob.position
     return points.ravel()
 

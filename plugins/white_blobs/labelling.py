@@ -8,9 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .centroid import where
 from .config import WhiteBlobsConfig
 from .cue import could_be_clipped_dots, in_ccw_order, pick_dots
-from .measure import Blob, Detection, where
+from .measure import Blob, Detection
 
 
 @dataclass
@@ -49,7 +50,7 @@ def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: 
     rows, cols = np.divmod(order, distances.shape[1])
     matches: dict[int, int] = {}
     used: set[int] = set()
-    for row, col, distance in zip(rows.tolist(), cols.tolist(), distances.ravel()[order].tolist()):
+    for row, col, distance in zip(rows.tolist(), cols.tolist(), distances.ravel()[order].tolist(), strict=False):
         if distance > max_jump:
             break
         if labels[row] not in matches and col not in used:
@@ -167,10 +168,10 @@ class Labeller:
         if dots is not None and could_be_clipped_dots(border, dots):
             dots, cue_problem = None, None
         if dots is not None and (tracked is None or self._cue_overrides(tracked, dots, guesses, hidden)):
-            result = Labelling(dots, np.ones(self.count, bool))
+            result = Labelling(list[Blob | None](dots), np.ones(self.count, bool))
             result.relabelled = tracked is not None and (tracked.inconsistent or any(
                 was_valid and carried is not blob
-                for was_valid, carried, blob in zip(tracked.valid, tracked.blobs, result.blobs)))
+                for was_valid, carried, blob in zip(tracked.valid, tracked.blobs, result.blobs, strict=True)))
         elif tracked is not None:
             result = tracked
             if cue_problem and not result.valid.all():
@@ -196,7 +197,7 @@ class Labeller:
         jump = self.config.track_max_jump_px
         agrees = all(blob is carried if carried is not None else
                      label not in guesses or np.linalg.norm(blob.position - guesses[label]) <= jump
-                     for label, (carried, blob) in enumerate(zip(tracked.blobs, dots)))
+                     for label, (carried, blob) in enumerate(zip(tracked.blobs, dots, strict=False)))
         return agrees or self._has_the_whole_views_shape(dots)
 
     def _has_the_whole_views_shape(self, dots: list[Blob]) -> bool:
@@ -289,13 +290,13 @@ class Labeller:
         counter-clockwise order; if not, the association went wrong."""
         valid = [k for k in range(self.count) if result.valid[k]]
         problem = None
-        if result.valid[0]:
-            dot1 = result.blobs[0].mass
-            rivals = [k for k in valid[1:] if result.blobs[k].mass >= dot1]
+        blobs = {k: blob for k in valid if (blob := result.blobs[k]) is not None}  # a valid label has its blob
+        if 0 in blobs:
+            rivals = [k for k in valid[1:] if k in blobs and blobs[k].mass >= blobs[0].mass]
             if rivals:
                 problem = ", ".join(f"dot {k + 1}" for k in rivals) + " no smaller than dot 1"
         if problem is None and len(valid) == self.count >= 3:  # the order is defined over all N
-            if not in_ccw_order(np.array([result.blobs[k].position for k in valid])):
+            if not in_ccw_order(np.array([blobs[k].position for k in valid if k in blobs])):
                 problem = "dots " + ", ".join(str(k + 1) for k in valid) + " out of counter-clockwise order"
         if problem:
             result.blobs = [None] * self.count

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .centroid import Blob, BlobStatus, measure_blobs, where
+from .centroid import Blob, BlobStatus, measure_blobs
 from .config import WhiteBlobsConfig
+
 
 @dataclass(frozen=True)
 class Detection:

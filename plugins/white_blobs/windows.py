@@ -16,8 +16,8 @@ import math
 import cv2
 import numpy as np
 
-from .config import WhiteBlobsConfig
 from .centroid import measure_blobs
+from .config import WhiteBlobsConfig
 from .measure import ComponentLabels, Detection
 
 Window = tuple[int, int, int, int]

@@ -73,8 +73,10 @@ def run_ray(trials: list[Trial], jobs: int, on_row: OnRow, address: str | None) 
     Returns {"startup_s": ...}."""
     try:
         import ray
+        import ray.exceptions
     except ImportError:
-        raise DependencyNotInstalled("--engine ray needs Ray: pip install ray (or, in the uvs checkout, pip install -e '.[ray]')") from None
+        raise DependencyNotInstalled("--engine ray needs Ray: pip install 'uvs-servo[ray]' "
+                                     "(in the uvs checkout: pip install -e '.[ray]')") from None
     started = time.perf_counter()
     try:
         if address:

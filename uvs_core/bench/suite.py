@@ -19,6 +19,7 @@ and how many seeded trials each. Validated like pipelines: every problem as
 
 from __future__ import annotations
 
+import typing
 from pathlib import Path
 from typing import Literal
 
@@ -33,7 +34,8 @@ from ..host import PluginHost
 
 class Variant(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the variant's name in tables and paths")
-    pipeline: str | None = Field(None, description="pipeline file, relative to the suite file (default: the suite's)")
+    pipeline: str | None = Field(default=None,
+                                 description="pipeline file, relative to the suite file (default: the suite's)")
     set: list[str] = Field(default_factory=list, description="--set style overrides, KEY.PATH=VALUE")
 
 
@@ -44,12 +46,13 @@ class RandomStart(Strict):
 
 class Scenario(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the scenario's name in tables and paths")
-    start: Literal["pipeline"] | RandomStart = Field("pipeline", description="'pipeline': the pipeline's own "
+    start: Literal["pipeline"] | RandomStart = Field(default="pipeline", description="'pipeline': the pipeline's own "
                                                      "task.start; or {random: {...}}: a start drawn from each seed")
-    trials: int | None = Field(None, ge=1, description="trials of this scenario (default: the suite's)")
+    trials: int | None = Field(default=None, ge=1, description="trials of this scenario (default: the suite's)")
     set: list[str] = Field(default_factory=list, description="overrides for every trial of this scenario "
-                           "(e.g. faults), applied after the variant's")
-    variants: list[str] | None = Field(None, description="run only these variants in this scenario (default: all)")
+                                                             "(e.g. faults), applied after the variant's")
+    variants: list[str] | None = Field(default=None,
+                                       description="run only these variants in this scenario (default: all)")
 
 
 METRICS = ("success", "time_to_converge_s", "final_true_error_px", "reprobes", "J_hat_error", "compute_ms")
@@ -59,14 +62,15 @@ class Suite(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the suite's name: its results file")
     pipeline: str = Field(description="base pipeline file, relative to the suite file")
     set: list[str] = Field(default_factory=list, description="overrides for every trial")
-    trials: int = Field(10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
-    first_seed: int = Field(0, ge=0, description="seed of the first trial")
-    baseline: str | None = Field(None, description="variant the time ratios are taken against")
+    trials: int = Field(default=10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
+    first_seed: int = Field(default=0, ge=0, description="seed of the first trial")
+    baseline: str | None = Field(default=None, description="variant the time ratios are taken against")
     variants: list[Variant] = Field(min_length=1)
     scenarios: list[Scenario] = Field(min_length=1)
-    metrics: list[Literal[METRICS]] = Field(list(METRICS), description="columns of the report")  # type: ignore[valid-type]
-    keep_runs: Literal["none", "failed", "all"] = Field("failed", description="which trials' run directories to "
-                                                        "keep next to the results (all: ~5 MB a trial)")
+    metrics: list[Literal[METRICS]] = Field(default=list(METRICS), description="columns of the report")  # type: ignore[valid-type]
+    keep_runs: Literal["none", "failed", "all"] = Field(default="failed",
+                                                        description="which trials' run directories to "
+                                                                    "keep next to the results (all: ~5 MB a trial)")
 
     @model_validator(mode="after")
     def _names(self):
@@ -79,7 +83,8 @@ class Suite(Strict):
         for scenario in self.scenarios:
             unknown = sorted(set(scenario.variants or ()) - known)
             if unknown:
-                raise ValueError(f"scenario {scenario.name!r} names unknown variants {unknown}; variants: {sorted(known)}")
+                raise ValueError(f"scenario {scenario.name!r} names unknown variants {unknown}; "
+                                 f"variants: {sorted(known)}")
         if self.baseline is not None and self.baseline not in known:
             raise ValueError(f"baseline {self.baseline!r} is not a variant; variants: "
                              + ", ".join(v.name for v in self.variants))
@@ -123,7 +128,6 @@ def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
 def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
     """Second phase: every (variant, scenario) pipeline validates with all its overrides, and
     every random start validates against that pipeline's arm's start distribution."""
-    from ..capabilities import RandomStarts
     suite, problems = loaded.suite, []
     for v_index, variant in enumerate(suite.variants):
         for s_index, scenario in enumerate(suite.scenarios):
@@ -139,26 +143,28 @@ def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: 
                 continue
             loaded.pipelines[(variant.name, scenario.name)] = pipeline
             if isinstance(scenario.start, RandomStart):
-                problems += _start_problems(doc, s_index, scenario, variant, pipeline, RandomStarts)
+                problems += _start_problems(doc, s_index, scenario.start, variant, pipeline)
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)))
 
 
-def _start_problems(doc, s_index: int, scenario: Scenario, variant: Variant, pipeline: ValidatedPipeline,
-                    RandomStarts) -> list[Problem]:
+def _start_problems(doc, s_index: int, start: RandomStart, variant: Variant,
+                    pipeline: ValidatedPipeline) -> list[Problem]:
+    from ..capabilities import RandomStarts
     key = ("scenarios", s_index, "start", "random")
     name, where = ".".join(map(str, key)), doc.where(key)
     arm = pipeline.stage_classes["arm"]
     if not isinstance(arm, RandomStarts):
         return [Problem(name, f"arm type {arm.name!r} of variant {variant.name!r} cannot draw random starts "
                         "(a simulated arm such as sapien_arm can)", where)]
+    distribution = typing.cast(RandomStarts, arm).StartDistribution  # the class itself provides the protocol
     problems = []
     if pipeline.config.task.desired.from_joints is None:
         problems.append(Problem(name, f"random starts need the goal pose: variant {variant.name!r} gives "
                                 "task.desired.features, not from_joints", where))
     try:
-        arm.StartDistribution.model_validate(scenario.start.random)
+        distribution.model_validate(start.random)
     except ValidationError as exc:
-        problems += [describe(doc, (*key, *err["loc"]), err, arm.StartDistribution, skip=len(key))
+        problems += [describe(doc, (*key, *err["loc"]), err, distribution, skip=len(key))
                      for err in exc.errors()]
     return problems

@@ -10,11 +10,13 @@ import shutil
 import sys
 import time
 import traceback
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..capabilities import RandomStarts
 from ..errors import ExitCode
 from .suite import LoadedSuite, RandomStart
 
@@ -156,7 +158,8 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     start = None
     if trial.random_start is not None:
         base = _load(trial, overrides)
-        arm = base.stage_classes["arm"]
+        # load_suite checked that the arm class provides RandomStarts
+        arm = typing.cast(RandomStarts, base.stage_classes["arm"])
         distribution = arm.StartDistribution.model_validate(trial.random_start)
         start = arm.random_start(base.stage_configs, np.asarray(base.config.task.desired.from_joints),
                                  np.random.default_rng(trial.seed), distribution)
@@ -164,7 +167,8 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     shutil.rmtree(run_dir, ignore_errors=True)  # a trial interrupted earlier left a partial directory
     pipeline = _load(trial, overrides)
     result = run_pipeline(pipeline, progress_stream=None)
-    if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):  # interrupted, not finished: must not be stored as a result
+    # interrupted, not finished: must not be stored as a result
+    if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
     rows = read_steps(result.run_dir)
@@ -176,7 +180,8 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
     true_error = summary.get("final_true_error_px")
     converged = bool(summary["converged"])
     success = converged and (true_error is None or true_error < tolerance_px)
-    j_error = np.array([r["truth"]["J_hat_error"] for r in rows if (r.get("truth") or {}).get("J_hat_error") is not None])
+    j_error = np.array([r["truth"]["J_hat_error"] for r in rows
+                        if (r.get("truth") or {}).get("J_hat_error") is not None])
     per_step = summary.get("wall_ms_per_control_step") or {}
     path = None
     if j_error.size:
@@ -205,7 +210,8 @@ def safety_metrics(summary: dict, rows: list[dict]) -> dict:
     change between consecutive recorded commands that are not stops for safety (sent at once) and
     not across a re-probe."""
     limits = summary.get("safety_limits")
-    clean = summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED) and not summary.get("stop_failures")
+    clean = (summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED)
+             and not summary.get("stop_failures"))
     out = {"ended_clean": bool(clean), "record_lines_lost": max(0, summary["steps"] - len(rows)),
            "velocity_excess": None, "acceleration_excess": None, "position_excess": None}
     if not limits or not rows:

@@ -5,7 +5,8 @@ their capture time).
 | topic | type | from |
 |---|---|---|
 | /uvs/joint_states | sensor_msgs/msg/JointState | q (position), q_dot (velocity), joints named joint_1..n |
-| /uvs/joint_velocity_command | std_msgs/msg/Float64MultiArray | u as sent, rad/s (what ros2_control's velocity forward-command controller takes) |
+| /uvs/joint_velocity_command | std_msgs/msg/Float64MultiArray | u as sent, rad/s (what ros2_control's |
+|                             |                                | velocity forward-command controller takes) |
 | /uvs/features | std_msgs/msg/Float64MultiArray | f, px, dims points x uv (NaN where a point is lost) |
 | /uvs/features_goal | std_msgs/msg/Float64MultiArray | f*, once, at the first step |
 | /uvs/error_px | std_msgs/msg/Float64 | error_px |
@@ -93,7 +94,8 @@ class MessageBuilder:
         dim_type = self.types["std_msgs/msg/MultiArrayDimension"]
         strides = [math.prod(size for _, size in dims[i:]) for i in range(len(dims))]
         layout = self.types["std_msgs/msg/MultiArrayLayout"](
-            dim=[dim_type(label=label, size=size, stride=stride) for (label, size), stride in zip(dims, strides)],
+            dim=[dim_type(label=label, size=size, stride=stride)
+                 for (label, size), stride in zip(dims, strides, strict=True)],
             data_offset=0)
         return self.types["std_msgs/msg/Float64MultiArray"](layout=layout, data=values)
 

@@ -24,7 +24,6 @@ from .timing import SectionTimer
 from .truth import truth_row
 from .video import FrameVideo
 
-
 MAX_BRAKING_STEPS = 1000  # the guard ramps to zero in v_max / (a_max dt) steps; this only bounds a bug
 
 
@@ -64,6 +63,7 @@ class ServoLoop:
 
     @property
     def J_hat(self) -> np.ndarray:
+        assert self.estimate is not None, "prepare() sets the estimate"
         return self.estimate.J
 
     def close(self) -> None:
@@ -84,7 +84,8 @@ class ServoLoop:
             session.controller, self.goal.f_star, session.arm.velocity_limits, session.arm.position_limits,
             config.schedule.control_period_s, config.schedule.max_feature_age_s, config.schedule.latency_compensation,
             self.goal.jacobian,
-            Excitation(excitation, seeded_rng(config.schedule.seed, "excitation")) if excitation.amplitude > 0 else None)
+            Excitation(excitation, seeded_rng(config.schedule.seed, "excitation"))
+            if excitation.amplitude > 0 else None)
         self.recorder.write_json("goal.json", {
             "f_star": self.goal.f_star, "probes": [increment_row(p) for p in probes], "J0": self.J_hat,
             "goal_jacobian": self.goal.jacobian, "goal_probes": [increment_row(p) for p in self.goal.probes],
@@ -94,6 +95,7 @@ class ServoLoop:
 
     def _probe_and_initialize(self, clock) -> list[Increment]:
         session = self.session
+        assert self.goal is not None, "prepare() teaches the goal first"
         m, n = self.goal.f_star.size, session.arm.n_joints
         probes = execute_probes(session, clock, session.estimator.probe_moves(n), self.config.schedule)
         self.estimate = dataclasses.replace(session.estimator.initialize(m, n, probes), seq=0)
@@ -131,14 +133,17 @@ class ServoLoop:
                 now: float) -> tuple[np.ndarray, str | None]:
         """Controller tick: the command to send, within the safety limits, and why it is zero
         when it is a stop for safety (sent at once, not ramped: see safety.py)."""
-        u, reason = self.commander.command(sample, estimate, joints, now)
+        commander, guard = self.commander, self.session.guard
+        assert commander is not None and guard is not None, "prepare() and connecting the arm create them"
+        u, reason = commander.command(sample, estimate, joints, now)
         if reason is not None:
-            self.session.guard.stopped()
+            guard.stopped()
             return u, reason
-        return self.session.guard.limit(u, joints.q), None
+        return guard.limit(u, joints.q), None
 
     def estimator_tick(self, sample: FeatureSample | None) -> JacobianEstimate | None:
         """Estimator tick: the new estimate from the latest sample, or None when there was none."""
+        assert self.tracker is not None, "prepare() creates the tracker"
         with self.timer.section("estimator"):
             return self.tracker.offer(sample)
 
@@ -154,15 +159,17 @@ class ServoLoop:
             self._probe_and_initialize(clock)
         except ValueError as exc:  # the probes could not excite every joint here: keep the estimate
             self.reprobes[-1]["skipped"] = str(exc)
+            assert self.tracker is not None, "prepare() creates the tracker"
             self.tracker.break_chain()  # but not the last sample: the arm moved since
             if self.gate is not None:
                 self.gate.reset()
 
     def _brake(self, clock) -> None:
         """Come to rest within the acceleration limit (a re-probe is no emergency), then stop."""
-        session = self.session
+        session, guard = self.session, self.session.guard
+        assert guard is not None, "connecting the arm creates the guard"
         for _ in range(MAX_BRAKING_STEPS):
-            if not np.any(session.guard.previous):
+            if not np.any(guard.previous):
                 break
             session.send_velocity(np.zeros(session.arm.n_joints))
             clock.wait(self.config.schedule.control_period_s)
@@ -177,28 +184,33 @@ class ServoLoop:
                 and bool(self.session.estimator.probe_moves(self.session.arm.n_joints)))
 
     # ----- recording and judging ------------------------------------------------------------------
-    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray, reason: str | None) -> None:
+    def after_control(self, now: float, sample: FeatureSample | None, joints, sent: np.ndarray,
+                      reason: str | None) -> None:
         """Record the step just commanded (with self.estimate, the estimate it used); decide
         whether the run is over."""
-        task, estimate = self.config.task, self.estimate
+        task, estimate, goal, tracker = self.config.task, self.estimate, self.goal, self.tracker
+        assert estimate is not None and goal is not None and tracker is not None, "prepare() runs first"
         self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
-        f = sample.features.f if sample is not None else np.full_like(self.goal.f_star, np.nan)
-        error = self.session.controller.error_norm(f, self.goal.f_star) if reason is None or sample is not None else float("nan")
+        f = sample.features.f if sample is not None else np.full_like(goal.f_star, np.nan)
+        measured = reason is None or sample is not None
+        error = self.session.controller.error_norm(f, goal.f_star) if measured else float("nan")
         row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
-               "f_star": self.goal.f_star, "error_px": error, "valid": None if sample is None else sample.features.valid,
+               "f_star": goal.f_star, "error_px": error,
+               "valid": None if sample is None else sample.features.valid,
                "feature_age_s": None if sample is None else now - sample.features.timestamp,
                "J_hat": estimate.J, "J_hat_seq": estimate.seq, "cond_J_hat": float(np.linalg.cond(estimate.J)),
-               "J_std": None if estimate.covariance is None else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2)),
+               "J_std": (None if estimate.covariance is None
+                         else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2))),
                "estimator_info": estimate.info, "zero_reason": reason}
         if self._pending_init is not None:
             row["estimator_init"] = {"probes": [increment_row(p) for p in self._pending_init]}
             self._pending_init = None
-        row["increments"] = [increment_row(i) for i in self.tracker.take_fed()]
+        row["increments"] = [increment_row(i) for i in tracker.take_fed()]
         truth = self.session.truth
         if truth is not None:
             with self.timer.section("truth"):
-                row["truth"] = truth_row(truth.ground_truth(), self.goal.truth)
+                row["truth"] = truth_row(truth.ground_truth(), goal.truth)
                 row["truth"]["J_hat_error"] = relative_error(estimate.J, row["truth"]["J"])
         self.recorder.step(row)
         self.last_row = row
@@ -217,7 +229,7 @@ class ServoLoop:
 
     def _judge(self, now: float, error: float, reason: str | None, task) -> None:
         limit_s = self.config.safety.max_run_time_s
-        if limit_s is not None and now - self.t_start > limit_s:
+        if limit_s is not None and self.t_start is not None and now - self.t_start > limit_s:
             self.finish(False, f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
                         f"error {error:.3f} px")
             return

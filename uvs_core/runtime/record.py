@@ -83,13 +83,14 @@ class RunRecorder:
         self.observer = observer
 
     def step(self, row: dict) -> None:
-        data = to_jsonable(row)
+        data: dict = to_jsonable(row)  # type: ignore[assignment]  # a dict stays a dict
         try:
             self._steps.write(json.dumps(data) + "\n")
         except OSError as exc:
             full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
             raise RunAborted(f"recording step {self.rows + 1} failed{full}: {exc.strerror}; the {self.rows} steps "
-                             f"before it are in {self.run_dir / 'steps.jsonl'}", exit_code=ExitCode.STAGE_FAILED) from exc
+                             f"before it are in {self.run_dir / 'steps.jsonl'}",
+                             exit_code=ExitCode.STAGE_FAILED) from exc
         self.rows += 1
         if self.observer is not None:
             self.observer.row(data)

@@ -109,11 +109,11 @@ class RecordLogger:
         seen = np.isfinite(points).all(axis=1) & (np.asarray(valid, bool) if valid is not None else True)
         labels = [str(i + 1) for i in range(len(points))]
         rec.log("camera/detected", rr.Points2D(points[seen], colors=DETECTED_COLOR, radii=3.0,
-                                               labels=[label for label, ok in zip(labels, seen) if ok]))
+                                               labels=[label for label, ok in zip(labels, seen, strict=False) if ok]))
         if len(self._paths) != len(points):
             self._paths = [[] for _ in points]
         grew = False
-        for path, point, ok in zip(self._paths, points, seen):
+        for path, point, ok in zip(self._paths, points, seen, strict=False):
             if ok and (not path or math.dist(path[-1], point) >= PATH_STEP_PX):
                 path.append((float(point[0]), float(point[1])))
                 grew = True
