@@ -10,6 +10,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..faults.config import CameraFaultsConfig
+
 STAGE_BLOCKS = ("arm", "camera", "features", "estimator", "controller")
 
 
@@ -114,6 +116,7 @@ class FaultsConfig(Strict):
     """Faults injected into a run on purpose (tests, benchmarks), drawn from schedule.seed."""
 
     feature_outliers: OutlierFaults = OutlierFaults()
+    camera: CameraFaultsConfig = CameraFaultsConfig()
 
 
 class Workspace(Strict):
