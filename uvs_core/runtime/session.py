@@ -12,6 +12,7 @@ from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
 from ..errors import ExitCode, RunAborted
+from ..faults.camera import with_camera_faults
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator
 from .safety import COMMAND_HOLD_PERIODS, CommandGuard
@@ -22,6 +23,8 @@ log = logging.getLogger("uvs")
 class RunSession:
     def __init__(self, pipeline: ValidatedPipeline):
         stages = pipeline.build_stages()
+        if pipeline.config.faults.camera.on:
+            stages["camera"] = with_camera_faults(stages["camera"], pipeline.config.faults.camera)
         self.pipeline = pipeline
         self.stages = stages
         self.arm: ArmDriver = stages["arm"]
