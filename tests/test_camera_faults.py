@@ -77,6 +77,18 @@ def reads(camera, n: int) -> list[Frame]:
     return [camera.read() for _ in range(n)]
 
 
+def run_lengths(flags) -> list[int]:
+    """Lengths of the runs of True in a sequence of flags."""
+    lengths, length = [], 0
+    for flag in [*flags, False]:
+        if flag:
+            length += 1
+        elif length:
+            lengths.append(length)
+            length = 0
+    return lengths
+
+
 # ----- faults that change which frame is delivered ------------------------------------------------
 
 def test_a_dropped_frame_is_the_previous_frame_again():
@@ -84,7 +96,7 @@ def test_a_dropped_frame_is_the_previous_frame_again():
     frames = reads(camera, 200)
     repeats = [i for i in range(1, len(frames)) if frames[i] is frames[i - 1]]
     assert camera.injected == {"drop": len(repeats)} and 40 <= len(repeats) <= 80
-    fresh = [frames[0]] + [frames[i] for i in range(1, len(frames)) if i not in set(repeats)]
+    fresh = [frame for i, frame in enumerate(frames) if i not in repeats]
     assert [f.seq for f in fresh] == list(range(1, len(fresh) + 1))  # nothing new, no new number
     for frame in fresh:  # a delivered frame is the camera's own, untouched
         assert np.array_equal(frame.image, camera.inner.image_at(frame.timestamp))
@@ -97,12 +109,8 @@ def test_a_frozen_frame_repeats_the_old_image_with_a_new_seq_and_time():
     assert camera.injected == {"freeze": len(frozen)} and len(frozen) >= 15
     assert all(frames[i].seq == frames[i - 1].seq + 1 for i in range(1, len(frames)))
     assert all(frames[i].timestamp == camera.inner.frames[i].timestamp for i in range(len(frames)))
-    runs, length = [], 0
-    for i in range(1, len(frames)):
-        length = length + 1 if i in frozen else 0
-        if length and (i + 1 not in frozen):
-            runs.append(length)
-    assert set(runs) <= {3, 6, 9} and runs  # a freeze lasts 3 frames (two may follow each other)
+    # a freeze lasts 3 frames (the next may follow at once)
+    assert set(run_lengths(np.isin(np.arange(200), frozen))) <= {3, 6, 9}
 
 
 def test_a_latency_spike_delivers_frames_captured_delay_earlier_with_their_capture_times():
@@ -142,8 +150,8 @@ def test_a_brightness_step_scales_and_offsets_the_image_for_its_duration():
     assert camera.injected == {"brightness": len(stepped)} and len(stepped) >= 30
     expected = np.rint(clean.astype(np.float32) * 0.5 + 10).astype(np.uint8)
     assert all(np.array_equal(frames[i].image, expected) for i in stepped)
-    lengths = np.diff(np.flatnonzero(np.diff(np.isin(np.arange(300), stepped).astype(int))))
-    assert set(lengths[::2].tolist()) <= {10, 20, 30}  # 0.2 s at 50 frames/s (steps may follow each other)
+    # 0.2 s at 50 frames/s (the next step may follow at once)
+    assert set(run_lengths(np.isin(np.arange(300), stepped))) <= {10, 20, 30}
 
 
 def test_blur_lowers_the_dots_peak_for_its_frames():

@@ -12,10 +12,10 @@ import numpy as np
 
 from ..records import Frame
 from .config import CameraFaultsConfig
+from .frame_time import reached
 
 # Frames kept for latency spikes, whatever the frame rate: a bound on the memory held.
 MAX_BUFFERED_FRAMES = 256
-CLOCK_TOLERANCE_S = 1e-9  # timestamps k * period, summed in floating point, are equal within this
 
 
 @dataclass(frozen=True)
@@ -67,13 +67,13 @@ class FrameDelivery:
     def _late(self, raw: Frame, last: Frame) -> Delivery:
         self._remember(raw)
         now = raw.timestamp
-        if self.spike_until is not None and now >= self.spike_until:
+        if self.spike_until is not None and reached(now, self.spike_until):
             self.spike_until = None
         if self.spike_until is None and self.rngs["latency"].random() < self.latency.rate:
             self.spike_until = now + self.latency.duration_s
         if self.spike_until is None:
             return Delivery("new", raw)
-        arrived = [frame for frame in self.buffer if frame.timestamp <= now - self.latency.delay_s + CLOCK_TOLERANCE_S]
+        arrived = [frame for frame in self.buffer if reached(now - self.latency.delay_s, frame.timestamp)]
         if not arrived or arrived[-1].timestamp <= last.timestamp:
             return Delivery("repeat", last, "latency")  # nothing newer has arrived yet
         return Delivery("new", arrived[-1], "latency")
@@ -83,6 +83,6 @@ class FrameDelivery:
         if not self.latency.on:
             return
         self.buffer.append(raw)
-        horizon = raw.timestamp - self.latency.delay_s + CLOCK_TOLERANCE_S
-        while len(self.buffer) > 1 and self.buffer[1].timestamp <= horizon:
+        horizon = raw.timestamp - self.latency.delay_s
+        while len(self.buffer) > 1 and reached(horizon, self.buffer[1].timestamp):
             self.buffer.popleft()

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import image_ops
 from .config import BlurFaults, BrightnessFaults, FaultOptions, NoiseFaults
+from .frame_time import reached
 
 
 class ImageFault:
@@ -51,7 +52,7 @@ class BrightnessStep(ImageFault):
         self.until: float | None = None
 
     def acts(self, t: float, raw: np.ndarray) -> bool:
-        if self.until is not None and t >= self.until:
+        if self.until is not None and reached(t, self.until):
             self.until = None
         if self.until is None and self.rng.random() < self.options.rate:
             self.until = t + self.options.duration_s

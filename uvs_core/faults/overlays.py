@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import ConfigError
 from . import image_ops
 from .config import DistractorFaults, OccluderFaults
+from .frame_time import reached
 from .image_faults import ImageFault
 
 # Phases of an occluder's sweep (fractions of its duration) and its offset from the dot at each,
@@ -23,7 +24,7 @@ PLACEMENT_TRIES = 200
 
 
 def _in_window(t: float, start_s: float, duration_s: float | None) -> bool:
-    return start_s <= t and (duration_s is None or t < start_s + duration_s)
+    return reached(t, start_s) and (duration_s is None or not reached(t, start_s + duration_s))
 
 
 @dataclass(frozen=True)
