@@ -350,6 +350,15 @@ def test_one_set_turns_a_fault_on_and_is_validated_like_the_file(tmp_path, capsy
     assert CameraFaultsConfig().active == [] and not CameraFaultsConfig().on
 
 
+def test_the_camera_faults_suite_turns_on_one_fault_class_per_scenario(uvs_host):
+    from uvs_core.bench.suite import load_suite
+    loaded = load_suite("benchmarks/suites/camera_faults.yaml", uvs_host)
+    active = {scenario: pipeline.config.faults.camera.active for (_, scenario), pipeline in loaded.pipelines.items()}
+    assert active.pop("no_faults") == []
+    assert sorted(name for faults in active.values() for name in faults) == sorted(
+        ["drop", "freeze", "latency", "noise", "brightness", "blur", "occluder", "distractor", "distractor"])
+
+
 # ----- closed loop ----------------------------------------------------------------------------------
 
 def _why_no_simulator() -> str | None:

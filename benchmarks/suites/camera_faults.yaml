@@ -1,0 +1,37 @@
+# yaml-language-server: $schema=../../schemas/suite.schema.json
+#
+# The paper's task (examples/four_dots_fast.yaml, its own start) under each camera fault class
+# alone, 20 seeds each (the seed draws the faults and the dither), side by side with the same
+# seeds without faults: how many converge, and how fast. See docs/faults.md for each fault.
+#
+#   uvs bench benchmarks/suites/camera_faults.yaml --jobs 2
+#
+# The servo loop starts 2.9 s after the goal image (t = 0), so faults that last start later.
+name: camera_faults
+pipeline: ../../examples/four_dots_fast.yaml
+set: [task.max_steps=2500, record.plots=false]
+trials: 20
+baseline: fast
+variants:
+  - name: fast
+scenarios:
+  - name: no_faults
+  - name: drop_10pct                  # 10 % of reads deliver nothing new
+    set: [faults.camera.drop.rate=0.1]
+  - name: freeze                      # 1 % of frames start a 5-frame freeze
+    set: [faults.camera.freeze.rate=0.01, faults.camera.freeze.frames=5]
+  - name: latency_spikes              # 0.5 % of frames start 0.5 s of 0.1 s extra latency
+    set: [faults.camera.latency.rate=0.005, faults.camera.latency.delay_s=0.1, faults.camera.latency.duration_s=0.5]
+  - name: noise_2                     # Gaussian pixel noise, sigma 2 grey levels
+    set: [faults.camera.noise.sigma=2]
+  - name: brightness_steps            # 0.5 % of frames start 1 s at 0.6 x brightness
+    set: [faults.camera.brightness.rate=0.005, faults.camera.brightness.gain=0.6]
+  - name: blur                        # 1 % of frames start 5 frames of sigma 2 px blur
+    set: [faults.camera.blur.rate=0.01, faults.camera.blur.sigma_px=2]
+  - name: occlusion_1s_one_dot        # a 40 px disc crosses one dot from t = 5 s for 1 s
+    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=1]
+  - name: distractor_border           # a static 8 px blob on the border from the start
+    set: [faults.camera.distractor.radius_px=8]
+  - name: distractor_inside_moving    # a 5 px blob inside from t = 4 s, moving at 40 px/s
+    set: [faults.camera.distractor.radius_px=5, faults.camera.distractor.place=inside,
+          faults.camera.distractor.speed_px_s=40, faults.camera.distractor.start_s=4]
