@@ -28,7 +28,7 @@ scenarios:
     set: [faults.camera.brightness.rate=0.005, faults.camera.brightness.gain=0.6]
   - name: blur                        # 1 % of frames start 5 frames of sigma 2 px blur
     set: [faults.camera.blur.rate=0.01, faults.camera.blur.sigma_px=2]
-  - name: occlusion_1s_one_dot        # a 40 px disc crosses one dot from t = 5 s for 1 s
+  - name: occlusion_1s_one_dot        # a 60 px disc crosses one dot from t = 5 s for 1 s
     set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=1]
   - name: distractor_border           # a static 8 px blob on the border from the start
     set: [faults.camera.distractor.radius_px=8]

@@ -104,7 +104,7 @@ class OccluderFaults(FaultOptions):
                            "image; the servo loop starts after the goal and the exploratory moves)")
     dots: int = Field(1, ge=1, description="how many dots, chosen at random, each get an occluder")
     shape: Literal["disc", "rectangle"] = Field("disc", description="disc, or an axis-aligned rectangle")
-    size_px: float = Field(40.0, gt=0, description="the disc's diameter or the rectangle's width, px; must exceed "
+    size_px: float = Field(60.0, gt=0, description="the disc's diameter or the rectangle's width, px; must exceed "
                            "the dot's size for the dot to be hidden")
     height_px: float | None = Field(None, gt=0, description="the rectangle's height, px (default: size_px)")
     grey: int = Field(0, ge=0, le=255, description="grey level of the occluder (0: black)")
