@@ -214,6 +214,12 @@ def test_an_occluder_too_small_for_the_dot_is_an_error_naming_the_option():
         camera.read()
 
 
+def test_a_distractor_too_large_for_the_inside_of_the_image_is_an_error_naming_the_option():
+    camera = faulty({"distractor": {"radius_px": 70, "place": "inside"}})
+    with pytest.raises(ConfigError, match=r"faults.camera.distractor.radius_px: a blob of radius 70 px does not fit"):
+        camera.read()
+
+
 def bright_components(image: np.ndarray):
     count, _, stats, centroids = cv2.connectedComponentsWithStats((image > 128).astype(np.uint8))
     return [(stats[k], centroids[k]) for k in range(1, count)]

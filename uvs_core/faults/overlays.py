@@ -70,9 +70,9 @@ class Occluder(ImageFault):
             cover, free = self._reach(direction, dots[index].radius)
             if cover <= 0:
                 u, v = dots[index].centre
-                raise ConfigError([f"faults.camera.occluder.size_px: a {self.options.shape} of "
-                                   f"{self.width:g} x {self.height:g} px cannot hide the dot at ({u:.0f}, {v:.0f}) px, "
-                                   f"{2 * dots[index].radius:.0f} px across with its edge: give a larger size"])
+                raise ConfigError.at("faults.camera.occluder.size_px", f"a {self.options.shape} of {self.width:g} x "
+                                     f"{self.height:g} px cannot hide the dot at ({u:.0f}, {v:.0f}) px, "
+                                     f"{2 * dots[index].radius:.0f} px across with its edge: give a larger size")
             sweeps.append(Sweep(dots[index].centre, direction, cover, free))
         return sweeps
 
@@ -148,8 +148,8 @@ class Distractor(ImageFault):
         velocity = self.options.speed_px_s * np.array([math.cos(angle), math.sin(angle)])
         lo, hi = np.array([r + 1.0, r + 1.0]), np.array([width - r - 1.0, height - r - 1.0])
         if np.any(hi < lo):
-            raise ConfigError([f"faults.camera.distractor.radius_px: a blob of radius {r:g} px does not fit inside "
-                               f"the {width} x {height} px image: give a smaller radius or place: border"])
+            raise ConfigError.at("faults.camera.distractor.radius_px", f"a blob of radius {r:g} px does not fit "
+                                 f"inside the {width} x {height} px image: give a smaller radius or place: border")
         return BlobPath(self._away_from_dots(raw, lo, hi, r), velocity, lo, hi)
 
     def _on_border(self, width: int, height: int, r: float) -> BlobPath:
