@@ -30,8 +30,14 @@ scenarios:
     set: [faults.camera.blur.rate=0.01, faults.camera.blur.sigma_px=2]
   - name: occlusion_1s_one_dot        # a 60 px disc crosses one dot from t = 5 s for 1 s
     set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=1]
-  - name: distractor_border           # a static 8 px blob on the border from the start
-    set: [faults.camera.distractor.radius_px=8]
+  - name: distractor_border           # a static 8 px blob on the border, from when the servo loop runs
+    set: [faults.camera.distractor.radius_px=8, faults.camera.distractor.start_s=3.5]
+  - name: distractor_border_at_start  # the same from the first frame: at the goal image a dot-sized blob
+    set: [faults.camera.distractor.radius_px=8]  # cut by the border could be a clipped dot: refused
   - name: distractor_inside_moving    # a 5 px blob inside from t = 4 s, moving at 40 px/s
     set: [faults.camera.distractor.radius_px=5, faults.camera.distractor.place=inside,
           faults.camera.distractor.speed_px_s=40, faults.camera.distractor.start_s=4]
+  - name: occlusion_3s_one_dot        # longer than schedule.feature_loss_timeout_s (2 s): must end cleanly, arm stopped
+    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=3]
+  - name: feature_outliers            # 2 % of frames: one point displaced 5-20 px (after the extractor)
+    set: [faults.feature_outliers.rate=0.02]

@@ -193,6 +193,7 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
         "goal_probe_time_s": summary.get("goal_probe_time_s"),
         "final_error_px": summary.get("final_error_px"), "final_true_error_px": true_error,
         "reprobes": len(summary.get("reprobes") or []), "faults_injected": summary.get("faults_injected", 0),
+        "camera_faults_injected": summary.get("camera_faults_injected") or {},
         "J_hat_error_median": float(np.median(j_error)) if j_error.size else None,
         "J_hat_error_max": float(np.max(j_error)) if j_error.size else None,
         "J_hat_error_path": path,

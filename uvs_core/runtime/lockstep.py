@@ -6,12 +6,14 @@ from __future__ import annotations
 from ..capabilities import Steppable
 from ..config.model import PipelineConfig
 from ..errors import ConfigError
+from .joint_history import JointHistory
 from .loop import ServoLoop
 from .servo import FeatureSample
 from .session import RunSession
 from .timebase import SimulatedTime
 
 EPS = 1e-9
+HISTORY_SAMPLES = 256  # two states per control period: seconds of history, more than any frame's age
 
 
 def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -> None:
@@ -27,6 +29,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
     t0 = clock.now()
     ticks = dict.fromkeys(periods, 0)
     sample: FeatureSample | None = None
+    history = JointHistory(HISTORY_SAMPLES)
     while not loop.finished:
         due_at = {stage: t0 + ticks[stage] * period for stage, period in periods.items()}
         now = min(due_at.values())
@@ -36,8 +39,12 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             ticks["features"] += 1
             with loop.timer.section("render"):
                 frame = session.camera.read()
+            now_state = session.arm.read_state()
+            history.add(now_state)
             if not loop.is_repeat(frame):
-                sample = loop.measure(frame, session.arm.read_state())
+                # paired with the joints at capture: a late frame (latency) shows where the arm was then
+                paired = history.at(frame.timestamp)
+                sample = loop.measure(frame, paired.state if paired is not None else now_state)
         if due_at["estimator"] <= now + EPS:
             ticks["estimator"] += 1
             estimate = loop.estimator_tick(sample)
@@ -46,6 +53,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
         if due_at["controller"] <= now + EPS:
             ticks["controller"] += 1
             joints = session.arm.read_state()
+            history.add(joints)
             with loop.timer.section("controller"):
                 u, reason = loop.control(sample, loop.estimate, joints, now)
             sent = session.arm.send_velocity(u)
