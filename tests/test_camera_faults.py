@@ -127,7 +127,8 @@ def test_a_latency_spike_delivers_frames_captured_delay_earlier_with_their_captu
     stamps = [f.timestamp for f in frames]
     assert stamps == sorted(stamps)  # never older than a frame already delivered
     seqs = [f.seq for f in frames]
-    assert all(b == a or (b == a + 1 and tb > ta) for a, b, ta, tb in zip(seqs, seqs[1:], stamps, stamps[1:]))
+    assert all(b == a or (b == a + 1 and tb > ta)
+               for a, b, ta, tb in zip(seqs, seqs[1:], stamps, stamps[1:], strict=False))
     assert frames[-1].timestamp == inner[-1].timestamp or late[-1] >= len(frames) - 16  # a spike ends
 
 
@@ -344,7 +345,8 @@ def test_uvs_validate_names_the_key_and_line_of_a_bad_faults_block(tmp_path, cap
     err = capsys.readouterr().err
     assert f"faults.camera.drop.rate at {path}:10:" in err and "less than or equal to 1" in err
     assert f"faults.camera.blurr at {path}:11:5: unknown key; did you mean 'blur'?" in err
-    assert f"faults.camera.occluder.height_px at {path}:14:7:" in err and "height_px is for shape: rectangle only" in err
+    assert f"faults.camera.occluder.height_px at {path}:14:7:" in err
+    assert "height_px is for shape: rectangle only" in err
 
 
 def test_one_set_turns_a_fault_on_and_is_validated_like_the_file(tmp_path, capsys):
@@ -361,8 +363,10 @@ def test_the_camera_faults_suite_turns_on_one_fault_class_per_scenario(uvs_host)
     loaded = load_suite("benchmarks/suites/camera_faults.yaml", uvs_host)
     active = {scenario: pipeline.config.faults.camera.active for (_, scenario), pipeline in loaded.pipelines.items()}
     assert active.pop("no_faults") == []
+    assert active.pop("feature_outliers") == []  # a fault of the features (faults.feature_outliers), not the camera
     assert sorted(name for faults in active.values() for name in faults) == sorted(
-        ["drop", "freeze", "latency", "noise", "brightness", "blur", "occluder", "distractor", "distractor"])
+        ["drop", "freeze", "latency", "noise", "brightness", "blur", "occluder", "occluder",
+         "distractor", "distractor", "distractor"])
 
 
 # ----- closed loop ----------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 import inspect
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from .. import capabilities
 from ..context import RunContext, seeded_rng
 from ..records import Frame
 from ..resources import Resources
-from ..stages import CameraDriver
+from ..stages import CameraDriver, Stage, as_kind
 from . import image_ops
 from .config import CameraFaultsConfig
 from .delivery import FrameDelivery
@@ -55,7 +55,8 @@ class FaultInjectingCamera(CameraDriver):
     def _start(self, rng: np.random.Generator) -> None:
         # one generator per fault, so that turning one fault on never moves another's faults
         names = list(CameraFaultsConfig.model_fields)
-        streams = {name: np.random.default_rng(seed) for name, seed in zip(names, rng.integers(2**63, size=len(names)))}
+        seeds = rng.integers(2**63, size=len(names))
+        streams = {name: np.random.default_rng(seed) for name, seed in zip(names, seeds, strict=True)}
         self.delivery = FrameDelivery(self.faults, streams)
         self.image_faults = [cls(getattr(self.faults, cls.name), streams[cls.name])
                              for cls in IMAGE_FAULTS if getattr(self.faults, cls.name).on]
@@ -83,19 +84,22 @@ class FaultInjectingCamera(CameraDriver):
         delivery = self.delivery.choose(raw, self.last)
         if delivery.fault is not None:
             self.injected[delivery.fault] += 1
-        if delivery.kind == "repeat":
-            return self.last
-        if delivery.kind == "frozen":
-            image, timestamp = self.last.image, raw.timestamp
+        if delivery.kind != "new":
+            if self.last is None:  # choose() delivers the first read as new
+                raise RuntimeError(f"fault_injecting_camera: a {delivery.kind} frame before any frame was delivered")
+            if delivery.kind == "repeat":
+                return self.last
+            image, timestamp = self.last.image, raw.timestamp  # frozen
         else:
-            image, timestamp = self._paint(delivery.source), delivery.source.timestamp
+            source = delivery.source
+            image, timestamp = self._paint(source, source.timestamp - self.t_first), source.timestamp
         self.seq += 1
         self.last = Frame(image=image, timestamp=timestamp, seq=self.seq)
         return self.last
 
-    def _paint(self, source: Frame) -> np.ndarray:
-        """source's image through the image faults acting on it (unchanged, not copied, when none)."""
-        t = source.timestamp - self.t_first
+    def _paint(self, source: Frame, t: float) -> np.ndarray:
+        """source's image through the image faults acting on it (unchanged, not copied, when none);
+        t: source's time, s after the run's first frame."""
         acting = [fault for fault in self.image_faults if fault.acts(t, source.image)]
         if not acting:
             return source.image
@@ -111,9 +115,11 @@ def injected_counts(camera: CameraDriver) -> dict[str, int]:
     return dict(camera.injected) if isinstance(camera, FaultInjectingCamera) else {}
 
 
-def with_camera_faults(inner: CameraDriver, faults: CameraFaultsConfig) -> FaultInjectingCamera:
-    """`inner` wrapped in a FaultInjectingCamera that has exactly inner's capabilities."""
-    return _wrapper_class(type(inner), _capabilities_of(inner))(inner, faults)
+def with_camera_faults(inner: Stage, faults: CameraFaultsConfig) -> FaultInjectingCamera:
+    """`inner` (the pipeline's camera stage) wrapped in a FaultInjectingCamera that has exactly
+    inner's capabilities."""
+    camera = as_kind(inner, CameraDriver)
+    return _wrapper_class(type(camera), _capabilities_of(camera))(camera, faults)
 
 
 CAPABILITIES: tuple[type, ...] = tuple(
@@ -138,7 +144,8 @@ def _forwarded(name: str) -> property:
 
 @functools.lru_cache(maxsize=None)
 def _wrapper_class(inner_class: type[CameraDriver], protocols: tuple[type, ...]) -> type[FaultInjectingCamera]:
-    namespace = {name: _forwarded(name) for protocol in protocols for name in _members(protocol)}
+    # the class body type() gets: forwarding properties, then the class attributes and dunders
+    namespace: dict[str, Any] = {name: _forwarded(name) for protocol in protocols for name in _members(protocol)}
     namespace.update(name=f"{inner_class.name}+faults", calibrated=inner_class.calibrated,
                      __doc__=f"{inner_class.name} with faults injected (see FaultInjectingCamera)",
                      __module__=__name__)

@@ -24,7 +24,7 @@ class DropFaults(FaultOptions):
     """Dropped frames: no new frame this period; the previous frame is delivered again, with its
     seq and timestamp (a reader sees that nothing new arrived)."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="fraction of reads that deliver no new frame (0: off)")
+    rate: float = Field(default=0.0, ge=0, le=1, description="fraction of reads that deliver no new frame (0: off)")
 
     @property
     def on(self) -> bool:
@@ -34,8 +34,8 @@ class DropFaults(FaultOptions):
 class FreezeFaults(FaultOptions):
     """Frozen frames: a stuck sensor repeats its last image with a new seq and timestamp."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="per frame, the chance that the sensor freezes (0: off)")
-    frames: int = Field(5, ge=1, description="frames each freeze lasts: the old image, stamped as new")
+    rate: float = Field(default=0.0, ge=0, le=1, description="per frame, the chance that the sensor freezes (0: off)")
+    frames: int = Field(default=5, ge=1, description="frames each freeze lasts: the old image, stamped as new")
 
     @property
     def on(self) -> bool:
@@ -47,9 +47,11 @@ class LatencyFaults(FaultOptions):
     newest one captured at least delay_s before now, with its true capture time as timestamp;
     until one newer than the last delivered frame exists, the last one is delivered again."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="per frame outside a spike, the chance that one starts (0: off)")
-    delay_s: float = Field(0.1, gt=0, le=5, description="how late each frame arrives during a spike, s")
-    duration_s: float = Field(0.5, gt=0, description="how long each spike lasts, s; afterwards the newest frame "
+    rate: float = Field(default=0.0, ge=0, le=1,
+                        description="per frame outside a spike, the chance that one starts (0: off)")
+    delay_s: float = Field(default=0.1, gt=0, le=5, description="how late each frame arrives during a spike, s")
+    duration_s: float = Field(default=0.5, gt=0,
+                              description="how long each spike lasts, s; afterwards the newest frame "
                               "is delivered at once (the frames in between are never seen)")
 
     @property
@@ -60,7 +62,7 @@ class LatencyFaults(FaultOptions):
 class NoiseFaults(FaultOptions):
     """Pixel noise: independent Gaussian noise on every pixel of every frame."""
 
-    sigma: float = Field(0.0, ge=0, le=255, description="standard deviation, grey levels (0: off)")
+    sigma: float = Field(default=0.0, ge=0, le=255, description="standard deviation, grey levels (0: off)")
 
     @property
     def on(self) -> bool:
@@ -71,10 +73,11 @@ class BrightnessFaults(FaultOptions):
     """Brightness steps: at random times the image becomes gain * image + offset for a while (a
     lamp switched, an auto-exposure jump)."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="per frame outside a step, the chance that one starts (0: off)")
-    gain: float = Field(0.6, ge=0, le=10, description="multiplies every grey level during a step")
-    offset: float = Field(0.0, ge=-255, le=255, description="added to every grey level during a step")
-    duration_s: float = Field(1.0, gt=0, description="how long each step lasts, s")
+    rate: float = Field(default=0.0, ge=0, le=1,
+                        description="per frame outside a step, the chance that one starts (0: off)")
+    gain: float = Field(default=0.6, ge=0, le=10, description="multiplies every grey level during a step")
+    offset: float = Field(default=0.0, ge=-255, le=255, description="added to every grey level during a step")
+    duration_s: float = Field(default=1.0, gt=0, description="how long each step lasts, s")
 
     @property
     def on(self) -> bool:
@@ -84,9 +87,10 @@ class BrightnessFaults(FaultOptions):
 class BlurFaults(FaultOptions):
     """Blur: at random times a Gaussian blur (defocus, motion) for a number of frames."""
 
-    rate: float = Field(0.0, ge=0, le=1, description="per frame outside a blur, the chance that one starts (0: off)")
-    sigma_px: float = Field(2.0, gt=0, le=50, description="standard deviation of the Gaussian blur, px")
-    frames: int = Field(5, ge=1, description="frames each blur lasts")
+    rate: float = Field(default=0.0, ge=0, le=1,
+                        description="per frame outside a blur, the chance that one starts (0: off)")
+    sigma_px: float = Field(default=2.0, gt=0, le=50, description="standard deviation of the Gaussian blur, px")
+    frames: int = Field(default=5, ge=1, description="frames each blur lasts")
 
     @property
     def on(self) -> bool:
@@ -99,15 +103,16 @@ class OccluderFaults(FaultOptions):
     `dots` of them, chosen at random, gets an occluder that enters over 10 % of the duration,
     crosses the dot slowly while hiding it fully for 80 %, and leaves over the last 10 %."""
 
-    duration_s: float = Field(0.0, ge=0, description="how long the occluder is in view, s (0: off)")
-    start_s: float = Field(3.0, ge=0, description="when it appears, s after the run's first frame (the goal "
+    duration_s: float = Field(default=0.0, ge=0, description="how long the occluder is in view, s (0: off)")
+    start_s: float = Field(default=3.0, ge=0, description="when it appears, s after the run's first frame (the goal "
                            "image; the servo loop starts after the goal and the exploratory moves)")
-    dots: int = Field(1, ge=1, description="how many dots, chosen at random, each get an occluder")
-    shape: Literal["disc", "rectangle"] = Field("disc", description="disc, or an axis-aligned rectangle")
-    size_px: float = Field(60.0, gt=0, description="the disc's diameter or the rectangle's width, px; must exceed "
+    dots: int = Field(default=1, ge=1, description="how many dots, chosen at random, each get an occluder")
+    shape: Literal["disc", "rectangle"] = Field(default="disc", description="disc, or an axis-aligned rectangle")
+    size_px: float = Field(default=60.0, gt=0,
+                           description="the disc's diameter or the rectangle's width, px; must exceed "
                            "the dot's size for the dot to be hidden")
-    height_px: float | None = Field(None, gt=0, description="the rectangle's height, px (default: size_px)")
-    grey: int = Field(0, ge=0, le=255, description="grey level of the occluder (0: black)")
+    height_px: float | None = Field(default=None, gt=0, description="the rectangle's height, px (default: size_px)")
+    grey: int = Field(default=0, ge=0, le=255, description="grey level of the occluder (0: black)")
 
     @property
     def on(self) -> bool:
@@ -126,12 +131,13 @@ class DistractorFaults(FaultOptions):
     image border (half of it in view) or inside the image away from the dots; static, or moving
     (along its border, or bouncing off the image edges)."""
 
-    radius_px: float = Field(0.0, ge=0, le=1000, description="the blob's radius, px (0: off)")
-    grey: int = Field(255, ge=0, le=255, description="grey level of the blob")
-    place: Literal["border", "inside"] = Field("border", description="centred on the image border, or inside")
-    speed_px_s: float = Field(0.0, ge=0, description="speed of its motion, px/s (0: static)")
-    start_s: float = Field(0.0, ge=0, description="when it appears, s after the run's first frame")
-    duration_s: float | None = Field(None, gt=0, description="how long it stays, s (null: to the end of the run)")
+    radius_px: float = Field(default=0.0, ge=0, le=1000, description="the blob's radius, px (0: off)")
+    grey: int = Field(default=255, ge=0, le=255, description="grey level of the blob")
+    place: Literal["border", "inside"] = Field(default="border", description="centred on the image border, or inside")
+    speed_px_s: float = Field(default=0.0, ge=0, description="speed of its motion, px/s (0: static)")
+    start_s: float = Field(default=0.0, ge=0, description="when it appears, s after the run's first frame")
+    duration_s: float | None = Field(default=None, gt=0,
+                                     description="how long it stays, s (null: to the end of the run)")
 
     @property
     def on(self) -> bool:

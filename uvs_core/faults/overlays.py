@@ -86,6 +86,8 @@ class Occluder(ImageFault):
         return float(np.min((halves - dot_radius) / along)), float(np.min((halves + dot_radius) / along))
 
     def paint(self, image: np.ndarray, t: float) -> np.ndarray:
+        if self.sweeps is None:  # acts() plans the sweeps before the first frame it acts on
+            raise RuntimeError("occluder: paint() before acts() planned the sweeps")
         phase = (t - self.options.start_s) / self.options.duration_s
         for sweep in self.sweeps:
             centre = sweep.centre_at(phase)
@@ -136,6 +138,8 @@ class Distractor(ImageFault):
         return True
 
     def paint(self, image: np.ndarray, t: float) -> np.ndarray:
+        if self.path is None:  # acts() plans the path before the first frame it acts on
+            raise RuntimeError("distractor: paint() before acts() planned the path")
         image_ops.fill_disc(image, self.path.at(t - self.options.start_s), self.options.radius_px, self.options.grey)
         return image
 
@@ -171,7 +175,8 @@ class Distractor(ImageFault):
         """A random point in [lo, hi] at least DISTRACTOR_CLEARANCE_PX from every dot (or the
         clearest of PLACEMENT_TRIES tries when the dots leave no such room)."""
         dots = image_ops.find_bright_dots(raw)
-        best, best_gap = None, -math.inf
+        best: np.ndarray | None = None
+        best_gap = -math.inf
         for _ in range(PLACEMENT_TRIES):
             point = self.rng.uniform(lo, hi)
             gap = min((np.linalg.norm(point - d.centre) - d.radius - r for d in dots), default=math.inf)
@@ -179,4 +184,6 @@ class Distractor(ImageFault):
                 return point
             if gap > best_gap:
                 best, best_gap = point, gap
+        if best is None:  # every gap is finite, so the first try is kept at least
+            raise RuntimeError("distractor: no placement tried")
         return best
