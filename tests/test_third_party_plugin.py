@@ -8,6 +8,8 @@ import subprocess
 import pytest
 from installed_wheel import ROOT
 
+from uvs_core.errors import ExitCode
+
 
 def uvs(installed, *args, check=True):
     return subprocess.run([str(installed.uvs), *args], capture_output=True, text=True, cwd=ROOT, check=check)
@@ -46,6 +48,7 @@ def test_a_run_executes_the_plugin_code(installed_venv, tmp_path):
                  "--set", "task.max_steps=25", "--set", f"record.dir={tmp_path}", "--set", "record.name=broyden",
                  "--set", "record.plots=false", check=False)
     run_dir = tmp_path / "broyden"
+    assert result.returncode == ExitCode.NOT_CONVERGED, result.stderr  # 25 steps: ran, did not finish
     assert (run_dir / "steps.jsonl").exists(), result.stderr
     goal = json.loads((run_dir / "goal.json").read_text())
     assert len(goal["probes"]) == 6  # the plugin's probe_moves ran
