@@ -10,13 +10,14 @@ import textwrap
 import cv2
 import numpy as np
 import pytest
+from simulator import needs_sim
 from synthetic_images import BACKGROUND, render_discs
 
 from uvs_core.capabilities import OffloadableRendering, Steppable
 from uvs_core.cli import main as uvs_main
 from uvs_core.config import load_pipeline
 from uvs_core.context import RunContext, context_for
-from uvs_core.errors import ConfigError, DependencyNotInstalled, DeviceError
+from uvs_core.errors import ConfigError
 from uvs_core.faults.camera import FaultInjectingCamera, injected_counts, with_camera_faults
 from uvs_core.faults.config import CameraFaultsConfig
 from uvs_core.records import Frame
@@ -371,20 +372,9 @@ def test_the_camera_faults_suite_turns_on_one_fault_class_per_scenario(uvs_host)
 
 # ----- closed loop ----------------------------------------------------------------------------------
 
-def _why_no_simulator() -> str | None:
-    from uvs_plugins.sapien_sim import scene_setup
-    try:
-        scene_setup.pick_render_device(scene_setup.import_sapien(), "auto")
-    except (DependencyNotInstalled, DeviceError) as exc:
-        return str(exc)
-    return None
-
-
 @pytest.mark.sim
+@needs_sim
 def test_the_fast_example_still_converges_with_pixel_noise(uvs_host, tmp_path):
-    why = _why_no_simulator()
-    if why is not None:
-        pytest.skip(f"no simulator: {why}")
     from uvs_core.runtime.runner import run_pipeline
     # Short: from 15 % of the example's way to the goal, to 0.5 px (~520 steps; the whole way to
     # 0.1 px takes ~930 steps with or without this noise).

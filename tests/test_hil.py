@@ -13,17 +13,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from simulator import needs_sim
 
 from uvs_core.cli import main as uvs_main
 from uvs_core.config import load_pipeline
-from uvs_core.errors import ConfigError, DependencyNotInstalled, DeviceError
+from uvs_core.errors import ConfigError, DeviceError
 from uvs_core.records import JointState
 from uvs_core.resources import Resources
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.stages import ArmDriver
 from uvs_core.testing import check_camera_driver
-from uvs_plugins.sapien_sim import SapienMirrorCamera, scene_setup
+from uvs_plugins.sapien_sim import SapienMirrorCamera
 from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS
 from uvs_plugins.sapien_sim.truth import TruthModel
 from uvs_plugins.sapien_sim.world_config import WorldGeometry
@@ -34,16 +35,6 @@ from uvs_plugins.white_blobs import WhiteBlobs
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "hil_serial_emulator.yaml"
 
 
-def _why_no_simulator() -> str | None:
-    try:
-        scene_setup.pick_render_device(scene_setup.import_sapien(), "auto")
-    except (DependencyNotInstalled, DeviceError) as exc:
-        return str(exc)
-    return None
-
-
-NO_SIM = _why_no_simulator()
-needs_sim = pytest.mark.skipif(NO_SIM is not None, reason=f"no simulator: {NO_SIM}")
 
 
 def example_camera_options() -> dict:

@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import pytest
 from pydantic import ValidationError
+from simulator import NO_SIM, needs_sim
 
 from uvs_core.capabilities import GroundTruthSource, Placeable, RealtimeSimulation, Steppable
 from uvs_core.errors import ConfigError, DependencyNotInstalled, DeviceError
@@ -25,18 +26,7 @@ from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JO
 from uvs_plugins.sapien_sim.world import SimWorld
 from uvs_plugins.sapien_sim.world_config import WorldConfig
 
-
-def _why_no_simulator() -> str | None:
-    try:
-        sapien = scene_setup.import_sapien()
-        scene_setup.pick_render_device(sapien, "auto")
-    except (DependencyNotInstalled, DeviceError) as exc:
-        return str(exc)
-    return None
-
-
-NO_SIM = _why_no_simulator()
-SIM_MARKS = [pytest.mark.sim, pytest.mark.skipif(NO_SIM is not None, reason=f"no simulator: {NO_SIM}")]
+SIM_MARKS = [pytest.mark.sim, needs_sim]
 
 
 @pytest.fixture(scope="module")
