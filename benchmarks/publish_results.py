@@ -1,0 +1,60 @@
+"""Keep a benchmark's numbers where a README number can be traced to: the report tables of a
+`uvs bench` results file, with the date, the machine, the commit and the command that produced
+them, as a small JSON file under benchmarks/results/ (committed with the README that quotes it).
+
+    .venv/bin/python benchmarks/publish_results.py bench-out/camera_faults.jsonl \
+        --command "uvs bench benchmarks/suites/camera_faults.yaml --jobs 2"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+from uvs_core.bench.report import summarize
+from uvs_core.bench.results import latest_by_key, read_results
+
+RESULTS_DIR = Path(__file__).resolve().parent / "results"
+
+
+def git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def machine() -> dict:
+    return {"system": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(), "python": platform.python_version()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("results", type=Path, help="a `uvs bench` results file (JSON lines)")
+    parser.add_argument("--command", required=True, help="the command that produced it, as run")
+    parser.add_argument("--out", type=Path, help="default: benchmarks/results/<suite>.json")
+    args = parser.parse_args()
+    rows = list(latest_by_key(read_results(args.results)).values())
+    suite = rows[0]["suite"]
+    codes = sorted({row.get("code") for row in rows})
+    record = {
+        "suite": suite, "command": args.command, "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "commit": git("rev-parse", "--short", "HEAD"),
+        "dirty": bool(git("status", "--porcelain", "--", "uvs_core", "plugins")),
+        "code": codes,  # the digest of the code each trial ran (uvs bench's `code` column): one when all ran the same
+        "machine": machine(), "trials": len(rows), "tables": summarize(rows),
+    }
+    out = args.out or RESULTS_DIR / f"{suite}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(record, indent=1, default=float) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
