@@ -488,6 +488,29 @@ def test_a_hidden_dot_returns_under_its_own_label_after_the_others_moved(hidden,
     np.testing.assert_allclose(features.points, centres, atol=0.03)  # the same physical dot, the same label
 
 
+@pytest.mark.parametrize("hidden", [0, 2])
+def test_a_dot_covered_gradually_by_a_sliding_occluder_is_taken_back_when_whole(hidden):
+    """An occluder that slides onto a tracked dot over several frames: the dot is still tracked
+    while partly covered, but its reference size is the whole dot's, so it is taken back (under
+    its own label) when the occluder has slid off, and not refused as too large."""
+    extractor = WhiteBlobs()
+    centres = square_target((320, 240), half_side=60, roll_deg=10)
+    seq = 0
+    for _ in range(3):
+        assert extractor.extract(frame_at(scene(centres), seq, seq * 0.02)).all_valid
+        seq += 1
+    radius, partly_covered = 14.0, 0
+    for dx in [30, 28, 26, 24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0, 0, 0]:  # from the right, 2 px a frame
+        image = occluded(scene(centres), centres[hidden] + [dx, 0.0], radius=radius)
+        features = extractor.extract(frame_at(image, seq, seq * 0.02))
+        partly_covered += int(features.valid[hidden] and dx < 20)  # still tracked, smaller
+        seq += 1
+    assert partly_covered > 0 and not features.valid[hidden]
+    features = extractor.extract(frame_at(scene(centres), seq, seq * 0.02))  # the occluder is lifted away
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
 def test_a_partly_uncovered_dot_is_not_taken_back_until_whole():
     extractor = WhiteBlobs()
     centres = square_target()

@@ -62,6 +62,9 @@ def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: 
 # A hidden dot returns under its label only with its integrated intensity within this fraction of
 # what it had (scaled by the target's image scale since): partly uncovered, its centroid is biased.
 RETURN_MASS_TOLERANCE = 0.15
+# Between two tracked frames a dot's integrated intensity changes against its siblings' by well
+# under this fraction from motion alone; more, and something is covering (or uncovering) it.
+REFERENCE_MASS_CHANGE = 0.04
 
 # N blobs have the target's shape when a similarity maps the last whole view onto them within this
 # fraction of the target's size (RMS distance of the dots from their centroid): far more than the
@@ -224,9 +227,22 @@ class Labeller:
             self._velocity = {}
         self._last, self._last_time = current, timestamp
         if len(current) == self.count:
-            self._whole = current
+            self._whole = self._still_whole(current)
         elif not current:  # nothing left to place a hidden dot by: the cue starts afresh
             self._whole = {}
+
+    def _still_whole(self, current: dict[int, Blob]) -> dict[int, Blob]:
+        """The reference view of every dot for when one is hidden: `current`, except for a dot
+        whose integrated intensity fell (or rose) against its siblings' since the reference, by
+        more than a frame's motion explains. That dot is being covered (an occluder sliding onto
+        it, still tracked), and its reference stays as it was whole, so that it is taken back
+        when it is whole again, not at the size it had when the occluder first touched it."""
+        if len(self._whole) != self.count:
+            return current
+        ratios = {label: blob.mass / max(self._whole[label].mass, 1e-12) for label, blob in current.items()}
+        typical = float(np.median(list(ratios.values())))
+        return {label: blob if abs(ratios[label] / max(typical, 1e-12) - 1.0) <= REFERENCE_MASS_CHANGE
+                else self._whole[label] for label, blob in current.items()}
 
     def _lost(self, detection: Detection, cue_problem: str | None) -> Labelling:
         reason = cue_problem or scene_summary(detection, self.count)
