@@ -54,3 +54,30 @@ def test_a_loss_longer_than_the_timeout_ends_the_run_with_the_arm_stopped(fake_h
     assert held[-1]["t"] - held[0]["t"] == pytest.approx(0.5, abs=0.1)
     world = realtime_fakes.WORLDS[-1]
     assert world.commands[-1][2].tolist() == [0.0] * 6  # what the arm received last
+
+
+
+def test_frames_late_at_rest_are_waited_for_on_the_clock():
+    """A camera 0.1 s late while the arm is at rest (the goal image, a probe's ends): in lockstep
+    only the simulated clock brings a frame captured after the arm came to rest."""
+    from types import SimpleNamespace
+
+    from uvs_core.records import Features, Frame, JointState
+    from uvs_core.runtime.task import grab_at_rest
+
+    class Clock:
+        t = 1.0
+
+        def wait(self, dt):
+            self.t += dt
+
+        def now(self):
+            return self.t
+
+    clock, image = Clock(), np.zeros((4, 4), np.uint8)
+    session = SimpleNamespace(
+        arm=SimpleNamespace(read_state=lambda: JointState(np.zeros(6), np.zeros(6), clock.t, 0)),
+        camera=SimpleNamespace(name="late", read=lambda: Frame(image, clock.t - 0.1, 0)),
+        features=SimpleNamespace(extract=lambda frame: Features(np.zeros(8), np.ones(4, bool), frame.timestamp, 0)))
+    features, joints, size = grab_at_rest(session, clock, 0.02)
+    assert features.timestamp >= 1.0 and clock.t == pytest.approx(1.1) and size == (4, 4)

@@ -40,15 +40,17 @@ def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int,
     return _measure(session, session.camera.read())
 
 
-def grab_at_rest(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
+def grab_at_rest(session: RunSession, clock, period_s: float) -> tuple[Features, JointState, tuple[int, int]]:
     """Like grab_features, for an arm at rest: skips frames captured before now (a camera with
     latency still delivers frames of the arm moving, or of where it was before a place()), so
-    that the frame shows the arm where the joint state says it is."""
+    that the frame shows the arm where the joint state says it is. After a stale frame it waits a
+    frame period on the run's clock: in lockstep only the clock brings a newer frame."""
     since = session.arm.read_state().timestamp  # the data clock frames are stamped with
     for _ in range(MAX_STALE_FRAMES):
         frame = session.camera.read()
         if frame.timestamp >= since:
             return _measure(session, frame)
+        clock.wait(period_s)
     raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
                      f"the arm came to rest (frame timestamps and joint-state timestamps on different clocks?)")
 
@@ -79,7 +81,7 @@ def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleC
     assert task.desired.from_joints is not None, "DesiredFeatures validates that one of the two is given"
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
     session.features.reset()
-    features, _, _ = grab_at_rest(session)
+    features, _, _ = grab_at_rest(session, clock, schedule.feature_period_s)
     if not features.all_valid:
         raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
     truth = session.truth.ground_truth() if session.truth else None
@@ -140,7 +142,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     """One exploratory move and back; the Increment measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
-    start, q0, size = grab_at_rest(session)
+    start, q0, size = grab_at_rest(session, clock, schedule.feature_period_s)
     if not start.all_valid:
         raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
@@ -161,7 +163,7 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
     if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
-        rest, q_rest, _ = grab_at_rest(session)
+        rest, q_rest, _ = grab_at_rest(session, clock, schedule.feature_period_s)
         if rest.all_valid:
             end, q1 = rest, q_rest
     session.send_velocity(-velocity)
