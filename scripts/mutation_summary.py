@@ -1,0 +1,77 @@
+"""Mutation score per module from mutmut's results (run by scripts/mutation.sh).
+
+A mutant counts as killed when a test failed or timed out with it. Mutants listed in
+scripts/mutation-equivalent.txt (name, then why after '#') behave exactly like the original and
+are left out of the score; every other survivor is printed, as a test still to write.
+
+    python scripts/mutation_summary.py ['uvs_core.runtime.safety.*' ...]
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EQUIVALENT_FILE = ROOT / "scripts" / "mutation-equivalent.txt"
+KILLED = {"killed", "timeout", "caught by type check"}
+
+
+def read_equivalent() -> dict[str, str]:
+    """Mutant name -> why it is equivalent."""
+    equivalent = {}
+    for line in EQUIVALENT_FILE.read_text(encoding="utf-8").splitlines():
+        name, _, why = line.partition("#")
+        if name.strip():
+            equivalent[name.strip()] = why.strip()
+    return equivalent
+
+
+def read_results() -> dict[str, str]:
+    """Mutant name -> mutmut's status, for every generated mutant."""
+    out = subprocess.run([str(ROOT / ".venv/bin/mutmut"), "results", "--all", "true"], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    results = {}
+    for line in out.splitlines():
+        name, sep, status = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            results[name] = status
+    return results
+
+
+def module_of(name: str) -> str:
+    parts = name.split(".")
+    return ".".join(p for p in parts if not p.startswith(("x_", "xǁ")))
+
+
+def main(patterns: list[str]) -> int:
+    equivalent, results = read_equivalent(), read_results()
+    if patterns:
+        results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
+    by_module: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    for name, status in sorted(results.items()):
+        by_module[module_of(name)].append((name, status))
+    print(f"{'module':40s} {'mutants':>7s} {'killed':>6s} {'equiv':>5s} {'survived':>8s} {'other':>5s} {'score':>6s}")
+    open_survivors = []
+    for module, rows in by_module.items():
+        killed = sum(status in KILLED for _, status in rows)
+        equiv = sum(name in equivalent and status not in KILLED for name, status in rows)
+        survived = [name for name, status in rows if status == "survived" and name not in equivalent]
+        other = len(rows) - killed - equiv - len(survived)  # not run yet, no tests, suspicious, ...
+        scored = len(rows) - equiv
+        score = f"{100 * killed / scored:.1f}%" if scored else "-"
+        print(f"{module:40s} {len(rows):7d} {killed:6d} {equiv:5d} {len(survived):8d} {other:5d} {score:>6s}")
+        open_survivors += survived
+        open_survivors += [f"{name} ({status})" for name, status in rows
+                           if status not in KILLED and status != "survived" and name not in equivalent]
+    if open_survivors:
+        print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
+        print("\n".join(f"  {name}" for name in open_survivors))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
