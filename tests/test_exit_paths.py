@@ -6,7 +6,7 @@ test_feature_loss.py."""
 import pytest
 import realtime_fakes
 
-from uvs_core.errors import ExitCode
+from uvs_core.errors import DeviceError, ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline
 
@@ -59,3 +59,25 @@ def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host
     assert result.exit_code in (ExitCode.NOT_CONVERGED, ExitCode.STAGE_FAILED)
     assert any("stop not acknowledged" in failure for failure in result.summary["stop_failures"]), result.summary
     assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == ZERO  # zero was sent before the driver raised
+
+
+def test_an_arm_that_cannot_connect_fails_the_run_with_its_own_error(fake_host, tmp_path, monkeypatch):
+    """The exit path before the guard exists (it needs the connected arm's limits)."""
+    def refuse(self, resources):
+        raise DeviceError("fake_arm: no such port")
+
+    monkeypatch.setattr(realtime_fakes.FakeArm, "_connect", refuse)
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
+    assert result.exit_code == ExitCode.STAGE_FAILED and "no such port" in result.summary["end_reason"], result.summary
+
+
+def test_a_camera_that_cannot_connect_leaves_the_connected_arm_commanded_to_zero(fake_host, tmp_path, monkeypatch):
+    def refuse(self, resources):
+        raise DeviceError("fake_camera: no such device")
+
+    monkeypatch.setattr(realtime_fakes.FakeCamera, "_connect", refuse)
+    worlds = len(realtime_fakes.WORLDS)
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
+    assert result.exit_code == ExitCode.STAGE_FAILED and "no such device" in result.summary["end_reason"], result.summary
+    world = realtime_fakes.WORLDS[-1]
+    assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO

@@ -142,6 +142,34 @@ class TestProportionalLevers:
         inputs = control_input(self.J, error=error)
         np.testing.assert_allclose(law.command(inputs), gain.at(15.0) * np.linalg.pinv(self.J) @ error, rtol=1e-9)
 
+    def test_mean_is_the_mean_at_any_error_unlike_blend_near_the_goal(self):
+        near = control_input(self.J, self.J_star, error=np.full(8, 0.5))  # ||e|| = 1.4 px < blend_px
+        mean = Proportional.from_options(gain=0.5, jacobian="mean", blend_px=10.0)
+        np.testing.assert_allclose(mean.command(near),
+                                   0.5 * np.linalg.pinv((self.J + self.J_star) / 2) @ near.error, rtol=1e-9)
+
+    def test_the_trust_region_below_one_pixel_and_at_zero_error(self):
+        error = np.zeros(8)
+        error[:2] = [0.6, 0.8]  # ||e|| = 1 px, capped to 0.5 px
+        law = Proportional.from_options(gain=0.5, max_error_px=0.5)
+        np.testing.assert_allclose(law.command(control_input(self.J, error=error)),
+                                   0.5 * np.linalg.pinv(self.J) @ (error / 2), rtol=1e-9)
+        # at the goal the step is zero, not a division by a zero norm
+        np.testing.assert_array_equal(law.command(control_input(self.J, error=np.zeros(8))), np.zeros(6))
+
+    def test_the_adaptive_gain_below_one_pixel_and_with_a_span_of_one(self):
+        # ||e||_inf = 0.5 px: the gain is lambda(0.5), not lambda of a floor at 1 px
+        error = np.zeros(8)
+        error[3] = 0.5
+        law = Proportional.from_options(adaptive_gain={"gain_at_zero": 2.0, "gain_at_infinity": 0.5, "slope_at_zero": 1.0})
+        expected_gain = 1.5 * np.exp(-1.0 * 0.5 / 1.5) + 0.5
+        np.testing.assert_allclose(law.command(control_input(self.J, error=error)),
+                                   expected_gain * np.linalg.pinv(self.J) @ error, rtol=1e-9)
+        # l0 - linf = 1: still the formula (only l0 == linf is the constant gain)
+        gain = AdaptiveGain(gain_at_zero=1.5, gain_at_infinity=0.5, slope_at_zero=0.1)
+        assert gain.at(10.0) == pytest.approx(np.exp(-1.0) + 0.5)
+        assert AdaptiveGain(gain_at_zero=0.7, gain_at_infinity=0.7).at(100.0) == 0.7
+
     def test_damped_least_squares_is_the_pseudo_inverse_above_the_threshold_and_damps_below(self):
         U, _, Vt = np.linalg.svd(self.J, full_matrices=False)
         J = U @ np.diag([300.0, 200, 100, 50, 30, 5]) @ Vt  # smallest singular value 5 px/rad

@@ -46,3 +46,28 @@ def test_pinv_apply_matches_numpy_pinv_including_the_cutoff():
         J = rng.normal(size=(8, rank)) @ rng.normal(size=(rank, 6)) * 300.0
         e = rng.normal(size=8)
         np.testing.assert_allclose(pinv_apply(J, e, 1e-3), np.linalg.pinv(J, rcond=1e-3) @ e, rtol=1e-9, atol=1e-12)
+
+
+def test_the_command_is_clamped_to_the_arms_limits_and_to_the_extra_one_keeping_its_direction():
+    rng = np.random.default_rng(1)
+    J = rng.normal(size=(8, 6))
+    f, f_star = rng.normal(size=8), rng.normal(size=8) * 100
+    free = 0.5 * np.linalg.pinv(J) @ (f_star - f)
+    arm_limits = np.full(6, 0.2 * np.max(np.abs(free)))
+    clamped = Proportional.from_options(gain=0.5).command(inputs(f, f_star, J, arm_limits))
+    np.testing.assert_allclose(clamped, free * 0.2)  # the whole command slowed, not clipped per joint
+    extra = Proportional.from_options(gain=0.5, max_joint_velocity_rad_s=0.1 * np.max(np.abs(free)))
+    np.testing.assert_allclose(extra.command(inputs(f, f_star, J, arm_limits)), free * 0.1)
+    # the extra clamp only lowers the arm's limits, never raises them
+    loose = Proportional.from_options(gain=0.5, max_joint_velocity_rad_s=1e9)
+    np.testing.assert_allclose(loose.command(inputs(f, f_star, J, arm_limits)), free * 0.2)
+
+
+def test_the_goal_jacobian_is_required_when_the_law_inverts_it():
+    import pytest
+
+    J = np.eye(8, 6)
+    for choice in ("goal", "mean", "blend"):
+        with pytest.raises(ValueError, match=f"proportional: jacobian '{choice}' needs the goal Jacobian, "
+                                             "and the schedule gave none"):
+            Proportional.from_options(jacobian=choice).command(inputs(np.zeros(8), np.ones(8), J, np.full(6, 1.0)))

@@ -132,3 +132,26 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
     assert q.max() <= np.pi - margin + 1e-6 and q.min() >= -np.pi + margin - 1e-6
     assert np.sum(q[-1, 1:] > np.pi - margin - 1e-3) >= 1  # joints driven to their limit are held there
     assert result.summary["commands_limited"]["position"] > 0 and result.summary["commands_limited"]["velocity"] > 0
+    # the summary names the limits enforced (benchmarks check the record against them)
+    limits = result.summary["safety_limits"]
+    np.testing.assert_array_equal(limits["velocity_rad_s"], np.full(6, 2.0))
+    np.testing.assert_array_equal(limits["position_rad"], np.tile([-np.pi, np.pi], (6, 1)))
+    assert (limits["position_margin_rad"], limits["max_acceleration_rad_s2"], limits["control_period_s"]) == (
+        margin, a_max, dt)
+
+
+def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_position(tmp_path):
+    """RunSession.send_velocity (probes, teaching, the goal Jacobian's moves): a joint at its
+    limit, as the arm reports it now, is not driven further; the others still move."""
+    from uvs_core.runtime.session import RunSession
+
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    pipeline = realtime_fakes.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep")
+    margin = 0.02  # the pipeline's default safety.position_margin_rad
+    with RunSession(pipeline) as session:
+        session.arm.place(np.array([np.pi - margin, 0, 0, 0, 0, 0]))  # joint 0 at its upper limit
+        sent = session.send_velocity(np.array([1.0, 0.1, 0, 0, 0, 0]))
+        received = realtime_fakes.WORLDS[-1].commands[-1][2]
+    np.testing.assert_array_equal(received, sent)
+    assert sent[0] == 0.0 and sent[1] > 0
