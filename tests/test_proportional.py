@@ -71,3 +71,14 @@ def test_the_goal_jacobian_is_required_when_the_law_inverts_it():
         with pytest.raises(ValueError, match=f"proportional: jacobian '{choice}' needs the goal Jacobian, "
                                              "and the schedule gave none"):
             Proportional.from_options(jacobian=choice).command(inputs(np.zeros(8), np.ones(8), J, np.full(6, 1.0)))
+
+
+def test_the_cutoff_is_relative_to_the_largest_singular_value_and_a_zero_jacobian_commands_nothing():
+    U, _, Vt = np.linalg.svd(np.random.default_rng(3).normal(size=(8, 6)), full_matrices=False)
+    J = U @ np.diag([100.0, 50, 20, 10, 1, 0.05]) @ Vt  # 0.05 < 1e-3 * 100: dropped
+    e = np.random.default_rng(4).normal(size=8)
+    u = Proportional.from_options(gain=1.0, rcond=1e-3).command(inputs(np.zeros(8), e, J, np.full(6, 1e9)))
+    np.testing.assert_allclose(u, np.linalg.pinv(J, rcond=1e-3) @ e, rtol=1e-9)
+    assert abs(Vt[5] @ u) < 1e-9  # nothing along the dropped direction
+    zero = Proportional.from_options(gain=1.0).command(inputs(np.zeros(8), e, np.zeros((8, 6)), np.full(6, 1.0)))
+    np.testing.assert_array_equal(zero, np.zeros(6))
