@@ -6,9 +6,11 @@ test_feature_loss.py."""
 import pytest
 import realtime_fakes
 
+from uvs_core.context import seeded_rng
 from uvs_core.errors import DeviceError, ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.session import RunSession
 
 ZERO = [0.0] * 6
 SLOW = realtime_fakes.ESTIMATOR + ", fail_at_update: 10"
@@ -81,3 +83,20 @@ def test_a_camera_that_cannot_connect_leaves_the_connected_arm_commanded_to_zero
     assert result.exit_code == ExitCode.STAGE_FAILED and "no such device" in result.summary["end_reason"], result.summary
     world = realtime_fakes.WORLDS[-1]
     assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO
+
+
+def test_each_stage_gets_the_seed_its_own_generator_and_the_truth_only_when_calibrated(fake_host, tmp_path,
+                                                                                       monkeypatch):
+    """What RunSession.start_run hands the stages, on the way in rather than out."""
+    # the fake arm as a simulator that knows the ground truth
+    monkeypatch.setattr(realtime_fakes.FakeArm, "ground_truth", lambda self: None, raising=False)
+    monkeypatch.setattr(realtime_fakes.FakeArm, "true_jacobian", lambda self, q: None, raising=False)
+    pipeline = realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")
+    with RunSession(pipeline) as session:
+        assert session.truth is session.arm
+        session.estimator.calibrated = True  # a calibrated baseline, like the oracle estimator
+        session.start_run(11)
+        for block, stage in session.stages.items():
+            assert stage.context.seed == 11, block
+            assert stage.context.rng.random() == seeded_rng(11, block).random(), block  # its own stream
+            assert stage.context.truth is (session.arm if block == "estimator" else None), block
