@@ -155,3 +155,21 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
         received = realtime_fakes.WORLDS[-1].commands[-1][2]
     np.testing.assert_array_equal(received, sent)
     assert sent[0] == 0.0 and sent[1] > 0
+
+
+def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(tmp_path):
+    """v hold + v^2 / (2 a_max) <= room, hold = dt in lockstep and COMMAND_HOLD_PERIODS dt in
+    realtime (the arm thread holds a command that long when the controller is starved). Both
+    schedules in one test, as the session is only opened, never run."""
+    from uvs_core.runtime.session import RunSession
+
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    a_max, dt, margin, room = 40.0, 0.02, 0.02, 0.01  # the pipeline's defaults; 0.01 rad left
+    for mode, hold in (("lockstep", dt), ("realtime", 3 * dt)):
+        pipeline = realtime_fakes.fake_pipeline(host, str(tmp_path / mode), mode=mode)
+        with RunSession(pipeline) as session:
+            session.arm.place(np.array([np.pi - margin - room, 0, 0, 0, 0, 0]))
+            sent = session.send_velocity(np.array([1.0, 0, 0, 0, 0, 0]))
+        expected = a_max * (np.sqrt(hold**2 + 2 * room / a_max) - hold)  # below the 0.8 rad/s ramp step
+        assert sent[0] == pytest.approx(expected, rel=1e-9), mode
