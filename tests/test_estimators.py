@@ -401,3 +401,19 @@ def test_an_increment_from_deltas_starts_at_the_origin_and_ends_at_t1():
     default = Increment.from_deltas([1], [2, 3])
     assert (default.t0, default.t1, default.dt) == (0.0, 0.0, 0.0)
     assert default.dq.dtype == np.float64 and default.df.dtype == np.float64
+
+
+def test_an_increment_between_two_samples_names_the_field_that_is_wrong():
+    good = dict(q0=[0.0, 0.1], f0=[1.0, 2.0, 3.0], t0=0.0, q1=[0.2, 0.3], f1=[1.5, 2.5, 3.5], t1=0.04)
+    inc = Increment.between(**good)
+    assert inc.after_gap is False and inc.dt == pytest.approx(0.04)
+    np.testing.assert_allclose(inc.dq, [0.2, 0.2]), np.testing.assert_allclose(inc.df, [0.5, 0.5, 0.5])
+    assert Increment.between(**good, after_gap=True).after_gap is True
+    for field in ("q0", "f0", "q1", "f1"):
+        bad = {**good, field: [np.nan] * len(good[field])}
+        with pytest.raises(ValueError, match=f"^increment {field}: contains non-finite values"):
+            Increment.between(**bad)
+    with pytest.raises(ValueError, match=r"^increment q1: expected shape \(2,\), got \(3,\)"):
+        Increment.between(**{**good, "q1": [0.0, 0.0, 0.0]})
+    with pytest.raises(ValueError, match=r"^increment f1: expected shape \(3,\), got \(2,\)"):
+        Increment.between(**{**good, "f1": [0.0, 0.0]})
