@@ -80,7 +80,8 @@ def test_a_camera_that_cannot_connect_leaves_the_connected_arm_commanded_to_zero
     monkeypatch.setattr(realtime_fakes.FakeCamera, "_connect", refuse)
     worlds = len(realtime_fakes.WORLDS)
     result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
-    assert result.exit_code == ExitCode.STAGE_FAILED and "no such device" in result.summary["end_reason"], result.summary
+    assert result.exit_code == ExitCode.STAGE_FAILED, result.summary
+    assert "no such device" in result.summary["end_reason"], result.summary
     world = realtime_fakes.WORLDS[-1]
     assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO
 

@@ -161,7 +161,8 @@ class TestProportionalLevers:
         # ||e||_inf = 0.5 px: the gain is lambda(0.5), not lambda of a floor at 1 px
         error = np.zeros(8)
         error[3] = 0.5
-        law = Proportional.from_options(adaptive_gain={"gain_at_zero": 2.0, "gain_at_infinity": 0.5, "slope_at_zero": 1.0})
+        law = Proportional.from_options(adaptive_gain={"gain_at_zero": 2.0, "gain_at_infinity": 0.5,
+                                                       "slope_at_zero": 1.0})
         expected_gain = 1.5 * np.exp(-1.0 * 0.5 / 1.5) + 0.5
         np.testing.assert_allclose(law.command(control_input(self.J, error=error)),
                                    expected_gain * np.linalg.pinv(self.J) @ error, rtol=1e-9)
