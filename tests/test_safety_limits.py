@@ -103,6 +103,27 @@ def test_non_finite_and_mis_shaped_requests_ramp_down_to_zero():
     assert guard.counts.not_finite == 2
 
 
+def test_a_request_that_is_not_numbers_is_a_request_to_stop():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, None)
+    np.testing.assert_array_equal(guard.limit([None] * N, np.zeros(N)), np.zeros(N))
+    np.testing.assert_array_equal(guard.limit(["1"] * N, np.zeros(N)), np.ones(N))  # numbers as text are numbers
+    assert guard.counts.not_finite == 1
+
+
+def test_the_guard_counts_every_command_it_changed_by_reason():
+    one_joint = CommandGuard(np.array([1.0]), np.array([[-np.inf, np.inf]]), DT, 0.0, 10.0)  # 0.2 rad/s a period
+    sent = [one_joint.limit([0.5], [0.0])[0] for _ in range(3)]
+    assert sent == pytest.approx([0.2, 0.4, 0.5])  # ramped twice, then reached
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 2, "position": 0}
+    for _ in range(2):
+        one_joint.limit([5.0], [0.0])  # over the 1 rad/s limit, and ramped
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0}
+    near_a_limit = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT)  # no a_max: room / dt
+    for _ in range(2):
+        assert near_a_limit.limit([0.8], [0.99])[0] == pytest.approx(0.5)  # 0.01 rad left in 0.02 s
+    assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2}
+
+
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within_every_limit(tmp_path, mode):
     """What the arm received (the fake arm's log, not what the code meant to send) is the guarded
