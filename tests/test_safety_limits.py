@@ -92,6 +92,12 @@ def test_acceleration_is_ramped_and_a_stop_resets_the_ramp():
     assert guard.limit(np.array([1.0, 0, 0, 0, 0, 0]), q)[0] == pytest.approx(0.2)
 
 
+def test_the_acceleration_ramp_keeps_the_direction_of_the_command():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 10.0)  # 0.2 rad/s per period
+    first = guard.limit(np.array([1.0, 0.5, -0.25, 0, 0, 0]), start_inside(np.full(N, 0.5)))
+    np.testing.assert_allclose(first, [0.2, 0.1, -0.05, 0, 0, 0])  # scaled as a whole, not clipped per joint
+
+
 def test_non_finite_and_mis_shaped_requests_ramp_down_to_zero():
     guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 10.0)
     q = np.zeros(N)
