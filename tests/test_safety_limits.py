@@ -124,6 +124,12 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     for _ in range(2):
         one_joint.limit([5.0], [0.0])  # over the 1 rad/s limit, and ramped
     assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0}
+    # a trim counts however small it is, down to the floating-point dust of TOLERANCE (1e-12 rad/s)
+    for trim in (1e-6, 1e-9):
+        previous = one_joint.limit([0.5], [0.0])[0]
+        counted = one_joint.counts.acceleration
+        assert one_joint.limit([previous + 0.2 + trim], [0.0])[0] == pytest.approx(previous + 0.2, abs=1e-15)
+        assert one_joint.counts.acceleration == counted + 1, trim
     near_a_limit = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT)  # no a_max: room / dt
     for _ in range(2):
         assert near_a_limit.limit([0.8], [0.99])[0] == pytest.approx(0.5)  # 0.01 rad left in 0.02 s
