@@ -134,6 +134,16 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     for _ in range(2):
         assert near_a_limit.limit([0.8], [0.99])[0] == pytest.approx(0.5)  # 0.01 rad left in 0.02 s
     assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2}
+    # a command ramped down from a faster one, clipped by a position bound that moved in (the arm
+    # went on): counted even when the clip is 1e-9 rad/s, though the request itself was not slowed
+    braking = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT, 0.0, 10.0)
+    for request in (0.2, 0.4, 0.6, 0.8, 0.9):
+        braking.limit([request], [0.0])
+    v = 0.7 - 1e-9  # the speed that can still stop in the room left: v dt + v^2 / (2 a_max) = room
+    room = v * DT + v * v / 20.0
+    before = braking.counts.position
+    assert braking.limit([0.3], [1.0 - room])[0] == pytest.approx(v, abs=1e-13)  # 0.9 - 0.2, then 1e-9 less
+    assert braking.counts.position == before + 1
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
