@@ -1,6 +1,7 @@
 """Mutation score per module from mutmut's results (run by scripts/mutation.sh).
 
-A mutant counts as killed when a test failed or timed out with it. Mutants listed in
+A mutant counts as killed when a test failed or timed out with it; the score is over the mutants
+run so far (a run stopped early leaves some unchecked). Mutants listed in
 scripts/mutation-equivalent.txt (name, then why after '#') behave exactly like the original and
 are left out of the score; every other survivor is printed, as a test still to write.
 
@@ -54,19 +55,22 @@ def main(patterns: list[str]) -> int:
     by_module: dict[str, list[tuple[str, str]]] = defaultdict(list)
     for name, status in sorted(results.items()):
         by_module[module_of(name)].append((name, status))
-    print(f"{'module':40s} {'mutants':>7s} {'killed':>6s} {'equiv':>5s} {'survived':>8s} {'other':>5s} {'score':>6s}")
+    print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'equiv':>5s} {'survived':>8s} {'other':>5s} "
+          f"{'score':>6s}")
     open_survivors = []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
         equiv = sum(name in equivalent and status not in KILLED for name, status in rows)
         survived = [name for name, status in rows if status == "survived" and name not in equivalent]
-        other = len(rows) - killed - equiv - len(survived)  # not run yet, no tests, suspicious, ...
-        scored = len(rows) - equiv
+        checked = sum(status != "not checked" for _, status in rows)
+        other = checked - killed - equiv - len(survived)  # no tests, suspicious, segfault, ...
+        scored = checked - equiv  # the score is over the mutants run so far, equivalent ones left out
         score = f"{100 * killed / scored:.1f}%" if scored else "-"
-        print(f"{module:40s} {len(rows):7d} {killed:6d} {equiv:5d} {len(survived):8d} {other:5d} {score:>6s}")
+        print(f"{module:34s} {len(rows):7d} {checked:7d} {killed:6d} {equiv:5d} {len(survived):8d} {other:5d} "
+              f"{score:>6s}")
         open_survivors += survived
         open_survivors += [f"{name} ({status})" for name, status in rows
-                           if status not in KILLED and status != "survived" and name not in equivalent]
+                           if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
     if open_survivors:
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
         print("\n".join(f"  {name}" for name in open_survivors))
