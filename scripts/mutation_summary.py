@@ -60,7 +60,7 @@ def main(patterns: list[str]) -> int:
     open_survivors = []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
-        equiv = sum(name in equivalent and status not in KILLED for name, status in rows)
+        equiv = sum(name in equivalent and status not in KILLED | {"not checked"} for name, status in rows)
         survived = [name for name, status in rows if status == "survived" and name not in equivalent]
         checked = sum(status != "not checked" for _, status in rows)
         other = checked - killed - equiv - len(survived)  # no tests, suspicious, segfault, ...
