@@ -150,8 +150,8 @@ class TestProportionalLevers:
 
     def test_the_trust_region_below_one_pixel_and_at_zero_error(self):
         error = np.zeros(8)
-        error[:2] = [0.6, 0.8]  # ||e|| = 1 px, capped to 0.5 px
-        law = Proportional.from_options(gain=0.5, max_error_px=0.5)
+        error[:2] = [0.3, 0.4]  # ||e|| = 0.5 px, capped to 0.25 px
+        law = Proportional.from_options(gain=0.5, max_error_px=0.25)
         np.testing.assert_allclose(law.command(control_input(self.J, error=error)),
                                    0.5 * np.linalg.pinv(self.J) @ (error / 2), rtol=1e-9)
         # at the goal the step is zero, not a division by a zero norm

@@ -92,6 +92,16 @@ def test_acceleration_is_ramped_and_a_stop_resets_the_ramp():
     assert guard.limit(np.array([1.0, 0, 0, 0, 0, 0]), q)[0] == pytest.approx(0.2)
 
 
+def test_a_joint_at_a_limit_moves_away_from_it_at_any_speed():
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN)
+    at_lower, at_upper = LIMITS[:, 0] + MARGIN, LIMITS[:, 1] - MARGIN
+    at_lower[3] = at_upper[3] = 0.0  # joint 3 has no limits
+    for speed in (0.5, 1.5):
+        away = np.array([speed, speed, speed, 0, speed, speed]) * np.minimum(1.0, VMAX / speed)
+        np.testing.assert_allclose(guard.limit(away, at_lower), away)
+        np.testing.assert_allclose(guard.limit(-away, at_upper), -away)
+
+
 def test_the_acceleration_ramp_keeps_the_direction_of_the_command():
     guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 10.0)  # 0.2 rad/s per period
     first = guard.limit(np.array([1.0, 0.5, -0.25, 0, 0, 0]), start_inside(np.full(N, 0.5)))
