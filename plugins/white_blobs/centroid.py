@@ -8,6 +8,7 @@ top-left pixel, so pixel (row i, col j) is centred at (j + 0.5, i + 0.5).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, Literal
@@ -118,14 +119,19 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
                   boxes: list[tuple[int, int, int, int]], config: WhiteBlobsConfig,
                   image_background: float) -> list[Blob]:
     """Measure blobs whose windows are stacked into one (K, h, w) array, each at the left of its
-    slice below `pad` empty rows; padding pixels have label -1 and take part in nothing."""
+    slice below `pad` empty rows; padding pixels have label -1 and take part in nothing.
+
+    The pixels are handled in whole-stack numpy calls, the few numbers per blob in plain Python
+    (a numpy call on K values costs more than the arithmetic); both in float64, so in the same
+    IEEE operations either way."""
     height, width = grey.shape
     pad = config.window_margin_px - 1  # the dilation's reach: it cannot cross into the next slice
     count = len(components)
     h = max(y1 - y0 for _, y0, _, y1 in boxes) + 2 * pad
     w = max(x1 - x0 for x0, _, x1, _ in boxes)
     window = np.zeros((count, h, w), np.float32)
-    labels = np.full((count, h, w), -1, np.int32)
+    labels = np.empty((count, h, w), np.int32)
+    labels.fill(-1)
     own_label = np.empty((count, 1, 1), np.int32)
     for i, ((labelling, k), (x0, y0, x1, y1)) in enumerate(zip(components, boxes, strict=False)):
         ox, oy = labelling.origin
@@ -133,8 +139,6 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
         labels[i, pad:pad + y1 - y0, :x1 - x0] = labelling.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
         own_label[i] = k + 1
     own = labels == own_label
-    basis = moment_basis(h, w)
-    aspects = elongation(own.reshape(count, h * w).astype(np.float64) @ basis)  # (BLAS: same dtypes)
     # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
     # leaves at least a one-pixel ring of pure background at the window's edge.
     support = cv2.dilate(own.view(np.uint8).reshape(count * h, w), _DILATE_KERNEL,
@@ -142,34 +146,38 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     unclaimed = labels == 0
     ring = unclaimed > support  # unclaimed and not support
     backgrounds = ring_medians(window, ring, image_background)
-    weights = window - backgrounds.astype(np.float32)[:, None, None]
-    weights[~(support & (unclaimed | own))] = 0.0  # other blobs' pixels, the ring and the padding
+    weights = window - np.array(backgrounds, np.float32)[:, None, None]
     np.maximum(weights, 0.0, out=weights)
-    moments = weights.reshape(count, h * w).astype(np.float64) @ basis[:, :3]  # mass, sum w x, sum w y
-    masses = moments[:, 0]
-    # A zero mass needs a fixed threshold below the image's median; such a blob's centroid is NaN.
-    divisor = np.where(masses > 0, masses, 1.0)
-    us, vs = moments[:, 1] / divisor, moments[:, 2] / divisor
+    weights *= support & (unclaimed | own)  # not other blobs' pixels, the ring or the padding
+    # One product for both: the mask's moments (elongation) and the weights' (mass and centroid).
+    masses_and_mask = np.empty((2 * count, h * w))
+    masses_and_mask[:count] = weights.reshape(count, h * w)
+    masses_and_mask[count:] = own.reshape(count, h * w)
+    moments = (masses_and_mask @ moment_basis(h, w)).tolist()  # (BLAS: same dtypes)
+    aspects = elongation(moments[count:])
     blobs = []
     for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes, strict=False)):
         fill_ratio = area / float(bw * bh)
-        status, note = classify(x, y, bw, bh, width, height, fill_ratio, float(aspects[i]), config)
-        mass = float(masses[i])
-        u, v = (x0 + 0.5 + float(us[i]), y0 - pad + 0.5 + float(vs[i])) if mass > 0 else (float("nan"),) * 2
-        blobs.append(Blob(u, v, area, mass, fill_ratio, float(aspects[i]), float(backgrounds[i]),
-                          (x, y, bw, bh), status, note))
+        status, note = classify(x, y, bw, bh, width, height, fill_ratio, aspects[i], config)
+        mass, sum_x, sum_y = moments[i][:3]
+        # A zero mass needs a fixed threshold below the image's median; such a blob's centroid is NaN.
+        u, v = (x0 + 0.5 + sum_x / mass, y0 - pad + 0.5 + sum_y / mass) if mass > 0 else (float("nan"),) * 2
+        blobs.append(Blob(u, v, area, mass, fill_ratio, aspects[i], backgrounds[i], (x, y, bw, bh), status, note))
     return blobs
 
 
-def ring_medians(window: np.ndarray, ring: np.ndarray, image_background: float) -> np.ndarray:
-    """Median grey level of each window's background ring, shape (K,); the image's median where a
+def ring_medians(window: np.ndarray, ring: np.ndarray, image_background: float) -> list[float]:
+    """Median grey level of each window's background ring, K values; the image's median where a
     ring has fewer than MIN_RING_PIXELS pixels (too noisy an estimate)."""
-    counts = np.count_nonzero(ring.reshape(len(ring), -1), axis=1)
-    ordered = np.sort(np.where(ring, window, np.inf).reshape(len(window), -1), axis=1)
-    lower = ordered[np.arange(len(window)), np.maximum(counts - 1, 0) // 2].astype(np.float64)
-    upper = ordered[np.arange(len(window)), counts // 2].astype(np.float64)
-    medians = np.where(counts % 2 == 1, upper, 0.5 * (lower + upper))
-    return np.where(counts >= MIN_RING_PIXELS, medians, image_background)
+    count = len(window)
+    counts = np.count_nonzero(ring.reshape(count, -1), axis=1).tolist()
+    ordered = np.sort(np.where(ring, window, np.inf).reshape(count, -1), axis=1)
+    size = ordered.shape[1]
+    # The middle two of each ring's values (the same one for an odd count); sorted, they lead.
+    middle = ordered.ravel()[[i * size + rank for i, n in enumerate(counts) for rank in (max(n - 1, 0) // 2, n // 2)]]
+    pairs = middle.astype(np.float64).tolist()
+    return [(pairs[2 * i + 1] if n % 2 == 1 else 0.5 * (pairs[2 * i] + pairs[2 * i + 1]))
+            if n >= MIN_RING_PIXELS else image_background for i, n in enumerate(counts)]
 
 
 @lru_cache(maxsize=64)
@@ -182,17 +190,22 @@ def moment_basis(h: int, w: int) -> np.ndarray:
     return basis
 
 
-def elongation(moments: np.ndarray) -> np.ndarray:
+def elongation(moments: list[list[float]]) -> list[float]:
     """sqrt(largest / smallest principal second moment) of binary masks from their raw moments
-    (m00, m10, m01, m20, m02, m11), shape (K, 6): shape (K,)."""
-    m00, m10, m01, m20, m02, m11 = moments.T
-    mean_x, mean_y = m10 / m00, m01 / m00
-    # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
-    a = m20 / m00 - mean_x ** 2 + 1.0 / 12.0
-    c = m02 / m00 - mean_y ** 2 + 1.0 / 12.0
-    b = m11 / m00 - mean_x * mean_y
-    spread = np.hypot(a - c, 2.0 * b) / 2.0
-    return np.sqrt(((a + c) / 2.0 + spread) / ((a + c) / 2.0 - spread))
+    (m00, m10, m01, m20, m02, m11), one list per mask."""
+    halves, differences, twice_b = [], [], []
+    for m00, m10, m01, m20, m02, m11 in moments:
+        mean_x, mean_y = m10 / m00, m01 / m00
+        # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
+        a = m20 / m00 - mean_x * mean_x + 1.0 / 12.0
+        c = m02 / m00 - mean_y * mean_y + 1.0 / 12.0
+        b = m11 / m00 - mean_x * mean_y
+        halves.append((a + c) / 2.0)
+        differences.append(a - c)
+        twice_b.append(2.0 * b)
+    # numpy's hypot, not math.hypot: they differ in the last bit now and then.
+    spreads = (np.hypot(differences, twice_b) / 2.0).tolist()
+    return [math.sqrt((half + spread) / (half - spread)) for half, spread in zip(halves, spreads, strict=True)]
 
 
 def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,

@@ -17,6 +17,7 @@ lamp, a speck or a second target be told from the dots when more than N blobs pa
 
 from __future__ import annotations
 
+import math
 from itertools import combinations
 
 import numpy as np
@@ -46,11 +47,17 @@ def ccw_order(points: np.ndarray, first: int) -> np.ndarray:
     return np.argsort(after_first, kind="stable")
 
 
-def in_ccw_order(points: np.ndarray) -> bool:
-    """Whether points (K, 2) are in counter-clockwise order on screen about their centroid, from the first."""
-    offsets = points - points.mean(axis=0)
-    screen_angle = np.arctan2(-offsets[:, 1], offsets[:, 0])
-    return bool(np.all(np.diff(np.mod(screen_angle[1:] - screen_angle[0], 2.0 * np.pi)) > 0))
+def in_ccw_order(points: list[tuple[float, float]]) -> bool:
+    """Whether points (u, v) are in counter-clockwise order on screen about their centroid, from the first."""
+    # Plain Python but for the angles (numpy's arctan2 and math.atan2 differ in the last bit):
+    # the same numbers as the numpy of ccw_order, at a fraction of the calls.
+    mean_u = mean_v = 0.0
+    for u, v in points:
+        mean_u, mean_v = mean_u + u, mean_v + v
+    mean_u, mean_v = mean_u / len(points), mean_v / len(points)
+    screen_angle = np.arctan2([mean_v - v for _, v in points], [u - mean_u for u, _ in points]).tolist()
+    after_first = [(angle - screen_angle[0]) % (2.0 * math.pi) for angle in screen_angle[1:]]
+    return all(a < b for a, b in zip(after_first, after_first[1:], strict=False))
 
 
 def smallest_angle_gap_deg(points: np.ndarray) -> float:

@@ -12,7 +12,7 @@ from uvs_core.stages import FeatureExtractor
 from .config import WhiteBlobsConfig
 from .labelling import Labeller, Labelling
 from .measure import Blob, Detection, as_grey_uint8, detect_blobs
-from .windows import detect_in_windows, window_around
+from .windows import detect_in_windows, seed_pixel, window_around
 
 
 @dataclass(frozen=True)
@@ -94,9 +94,9 @@ class WhiteBlobs(FeatureExtractor):
         height, width = grey.shape
         expected, last = self._labeller.expected(timestamp), self._labeller.last_blobs()
         reach = self.config.track_max_jump_px + self.config.window_margin_px + 2
-        windows = [window_around(expected[label], max(last[label].bbox[2:]) / 2 + reach, width, height)
-                   for label in expected]
-        detection = detect_in_windows(grey, windows, *self._levels, self.config)
+        regions = [(window_around(position, max(last[label].bbox[2:]) / 2 + reach, width, height),
+                    [seed_pixel(position)]) for label, position in expected.items()]
+        detection = detect_in_windows(grey, regions, *self._levels, self.config)
         if detection is None:
             return None, None
         labelling = self._labeller.propose(detection, timestamp)

@@ -4,6 +4,7 @@ frame-to-frame tracking, and back to the same numbers when a hidden dot reappear
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,27 +35,30 @@ class Labelling:
     relabelled: bool = False
 
 
-def associate(previous: dict[int, np.ndarray], positions: np.ndarray, max_jump: float) -> dict[int, int]:
-    """Greedy nearest-neighbour matching of labels to blobs, closest pairs first.
+def associate(previous: dict[int, np.ndarray], positions: list[tuple[float, float]],
+              max_jump: float) -> dict[int, int]:
+    """Greedy nearest-neighbour matching of labels to blobs, closest pairs first (ties: the
+    earlier label, then the earlier blob).
 
     previous : label -> where it is expected (2,)
-    positions : ndarray, shape (M, 2), the blobs of this frame
+    positions : (u, v) of the blobs of this frame
     Returns label -> index into positions, only for pairs closer than max_jump.
     """
-    if not previous or len(positions) == 0:
-        return {}
-    labels = list(previous)
-    last = np.array([previous[label] for label in labels])
-    distances = np.linalg.norm(last[:, None, :] - positions[None, :, :], axis=2)
-    order = np.argsort(distances, axis=None)
-    rows, cols = np.divmod(order, distances.shape[1])
+    # Plain Python: a handful of pairs costs less than the numpy calls to set them up.
+    pairs = []
+    for row, (label, guess) in enumerate(previous.items()):
+        u0, v0 = guess.tolist()
+        for col, (u, v) in enumerate(positions):
+            du, dv = u0 - u, v0 - v
+            pairs.append((math.sqrt(du * du + dv * dv), row, col, label))
+    pairs.sort()
     matches: dict[int, int] = {}
     used: set[int] = set()
-    for row, col, distance in zip(rows.tolist(), cols.tolist(), distances.ravel()[order].tolist(), strict=False):
+    for distance, _, col, label in pairs:
         if distance > max_jump:
             break
-        if labels[row] not in matches and col not in used:
-            matches[labels[row]] = col
+        if label not in matches and col not in used:
+            matches[label] = col
             used.add(col)
     return matches
 
@@ -118,6 +122,7 @@ class Labeller:
         self._velocity: dict[int, np.ndarray] = {}  # px/s, for labels seen in the last two frames
         self._last_time: float | None = None
         self._whole: dict[int, Blob] = {}  # every label, when last all were tracked
+        self._expected: tuple[float, dict[int, np.ndarray]] | None = None  # the last expected(), by timestamp
 
     @property
     def tracking(self) -> bool:
@@ -132,9 +137,13 @@ class Labeller:
         return dict(self._last)
 
     def expected(self, timestamp: float) -> dict[int, np.ndarray]:
-        """Where each tracked label should be at `timestamp`: its last position moved on at its velocity."""
-        elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
-        return {label: blob.position + self._velocity.get(label, 0.0) * elapsed for label, blob in self._last.items()}
+        """Where each tracked label should be at `timestamp`: its last position moved on at its
+        velocity. Computed once per frame (the windows and the labelling both ask); not to be modified."""
+        if self._expected is None or self._expected[0] != timestamp:
+            elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
+            self._expected = (timestamp, {label: blob.position + self._velocity.get(label, 0.0) * elapsed
+                                          for label, blob in self._last.items()})
+        return self._expected[1]
 
     def _hidden(self, expected: dict[int, np.ndarray]) -> dict[int, tuple[np.ndarray, float]]:
         """Where each label lost since the whole view should be, with the mass it should have there."""
@@ -225,7 +234,7 @@ class Labeller:
                               for label, blob in current.items() if label in self._last}
         elif elapsed != 0:  # a first frame, a relabel (the old positions were other dots), time going back
             self._velocity = {}
-        self._last, self._last_time = current, timestamp
+        self._last, self._last_time, self._expected = current, timestamp, None
         if len(current) == self.count:
             self._whole = self._still_whole(current)
         elif not current:  # nothing left to place a hidden dot by: the cue starts afresh
@@ -253,9 +262,8 @@ class Labeller:
         """Carry the labels of the last frame to the blobs of this one nearest to where they were
         expected (`guesses`), and a hidden dot's label to a blob of its size where it should be."""
         candidates = good + border
-        positions = np.array([blob.position for blob in candidates]).reshape(-1, 2)
         jump = self.config.track_max_jump_px
-        matches = associate(guesses, positions, jump)
+        matches = associate(guesses, [(blob.u, blob.v) for blob in candidates], jump)
         unmatched = [candidates[i] for i in range(len(candidates)) if i not in matches.values()]
         result = Labelling([None] * self.count, np.zeros(self.count, bool))
         for label in range(self.count):
@@ -312,7 +320,7 @@ class Labeller:
             if rivals:
                 problem = ", ".join(f"dot {k + 1}" for k in rivals) + " no smaller than dot 1"
         if problem is None and len(valid) == self.count >= 3:  # the order is defined over all N
-            if not in_ccw_order(np.array([blobs[k].position for k in valid if k in blobs])):
+            if not in_ccw_order([(blobs[k].u, blobs[k].v) for k in valid if k in blobs]):
                 problem = "dots " + ", ".join(str(k + 1) for k in valid) + " out of counter-clockwise order"
         if problem:
             result.blobs = [None] * self.count
