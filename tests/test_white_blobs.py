@@ -614,3 +614,46 @@ def test_tracking_led_astray_by_a_fast_motion_gives_way_to_the_cue():
     assert features.all_valid, features.lost_reason
     np.testing.assert_allclose(features.points, moved, atol=0.03)
     assert extractor.diagnostics().relabelled
+
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_windows_give_the_full_frame_numbers_on_random_scenes(seed):
+    """Random moving targets with sensor noise, specks by the dots, a dot-sized distractor passing
+    dot 3 and dot 2 covered for a while: wherever the windows serve a frame, every blob they find
+    has the centroid, mass, background, shape and status of a full-frame search at the same
+    threshold, and the features are those blobs; elsewhere the extractor searches the full frame."""
+    rng = np.random.default_rng(seed)
+    centre, velocity = np.array([rng.uniform(200, 440), rng.uniform(160, 320)]), rng.uniform(-2.5, 2.5, 2)
+    half_side, roll, roll_rate = rng.uniform(35, 70), rng.uniform(0, 360), rng.uniform(-1.5, 1.5)
+    noise, supersample = float(rng.choice([0.0, 2.0, 4.0])), int(rng.choice([1, 2, 4]))
+    windowed, served, fell_back = WhiteBlobs(), 0, 0
+    for k in range(24):
+        centres = square_target(centre + k * velocity, half_side=half_side + 0.2 * k, roll_deg=roll + roll_rate * k)
+        extra = [centres[k % 4] + rng.uniform(-22, 22, 2)] if k % 3 == 0 else []
+        radii = [rng.uniform(0.8, 1.8)] if extra else []
+        if k >= 10:
+            extra.append(centres[2] + [50.0 - 3.0 * (k - 10), 4.0])
+            radii.append(SMALL_RADIUS)
+        image = with_blobs(centres, np.reshape(extra, (-1, 2)), radii, supersample=supersample,
+                           noise_std=noise, rng=rng)
+        if 16 <= k < 19:
+            image = occluded(image, centres[1], radius=9.0, grey=25)
+        features = extract(image, windowed, seq=k)
+        report = windowed.diagnostics()
+        if report.search != "windows":
+            fell_back += k > 0
+            continue
+        served += 1
+        assert features.all_valid
+        full = WhiteBlobs(WhiteBlobs.Config(threshold=report.threshold, track_in_windows=False))
+        extract(image, full, seq=k)
+        in_full = {b.blob.bbox: b.blob for b in full.diagnostics().blobs}
+        for blob in (b.blob for b in report.blobs):
+            twin = in_full[blob.bbox]
+            assert (blob.status, blob.area_px) == (twin.status, twin.area_px)
+            np.testing.assert_allclose([blob.u, blob.v, blob.mass, blob.background, blob.aspect],
+                                       [twin.u, twin.v, twin.mass, twin.background, twin.aspect], rtol=1e-12, atol=1e-9)
+        labelled = {(b.blob.u, b.blob.v) for b in report.blobs if b.label is not None}
+        assert {tuple(point) for point in features.points.tolist()} == labelled
+    assert served >= 8 and fell_back >= 1

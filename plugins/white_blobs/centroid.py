@@ -129,24 +129,23 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     count = len(components)
     h = max(y1 - y0 for _, y0, _, y1 in boxes) + 2 * pad
     w = max(x1 - x0 for x0, _, x1, _ in boxes)
-    window = np.zeros((count, h, w), np.float32)
+    pixels = np.zeros((count, h, w), np.uint8)
     labels = np.empty((count, h, w), np.int32)
     labels.fill(-1)
-    own_label = np.empty((count, 1, 1), np.int32)
-    for i, ((labelling, k), (x0, y0, x1, y1)) in enumerate(zip(components, boxes, strict=False)):
+    for i, ((labelling, _), (x0, y0, x1, y1)) in enumerate(zip(components, boxes, strict=False)):
         ox, oy = labelling.origin
-        window[i, pad:pad + y1 - y0, :x1 - x0] = grey[y0:y1, x0:x1]
+        pixels[i, pad:pad + y1 - y0, :x1 - x0] = grey[y0:y1, x0:x1]
         labels[i, pad:pad + y1 - y0, :x1 - x0] = labelling.labels[y0 - oy:y1 - oy, x0 - ox:x1 - ox]
-        own_label[i] = k + 1
-    own = labels == own_label
+    own = labels == np.array([k + 1 for _, k in components], np.int32)[:, None, None]
     # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
-    # leaves at least a one-pixel ring of pure background at the window's edge.
-    support = cv2.dilate(own.view(np.uint8).reshape(count * h, w), _DILATE_KERNEL,
-                         iterations=pad).reshape(count, h, w).view(bool)
+    # leaves at least a one-pixel ring of pure background at the window's edge. (On the stack
+    # turned on its side: OpenCV's filters cost per row.)
+    support = cv2.dilate(np.ascontiguousarray(own.view(np.uint8).reshape(count * h, w).T), _DILATE_KERNEL,
+                         iterations=pad).T.reshape(count, h, w).view(bool)
     unclaimed = labels == 0
     ring = unclaimed > support  # unclaimed and not support
-    backgrounds = ring_medians(window, ring, image_background)
-    weights = window - np.array(backgrounds, np.float32)[:, None, None]
+    backgrounds = ring_medians(pixels, ring, image_background)
+    weights = np.subtract(pixels, np.array(backgrounds, np.float32)[:, None, None], dtype=np.float32)
     np.maximum(weights, 0.0, out=weights)
     weights *= support & (unclaimed | own)  # not other blobs' pixels, the ring or the padding
     # One product for both: the mask's moments (elongation) and the weights' (mass and centroid).
@@ -166,18 +165,37 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     return blobs
 
 
-def ring_medians(window: np.ndarray, ring: np.ndarray, image_background: float) -> list[float]:
+def ring_medians(pixels: np.ndarray, ring: np.ndarray, image_background: float) -> list[float]:
     """Median grey level of each window's background ring, K values; the image's median where a
-    ring has fewer than MIN_RING_PIXELS pixels (too noisy an estimate)."""
-    count = len(window)
-    counts = np.count_nonzero(ring.reshape(count, -1), axis=1).tolist()
-    ordered = np.sort(np.where(ring, window, np.inf).reshape(count, -1), axis=1)
-    size = ordered.shape[1]
-    # The middle two of each ring's values (the same one for an odd count); sorted, they lead.
-    middle = ordered.ravel()[[i * size + rank for i, n in enumerate(counts) for rank in (max(n - 1, 0) // 2, n // 2)]]
-    pairs = middle.astype(np.float64).tolist()
-    return [(pairs[2 * i + 1] if n % 2 == 1 else 0.5 * (pairs[2 * i] + pairs[2 * i + 1]))
-            if n >= MIN_RING_PIXELS else image_background for i, n in enumerate(counts)]
+    ring has fewer than MIN_RING_PIXELS pixels (too noisy an estimate).
+
+    pixels : (K, h, w) uint8; ring : (K, h, w) bool
+    """
+    count, h, w = pixels.shape
+    medians = []
+    # One histogram of (window, grey level) pairs over the rings for up to 256 windows (the
+    # window index is a uint8 channel, as the grey levels).
+    for first in range(0, count, 256):
+        chunk = min(count - first, 256)
+        histograms = cv2.calcHist([window_index(chunk, h, w), pixels[first:first + chunk].reshape(chunk * h, w)],
+                                  [0, 1], ring[first:first + chunk].view(np.uint8).reshape(chunk * h, w),
+                                  [chunk, 256], [0, chunk, 0, 256])
+        cumulative = np.cumsum(histograms, axis=1)  # (chunk, 256): ring pixels at or below each level
+        counts = cumulative[:, -1].tolist()
+        ranks = np.array([(n // 2, (n - 1) // 2) for n in counts], np.float32)
+        # The value of rank r is the number of levels with at most r pixels at or below them.
+        values = (cumulative[:, None, :] <= ranks[:, :, None]).sum(axis=2).tolist()
+        medians += [image_background if n < MIN_RING_PIXELS else float(upper) if n % 2 == 1 else 0.5 * (lower + upper)
+                    for n, (upper, lower) in zip(counts, values, strict=True)]
+    return medians
+
+
+@lru_cache(maxsize=64)
+def window_index(count: int, h: int, w: int) -> np.ndarray:
+    """The index of its window (0..255) for every pixel of a (count, h, w) stack viewed as (count h, w)."""
+    index = np.repeat(np.arange(count, dtype=np.uint8), h * w).reshape(count * h, w)
+    index.flags.writeable = False
+    return index
 
 
 @lru_cache(maxsize=64)

@@ -115,11 +115,9 @@ class WhiteBlobs(FeatureExtractor):
 
 def feature_vector(labelling: Labelling) -> np.ndarray:
     """[u1, v1, ..., uN, vN], NaN for points that are not valid: shape (2N,)."""
-    points = np.full((len(labelling.blobs), 2), np.nan)
-    for label, blob in enumerate(labelling.blobs):
-        if labelling.valid[label] and blob is not None:  # a valid point always has its blob
-            points[label] = blob.position
-    return points.ravel()
+    nan = float("nan")
+    return np.array([(blob.u, blob.v) if valid and blob is not None else (nan, nan)  # a valid point has its blob
+                     for valid, blob in zip(labelling.valid.tolist(), labelling.blobs, strict=True)]).ravel()
 
 
 def frame_report(detection: Detection, labelling: Labelling, tracking: bool, search: str) -> FrameReport:

@@ -14,6 +14,8 @@ from .config import WhiteBlobsConfig
 from .cue import could_be_clipped_dots, in_ccw_order, pick_dots
 from .measure import Blob, Detection
 
+Point = tuple[float, float]  # (u, v) px
+
 
 @dataclass
 class Labelling:
@@ -35,19 +37,18 @@ class Labelling:
     relabelled: bool = False
 
 
-def associate(previous: dict[int, np.ndarray], positions: list[tuple[float, float]],
-              max_jump: float) -> dict[int, int]:
+def associate(previous: dict[int, Point], positions: list[Point], max_jump: float) -> dict[int, int]:
     """Greedy nearest-neighbour matching of labels to blobs, closest pairs first (ties: the
     earlier label, then the earlier blob).
 
-    previous : label -> where it is expected (2,)
+    previous : label -> where it is expected (u, v)
     positions : (u, v) of the blobs of this frame
     Returns label -> index into positions, only for pairs closer than max_jump.
     """
     # Plain Python: a handful of pairs costs less than the numpy calls to set them up.
     pairs = []
     for row, (label, guess) in enumerate(previous.items()):
-        u0, v0 = guess.tolist()
+        u0, v0 = guess
         for col, (u, v) in enumerate(positions):
             du, dv = u0 - u, v0 - v
             pairs.append((math.sqrt(du * du + dv * dv), row, col, label))
@@ -119,10 +120,10 @@ class Labeller:
 
     def reset(self) -> None:
         self._last: dict[int, Blob] = {}
-        self._velocity: dict[int, np.ndarray] = {}  # px/s, for labels seen in the last two frames
+        self._velocity: dict[int, Point] = {}  # px/s, for labels seen in the last two frames
         self._last_time: float | None = None
         self._whole: dict[int, Blob] = {}  # every label, when last all were tracked
-        self._expected: tuple[float, dict[int, np.ndarray]] | None = None  # the last expected(), by timestamp
+        self._expected: tuple[float, dict[int, Point]] | None = None  # the last expected(), by timestamp
 
     @property
     def tracking(self) -> bool:
@@ -136,16 +137,19 @@ class Labeller:
         """The blob of each tracked label in the last frame (label is 0-based)."""
         return dict(self._last)
 
-    def expected(self, timestamp: float) -> dict[int, np.ndarray]:
+    def expected(self, timestamp: float) -> dict[int, Point]:
         """Where each tracked label should be at `timestamp`: its last position moved on at its
         velocity. Computed once per frame (the windows and the labelling both ask); not to be modified."""
         if self._expected is None or self._expected[0] != timestamp:
             elapsed = 0.0 if self._last_time is None else max(0.0, timestamp - self._last_time)
-            self._expected = (timestamp, {label: blob.position + self._velocity.get(label, 0.0) * elapsed
-                                          for label, blob in self._last.items()})
+            expected = {}
+            for label, blob in self._last.items():
+                du, dv = self._velocity.get(label, (0.0, 0.0))
+                expected[label] = (blob.u + du * elapsed, blob.v + dv * elapsed)
+            self._expected = (timestamp, expected)
         return self._expected[1]
 
-    def _hidden(self, expected: dict[int, np.ndarray]) -> dict[int, tuple[np.ndarray, float]]:
+    def _hidden(self, expected: dict[int, Point]) -> dict[int, tuple[Point, float]]:
         """Where each label lost since the whole view should be, with the mass it should have there."""
         missing = [label for label in self._whole if label not in expected]
         if not missing or not expected:
@@ -156,7 +160,7 @@ class Labeller:
         hidden = {}
         for label in missing:
             z = a * (complex(*self._whole[label].position) - ref_mean) + cur_mean
-            hidden[label] = (np.array([z.real, z.imag]), self._whole[label].mass * abs(a) ** 2)
+            hidden[label] = ((float(z.real), float(z.imag)), self._whole[label].mass * abs(a) ** 2)
         return hidden
 
     def label(self, detection: Detection, timestamp: float = 0.0) -> Labelling:
@@ -192,8 +196,8 @@ class Labeller:
             result = self._lost(detection, cue_problem)
         return result
 
-    def _cue_overrides(self, tracked: Labelling, dots: list[Blob], guesses: dict[int, np.ndarray],
-                       hidden: dict[int, tuple[np.ndarray, float]]) -> bool:
+    def _cue_overrides(self, tracked: Labelling, dots: list[Blob], guesses: dict[int, Point],
+                       hidden: dict[int, tuple[Point, float]]) -> bool:
         """Whether the cue's labels replace tracking's. Yes when tracking is inconsistent or has no
         valid label. Never when a hidden dot's blob does not have the dot's size (a distractor, or
         the dot still partly covered). Otherwise when the cue agrees with every label tracking
@@ -230,8 +234,9 @@ class Labeller:
         current = {label: blob for label, blob in enumerate(result.blobs) if blob is not None}
         elapsed = None if self._last_time is None else timestamp - self._last_time
         if elapsed is not None and elapsed > 0 and not result.relabelled:
-            self._velocity = {label: (blob.position - self._last[label].position) / elapsed
-                              for label, blob in current.items() if label in self._last}
+            last = self._last
+            self._velocity = {label: ((blob.u - last[label].u) / elapsed, (blob.v - last[label].v) / elapsed)
+                              for label, blob in current.items() if label in last}
         elif elapsed != 0:  # a first frame, a relabel (the old positions were other dots), time going back
             self._velocity = {}
         self._last, self._last_time, self._expected = current, timestamp, None
@@ -257,8 +262,8 @@ class Labeller:
         reason = cue_problem or scene_summary(detection, self.count)
         return Labelling([None] * self.count, np.zeros(self.count, bool), [reason])
 
-    def _by_tracking(self, good: list[Blob], border: list[Blob], guesses: dict[int, np.ndarray],
-                     hidden: dict[int, tuple[np.ndarray, float]]) -> Labelling:
+    def _by_tracking(self, good: list[Blob], border: list[Blob], guesses: dict[int, Point],
+                     hidden: dict[int, tuple[Point, float]]) -> Labelling:
         """Carry the labels of the last frame to the blobs of this one nearest to where they were
         expected (`guesses`), and a hidden dot's label to a blob of its size where it should be."""
         candidates = good + border
@@ -274,7 +279,7 @@ class Labeller:
         return result
 
     def _carry_label(self, label: int, matches: dict[int, int], candidates: list[Blob],
-                     unmatched: list[Blob], result: Labelling, expected: dict[int, np.ndarray]) -> None:
+                     unmatched: list[Blob], result: Labelling, expected: dict[int, Point]) -> None:
         jump, name = self.config.track_max_jump_px, f"dot {label + 1}"
         if label not in expected:
             result.reasons.append(f"{name} was lost in an earlier frame; it is relabelled only when all "

@@ -165,28 +165,30 @@ class ComponentLabels:
     @classmethod
     def of_seeded_region(cls, mask: np.ndarray, origin: tuple[int, int],
                          seeds: list[tuple[int, int]]) -> "ComponentLabels | None":
-        """Components of a region's mask (top-left pixel at `origin`) when each holds one of the
-        seeds (x, y, image pixels) and nothing else is foreground, else None. One flood fill per
-        seed labels and measures its component: a tracking window's dot costs about its own area,
-        where labelling the window costs its every pixel. `mask` becomes the labels (uint8)."""
+        """Components of a region's mask (top-left pixel at `origin`), component k the one holding
+        seeds[k] (x, y, image pixels), when each seed is in a component of its own and nothing
+        else is foreground; else None. One flood fill per seed labels and measures its component:
+        a dot costs about its own area, where labelling the region costs its every pixel.
+        `mask` becomes the labels (uint8)."""
         height, width = mask.shape
         foreground = cv2.countNonZero(mask)
-        stats, firsts = [], []
+        stats = []
         for x, y in seeds:
             x, y = x - origin[0], y - origin[1]
             if not (0 <= x < width and 0 <= y < height) or mask[y, x] != 255:
                 return None  # the dot is not where it is expected, or shares another seed's component
             area, _, _, (bx, by, bw, bh) = cv2.floodFill(mask, None, (x, y), len(stats) + 1, flags=8)
             stats.append((bx + origin[0], by + origin[1], bw, bh, area))
-            firsts.append((by, bx + int(np.argmax(mask[by, bx:bx + bw] == len(stats))) if len(seeds) > 1 else bx))
-        if sum(row[4] for row in stats) != foreground:
+            foreground -= area
+        if foreground:
             return None  # other components: only labelling the region finds them all
-        order = sorted(range(len(stats)), key=firsts.__getitem__)
-        if order != list(range(len(stats))):  # label in raster order of first pixels, as labelling does
-            lut = np.arange(256, dtype=np.uint8)
-            lut[[k + 1 for k in order]] = np.arange(1, len(order) + 1)
-            mask = cv2.LUT(mask, lut)
-        return cls(mask, np.array([stats[k] for k in order], np.int32).reshape(-1, 5), origin)
+        return cls(mask, np.array(stats, np.int32).reshape(-1, 5), origin)
+
+    def first_pixel(self, k: int) -> tuple[int, int]:
+        """(y, x) of component k's first pixel in raster order, image pixels."""
+        x, y, w = self.stats[k, :3].tolist()
+        ox, oy = self.origin
+        return y, x + int(np.argmax(self.labels[y - oy, x - ox:x - ox + w] == k + 1))
 
     @classmethod
     def of_region(cls, mask: np.ndarray, origin: tuple[int, int]) -> "ComponentLabels":

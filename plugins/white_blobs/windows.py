@@ -8,9 +8,10 @@ it at that threshold. Anything that could differ from the full search (a compone
 window's edge, a measuring window leaving the region) makes the windows refuse the frame, and
 the extractor searches the full frame instead.
 
-Each window is labelled by flood fills from the pixels where its dots are expected, when they hold
-all its foreground (the usual case: a dot and dark board), else by labelling the whole window:
-either way the same components, the fills at a fraction of the cost.
+The windows are labelled by flood fills from the pixels where the dots are expected, over the
+windows' bounding box when the dots are all that is bright there (the usual case: dots on a dark
+board), else window by window when they are all that is bright in it, else by labelling the
+window's every pixel: each way the same components, the fills at a fraction of the cost.
 """
 
 from __future__ import annotations
@@ -29,17 +30,17 @@ Seed = tuple[int, int]  # a pixel (x, y) where a dot is expected
 Region = tuple[Window, list[Seed]]  # a window and the seeds of the dots it is to hold
 
 
-def window_around(position: np.ndarray, half_size: float, width: int, height: int) -> Window:
+def window_around(position: tuple[float, float], half_size: float, width: int, height: int) -> Window:
     """The square window of half side `half_size` px centred on `position` (u, v), clipped to the image."""
-    u, v = position.tolist()
+    u, v = position
     x0, y0 = max(math.floor(u - half_size), 0), max(math.floor(v - half_size), 0)
     x1, y1 = min(math.ceil(u + half_size), width), min(math.ceil(v + half_size), height)
     return x0, y0, x1, y1
 
 
-def seed_pixel(position: np.ndarray) -> Seed:
+def seed_pixel(position: tuple[float, float]) -> Seed:
     """The pixel (x, y) that holds the point `position` (u, v)."""
-    u, v = position.tolist()
+    u, v = position
     return math.floor(u), math.floor(v)
 
 
@@ -70,27 +71,58 @@ def detect_in_windows(grey: np.ndarray, regions: list[Region], threshold: int, b
     height, width = grey.shape
     margin, smallest, largest = config.window_margin_px, config.min_area_px, config.max_area_px
     gated = []
-    for window, seeds in merge_overlapping(regions):
-        components = label_window(grey, window, seeds, threshold)
-        for k, row in enumerate(components.stats.tolist()):
-            is_gated = smallest <= row[4] <= largest
-            if cut_by_window(row, window, margin if is_gated else 0, width, height):
+    for window, components, members in label_regions(grey, merge_overlapping(regions), threshold):
+        stats = components.stats.tolist()
+        for k in members:
+            is_gated = smallest <= stats[k][4] <= largest
+            if cut_by_window(stats[k], window, margin if is_gated else 0, width, height):
                 return None
             if is_gated:
                 gated.append((components, k))
     return Detection(measure_blobs(grey, gated, config, background), threshold, background)
 
 
-def label_window(grey: np.ndarray, window: Window, seeds: list[Seed], threshold: int) -> ComponentLabels:
-    """The 8-connected components of the window's pixels above `threshold`."""
+# The windows are labelled together, over their bounding box, while it is at most this many times
+# their area: thresholding and counting a region costs little per pixel next to the call itself.
+UNION_AREA_RATIO = 4
+
+
+def label_regions(grey: np.ndarray, regions: list[Region],
+                  threshold: int) -> list[tuple[Window, ComponentLabels, list[int]]]:
+    """For each region (not overlapping another): its window, a labelling of the pixels above
+    `threshold` holding all the window's components, and their indices in that labelling, in
+    raster order of their first pixels (within a window, as labelling it would number them)."""
+    x0, y0 = min(w[0] for w, _ in regions), min(w[1] for w, _ in regions)
+    x1, y1 = max(w[2] for w, _ in regions), max(w[3] for w, _ in regions)
+    if (x1 - x0) * (y1 - y0) <= UNION_AREA_RATIO * sum((w[2] - w[0]) * (w[3] - w[1]) for w, _ in regions):
+        # Usually the box holds nothing bright but the dots: one fill each labels them all.
+        _, mask = cv2.threshold(grey[y0:y1, x0:x1], threshold, 255, cv2.THRESH_BINARY)
+        components = ComponentLabels.of_seeded_region(mask, (x0, y0), [seed for _, seeds in regions for seed in seeds])
+        if components is not None:
+            labelled, first = [], 0
+            for window, seeds in regions:
+                labelled.append((window, components, in_raster_order(components, range(first, first + len(seeds)))))
+                first += len(seeds)
+            return labelled
+    return [(window, *label_window(grey, window, seeds, threshold)) for window, seeds in regions]
+
+
+def label_window(grey: np.ndarray, window: Window, seeds: list[Seed],
+                 threshold: int) -> tuple[ComponentLabels, list[int]]:
+    """The 8-connected components of the window's pixels above `threshold`, and their order."""
     x0, y0, x1, y1 = window
     region = grey[y0:y1, x0:x1]
     _, mask = cv2.threshold(region, threshold, 255, cv2.THRESH_BINARY)
     components = ComponentLabels.of_seeded_region(mask, (x0, y0), seeds)
-    if components is None:  # the fills changed the mask
-        _, mask = cv2.threshold(region, threshold, 255, cv2.THRESH_BINARY)
-        components = ComponentLabels.of_region(mask, (x0, y0))
-    return components
+    if components is not None:
+        return components, in_raster_order(components, range(len(seeds)))
+    _, mask = cv2.threshold(region, threshold, 255, cv2.THRESH_BINARY)  # the fills changed the mask
+    components = ComponentLabels.of_region(mask, (x0, y0))
+    return components, list(range(len(components.stats)))
+
+
+def in_raster_order(components: ComponentLabels, members: range) -> list[int]:
+    return list(members) if len(members) < 2 else sorted(members, key=components.first_pixel)
 
 
 def cut_by_window(stats_row: list[int], window: Window, margin: int, width: int, height: int) -> bool:
