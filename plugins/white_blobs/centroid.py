@@ -145,14 +145,16 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     unclaimed = labels == 0
     ring = unclaimed > support  # unclaimed and not support
     backgrounds = ring_medians(pixels, ring, image_background)
-    weights = np.subtract(pixels, np.array(backgrounds, np.float32)[:, None, None], dtype=np.float32)
+    # One product for both: the weights' moments (mass and centroid) and the mask's (elongation).
+    # The weights, grey level minus an integer or half-integer background, are exact in float64
+    # as in float32.
+    weights_and_mask = np.empty((2 * count, h, w))
+    weights = weights_and_mask[:count]
+    np.subtract(pixels, np.array(backgrounds)[:, None, None], out=weights)
     np.maximum(weights, 0.0, out=weights)
     weights *= support & (unclaimed | own)  # not other blobs' pixels, the ring or the padding
-    # One product for both: the mask's moments (elongation) and the weights' (mass and centroid).
-    masses_and_mask = np.empty((2 * count, h * w))
-    masses_and_mask[:count] = weights.reshape(count, h * w)
-    masses_and_mask[count:] = own.reshape(count, h * w)
-    moments = (masses_and_mask @ moment_basis(h, w)).tolist()  # (BLAS: same dtypes)
+    weights_and_mask[count:] = own
+    moments = (weights_and_mask.reshape(2 * count, h * w) @ moment_basis(h, w)).tolist()  # (BLAS: same dtypes)
     aspects = elongation(moments[count:])
     blobs = []
     for i, ((x, y, bw, bh, area), (x0, y0, _, _)) in enumerate(zip(rows, boxes, strict=False)):
