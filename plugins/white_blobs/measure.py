@@ -163,6 +163,34 @@ class ComponentLabels:
         return cls(labels, np.concatenate(all_stats))
 
     @classmethod
+    def of_seeded_region(cls, mask: np.ndarray, origin: tuple[int, int],
+                         seeds: list[tuple[int, int]]) -> "ComponentLabels | None":
+        """Components of a region's mask (top-left pixel at `origin`), component k the one holding
+        seeds[k] (x, y, image pixels), when each seed is in a component of its own and nothing
+        else is foreground; else None. One flood fill per seed labels and measures its component:
+        a dot costs about its own area, where labelling the region costs its every pixel.
+        `mask` becomes the labels (uint8)."""
+        height, width = mask.shape
+        foreground = cv2.countNonZero(mask)
+        stats = []
+        for x, y in seeds:
+            x, y = x - origin[0], y - origin[1]
+            if not (0 <= x < width and 0 <= y < height) or mask[y, x] != 255:
+                return None  # the dot is not where it is expected, or shares another seed's component
+            area, _, _, (bx, by, bw, bh) = cv2.floodFill(mask, None, (x, y), len(stats) + 1, flags=8)
+            stats.append((bx + origin[0], by + origin[1], bw, bh, area))
+            foreground -= area
+        if foreground:
+            return None  # other components: only labelling the region finds them all
+        return cls(mask, np.array(stats, np.int32).reshape(-1, 5), origin)
+
+    def first_pixel(self, k: int) -> tuple[int, int]:
+        """(y, x) of component k's first pixel in raster order, image pixels."""
+        x, y, w = self.stats[k, :3].tolist()
+        ox, oy = self.origin
+        return y, x + int(np.argmax(self.labels[y - oy, x - ox:x - ox + w] == k + 1))
+
+    @classmethod
     def of_region(cls, mask: np.ndarray, origin: tuple[int, int]) -> "ComponentLabels":
         """Components of a region's mask whose top-left pixel is at `origin` in the image."""
         # connectedComponentsWithStats costs ~5x connectedComponents on a small region; a
