@@ -85,7 +85,7 @@ def _joint_vector_sizes(doc: PositionedYaml, config: PipelineConfig, arm, arm_co
     try:
         n = arm.joint_count(arm_config)
     except ConfigError as exc:
-        return [p if p.where else Problem(p.key, p.message, doc.where(tuple(p.key.split(".")))) for p in exc.problems]
+        return exc.located(lambda key: doc.where(tuple(key.split(".")))).problems
     if n is None:
         return []
     task = config.task
