@@ -190,12 +190,11 @@ class ServoLoop:
         whether the run is over."""
         task, estimate, goal, tracker = self.config.task, self.estimate, self.goal, self.tracker
         assert estimate is not None and goal is not None and tracker is not None, "prepare() runs first"
-        self.steps += 1
         self.peak_velocity = max(self.peak_velocity, float(np.max(np.abs(sent))))
         f = sample.features.f if sample is not None else np.full_like(goal.f_star, np.nan)
         measured = reason is None or sample is not None
         error = self.session.controller.error_norm(f, goal.f_star) if measured else float("nan")
-        row = {"step": self.steps, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
+        row = {"step": self.steps + 1, "t": now, "q": joints.q, "q_dot": joints.q_dot, "u": sent, "f": f,
                "f_star": goal.f_star, "error_px": error,
                "valid": None if sample is None else sample.features.valid,
                "feature_age_s": None if sample is None else now - sample.features.timestamp,
@@ -213,6 +212,7 @@ class ServoLoop:
                 row["truth"] = truth_row(truth.ground_truth(), goal.truth)
                 row["truth"]["J_hat_error"] = relative_error(estimate.J, row["truth"]["J"])
         self.recorder.step(row)
+        self.steps = row["step"]  # counted once recorded: a signal while the row is built leaves the count = the record
         self.last_row = row
         self.progress.update(self.steps, now, error, row.get("truth", {}).get("error_px"), reason)
         self._check_workspace(row)
