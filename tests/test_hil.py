@@ -205,14 +205,16 @@ def test_the_loop_closes_over_the_serial_emulator(uvs_host, tmp_path):
     np.testing.assert_array_equal(commanded, np.zeros(6))
     assert np.max(np.abs(state.q_dot)) < 1e-3, state.q_dot
     assert (counters.watchdog_trips, counters.crc_failures, counters.nacks_sent) == (0, 0, 0), counters
-    # The images were of the emulated arm: where its joints ended, the true projections of the dots
-    # are about as far from f* as the last measured features were. The arm kept closing the error
-    # (at ~gain x error) from that frame's capture until the stop, up to max_feature_age_s later:
-    # hence the margin. (Not the joints: a measured 0.4 px still allowed ~20 mm of sideways offset
-    # traded against ~2 deg of tilt in one run.)
-    true_error = np.linalg.norm(true_features(np.asarray(state.q)) - pipeline.config.task.desired.features)
-    measured = summary["final_error_px"]
-    assert measured * 0.6 - 0.2 < true_error < measured + 0.2, (true_error, measured)
+    # The images were of the emulated arm: the features of each frame the estimator was fed are the
+    # true projections of the dots at the joints paired with that frame (the state the camera was
+    # rendered at, read back over the link). Not the final pose against the last error: the arm keeps
+    # moving for up to max_feature_age_s after the last frame it was judged on, and under load that
+    # moved the true error by over 3 px (13.2 px against a measured 9.9 px in one CI run). Measured
+    # here: median 0.10 px, 95th percentile 0.16 px, largest 0.23 px (supersample 1, no anti-aliasing).
+    fed = [i for row in read_steps(result.run_dir) for i in row["increments"]]
+    assert len(fed) > 100
+    mismatch = np.array([np.max(np.abs(true_features(np.asarray(i["q1"])) - np.asarray(i["f1"]))) for i in fed])
+    assert np.median(mismatch) < 0.3 and np.percentile(mismatch, 95) < 1.0, np.percentile(mismatch, [50, 95, 100])
     timing = summary["schedule_timing"]
     assert timing["failed_thread"] is None and timing["threads_not_joined"] == []
     assert summary["peak_joint_velocity_rad_s"] <= pipeline.stage_configs["arm"].joint_velocity_limit_rad_s + 1e-6
