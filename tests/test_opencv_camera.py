@@ -199,8 +199,9 @@ class FakeCapture:
     """Stands in for cv2.VideoCapture: delivers `frames` frames (after the given delays), then
     fails (grab() -> False) or blocks in grab() until `unblock` is set, like a hung device."""
 
-    def __init__(self, frames, then="fail", delays=None, positions=None, fps=0.0):
+    def __init__(self, frames, then="fail", delays=None, positions=None, fps=0.0, undecodable=()):
         self.frames, self.then, self.fps = frames, then, fps
+        self.undecodable = set(undecodable)  # frames (1-based) that grab() gets but retrieve() cannot decode
         self.delays = delays or [0.0] * frames
         self.positions = positions
         self.delivered = 0
@@ -220,6 +221,8 @@ class FakeCapture:
         return False
 
     def retrieve(self):
+        if self.delivered in self.undecodable:
+            return False, None
         return True, np.full((*SIZE, 3), self.delivered, np.uint8)
 
     def get(self, prop):
@@ -317,6 +320,30 @@ def test_gives_up_after_the_configured_reconnection_attempts(fake_device):
             for _ in range(3):
                 cam.read()
         assert cam.counters["reconnects"] == 0
+
+
+def test_a_frame_that_cannot_be_decoded_reconnects_a_live_device(fake_device):
+    # grab() succeeds but retrieve() has no image (a corrupt USB transfer): the device is reopened,
+    # and no frame of the bad grab is handed out
+    first, second = FakeCapture(3, then="fail", undecodable={3}), FakeCapture(4, then="block")
+    fake_device(first, second)
+    with camera(source=0, reconnect_delay_s=0.01) as cam:
+        frames = [cam.read()]
+        while frames[-1].seq < 5:  # 2 good frames before the bad one, 4 after reopening
+            frames.append(cam.read())
+        counters = cam.counters
+        second.unblock.set()
+    assert [f.seq for f in frames] == sorted(set(f.seq for f in frames))
+    assert first.released and counters["reconnects"] == 1 and counters["frames"] == 6  # the bad grab not counted
+
+
+def test_a_device_whose_frames_cannot_be_decoded_gives_up_naming_retrieve(fake_device):
+    fake_device(FakeCapture(2, then="fail", undecodable={2}))
+    with camera(source=0, reconnect_attempts=1, reconnect_delay_s=0.01) as cam:
+        with pytest.raises(DeviceError, match=r"camera 0: retrieve\(\) returned no image; gave up after 1 "
+                                              r"reconnection attempt"):
+            for _ in range(3):
+                cam.read()
 
 
 def test_skipped_file_positions_are_counted_as_dropped(fake_device):
