@@ -39,14 +39,17 @@ def main() -> None:
     parser.add_argument("results", type=Path, help="a `uvs bench` results file (JSON lines)")
     parser.add_argument("--command", required=True, help="the command that produced it, as run")
     parser.add_argument("--out", type=Path, help="default: benchmarks/results/<suite>.json")
+    parser.add_argument("--commit", help="the commit whose code the trials ran, when it is not HEAD (older results)")
+    parser.add_argument("--note", help="what a reader must know, e.g. which rows ran on which code")
     args = parser.parse_args()
     rows = list(latest_by_key(read_results(args.results)).values())
     suite = rows[0]["suite"]
-    codes = sorted({row.get("code") for row in rows})
+    codes = sorted({row.get("code") or "not recorded" for row in rows})
     record = {
-        "suite": suite, "command": args.command, "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "commit": git("rev-parse", "--short", "HEAD"),
-        "dirty": bool(git("status", "--porcelain", "--", "uvs_core", "plugins")),
+        "suite": suite, "command": args.command, "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(args.results.stat().st_mtime)),  # last trial written
+        "commit": args.commit or git("rev-parse", "--short", "HEAD"),
+        "dirty": False if args.commit else bool(git("status", "--porcelain", "--", "uvs_core", "plugins")),
+        "note": args.note,
         "code": codes,  # the digest of the code each trial ran (uvs bench's `code` column): one when all ran the same
         "machine": machine(), "trials": len(rows), "tables": summarize(rows),
     }
