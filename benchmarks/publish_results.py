@@ -34,6 +34,11 @@ def machine() -> dict:
             "cpus": os.cpu_count(), "python": platform.python_version()}
 
 
+def written_at(path: Path) -> str:
+    """When the last trial was written to a results file (not when it was published)."""
+    return time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(path.stat().st_mtime))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", type=Path, help="a `uvs bench` results file (JSON lines)")
@@ -46,7 +51,7 @@ def main() -> None:
     suite = rows[0]["suite"]
     codes = sorted({row.get("code") or "not recorded" for row in rows})
     record = {
-        "suite": suite, "command": args.command, "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime(args.results.stat().st_mtime)),  # last trial written
+        "suite": suite, "command": args.command, "date": written_at(args.results),
         "commit": args.commit or git("rev-parse", "--short", "HEAD"),
         "dirty": False if args.commit else bool(git("status", "--porcelain", "--", "uvs_core", "plugins")),
         "note": args.note,
