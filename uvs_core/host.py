@@ -71,9 +71,6 @@ class StageRegistry:
         except KeyError:
             raise KeyError(unknown_name_message(kind, name, self.names(kind))) from None
 
-    def find(self, kind: str, name: str) -> RegisteredStage | None:
-        return self._by_kind.get(kind, {}).get(name)
-
     def all(self) -> list[tuple[str, str, RegisteredStage]]:
         return [(kind, name, reg) for kind, regs in self._by_kind.items() for name, reg in sorted(regs.items())]
 

@@ -25,10 +25,6 @@ class StageBlock(BaseModel):
     model_config = ConfigDict(extra="allow", frozen=True)
     type: str = Field(description="name of an installed plugin for this stage (see `uvs plugins`)")
 
-    @property
-    def options(self) -> dict:
-        return dict(self.model_extra or {})
-
 
 class DesiredFeatures(Strict):
     """The goal f*: taught from the image at joint positions (simulation or a hardware move) or given."""

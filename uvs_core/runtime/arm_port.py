@@ -27,10 +27,6 @@ class ArmPort:
         self.driver_clamped = 0  # commands the driver changed (the controller should respect the limits itself)
         self.halt_failures: list[str] = []
 
-    @property
-    def halted(self) -> bool:
-        return self._halted
-
     def read_state(self) -> JointState:
         with self._lock:
             state = self.arm.read_state()

@@ -49,10 +49,6 @@ class JointHistory:
                 return
             self._samples.append(state)
 
-    def newest(self) -> JointState | None:
-        with self._lock:
-            return self._samples[-1] if self._samples else None
-
     def __len__(self) -> int:
         with self._lock:
             return len(self._samples)

@@ -325,7 +325,6 @@ class RealtimeRun:
         for started in ticker:
             with loop.timer.section("render"):
                 frame = session.camera.read()
-            state.frames.publish(frame, frame.timestamp)
             if loop.is_repeat(frame):
                 ticker.done(started, worked=False)
                 continue

@@ -100,7 +100,6 @@ class SharedState:
     """Every signal the realtime threads exchange."""
 
     def __init__(self):
-        self.frames: Signal = Signal("frame")            # uvs_core.records.Frame
         self.features: Signal = Signal("features")       # servo.FeatureSample (features + joints at capture)
         self.joints: Signal = Signal("joints")           # uvs_core.records.JointState
         self.estimate: Signal = Signal("estimate")       # uvs_core.records.JacobianEstimate
