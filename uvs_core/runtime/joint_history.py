@@ -53,6 +53,12 @@ class JointHistory:
         with self._lock:
             return len(self._samples)
 
+    def state_at(self, t: float) -> JointState:
+        """The joint state at time t (see at()); the history must not be empty."""
+        paired = self.at(t)
+        assert paired is not None, "the history is empty"
+        return paired.state
+
     def at(self, t: float) -> PairedJoints | None:
         """The joint state at time t (same clock as the samples' timestamps); None when empty."""
         with self._lock:

@@ -37,19 +37,17 @@ def run_lockstep(session: RunSession, config: PipelineConfig, loop: ServoLoop) -
             clock.wait(now - clock.now())
         if due_at["features"] <= now + EPS:
             ticks["features"] += 1
-            with loop.timer.section("render"):
-                frame = session.camera.read()
-            now_state = session.arm.read_state()
-            history.add(now_state)
-            if not loop.is_repeat(frame):
-                # paired with the joints at capture: a late frame (latency) shows where the arm was then
-                paired = history.at(frame.timestamp)
-                sample = loop.measure(frame, paired.state if paired is not None else now_state)
+            frame = loop.read_frame(session.camera)
+            history.add(session.arm.read_state())
+            # paired with the joints at capture: a late frame (latency) shows where the arm was then
+            fresh = loop.feature_tick(frame, history.state_at)
+            if fresh is not None:  # None for a repeated frame: the last sample stays
+                sample = fresh
         if due_at["estimator"] <= now + EPS:
             ticks["estimator"] += 1
             estimate = loop.estimator_tick(sample)
             if estimate is not None:
-                loop.estimate = estimate
+                loop.use_estimate(estimate)
         if due_at["controller"] <= now + EPS:
             ticks["controller"] += 1
             joints = session.arm.read_state()

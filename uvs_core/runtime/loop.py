@@ -4,6 +4,7 @@ estimator ticks, the record of each control step, the stop test and the reasons 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 
@@ -12,6 +13,7 @@ from ..context import seeded_rng
 from ..errors import RunAborted
 from ..jacobian import relative_error
 from ..records import Frame, Increment, JacobianEstimate, JointState
+from ..stages import CameraDriver
 from .excitation import Excitation
 from .faults import FeatureFaults
 from .outlier_gate import OutlierGate
@@ -51,10 +53,8 @@ class ServoLoop:
         self.end_reason = ""
         self.last_row: dict = {}
         self.peak_velocity = 0.0
-        # How the run stops the arm on convergence; the realtime schedule routes it through its
-        # arm port, which serialises driver calls across threads and drops later commands.
-        self.stop_arm = session.stop_arm
-        self.schedule_timing: dict | None = None  # set by schedules that measure their timing (realtime)
+        self._stop_arm = session.stop_arm  # how finish() stops the arm: see stop_arm_with
+        self.schedule_timing: dict | None = None  # see keep_schedule_timing
         self.error_history: list[float] = []
         self.reprobes: list[dict] = []  # when stall recovery re-probed: step and error
         self.reprobe_requested = False
@@ -69,6 +69,20 @@ class ServoLoop:
     def close(self) -> None:
         if self.video is not None:
             self.video.close()
+
+    # ----- what a schedule sets -------------------------------------------------------------------
+    def use_estimate(self, estimate: JacobianEstimate) -> None:
+        """The estimate the next steps use and record (the one the controller used, in realtime)."""
+        self.estimate = estimate
+
+    def stop_arm_with(self, stop: Callable[[], None]) -> None:
+        """Stop the arm on convergence with `stop` instead of the session's (the realtime
+        schedule's arm port: it serialises driver calls across threads and drops later commands)."""
+        self._stop_arm = stop
+
+    def keep_schedule_timing(self, report: dict) -> None:
+        """The schedule's own timing report (realtime), for summary.json."""
+        self.schedule_timing = report
 
     def prepare(self, clock) -> None:
         """Hand every stage the run context, teach f* (and J*), go to the start, run the
@@ -106,18 +120,21 @@ class ServoLoop:
         return probes
 
     # ----- the ticks both schedules run ----------------------------------------------------------
-    def is_repeat(self, frame: Frame) -> bool:
-        """True for a frame already measured (a camera that delivered no new frame this period
-        hands out its last one again): the feature tick skips it, keeping the last sample and
-        its capture-time joint state, instead of pairing an old image with a new joint state."""
+    def read_frame(self, camera: CameraDriver) -> Frame:
+        with self.timer.section("render"):
+            return camera.read()
+
+    def feature_tick(self, frame: Frame, joints_at: Callable[[float], JointState]) -> FeatureSample | None:
+        """Feature tick: the frame's features (with any injected faults), paired with
+        joints_at(its capture time); None for a frame already measured (a camera with no new
+        frame this period hands out its last one again), so the last sample stays paired with
+        its own capture-time joints instead of an old image with a new joint state."""
         repeat = frame.seq == self._last_frame_seq
         self._last_frame_seq = frame.seq
         self.frames_repeated += int(repeat)
-        return repeat
-
-    def measure(self, frame: Frame, joints: JointState) -> FeatureSample:
-        """Feature tick: the frame's features (with any injected faults), paired with the joint
-        state at its capture."""
+        if repeat:
+            return None
+        joints = joints_at(frame.timestamp)
         if self.video is not None:
             self.video.write(frame.image, frame.timestamp)
         if self.recorder.observer is not None:
@@ -251,7 +268,7 @@ class ServoLoop:
 
     def finish(self, converged: bool, reason: str) -> None:
         self.finished, self.converged, self.end_reason = True, converged, reason
-        self.stop_arm()
+        self._stop_arm()
 
 
 def increment_row(increment: Increment) -> dict:

@@ -143,7 +143,7 @@ class RealtimeRun:
     def run(self) -> None:
         previous_interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL_S)
-        self.loop.stop_arm = self.port.halt  # convergence stops the arm through the port's latch
+        self.loop.stop_arm_with(self.port.halt)  # convergence stops the arm through the port's latch
         try:
             while True:
                 self._start_threads()
@@ -160,7 +160,7 @@ class RealtimeRun:
                 raise late_interrupt
         finally:
             sys.setswitchinterval(previous_interval)
-            self.loop.schedule_timing = self.report()
+            self.loop.keep_schedule_timing(self.report())
         if self.failure is not None:
             name, error = self.failure
             if isinstance(error, RunAborted):
@@ -281,7 +281,7 @@ class RealtimeRun:
         if self.loop.finished:
             self.steps_after_finish += 1  # computed before the stop decision reached the controller
             return
-        self.loop.estimate = step.estimate  # the one the controller used
+        self.loop.use_estimate(step.estimate)  # the one the controller used
         self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason)
 
     # ----- threads -------------------------------------------------------------------------------
@@ -323,12 +323,11 @@ class RealtimeRun:
         session, loop, state = self.session, self.loop, self.state
         ticker = PeriodicTicker(self.stats["features"], self.stop, epoch=self.epoch, phase_s=FEATURE_PHASE_S)
         for started in ticker:
-            with loop.timer.section("render"):
-                frame = session.camera.read()
-            if loop.is_repeat(frame):
+            frame = loop.read_frame(session.camera)
+            sample = loop.feature_tick(frame, self._joints_at)
+            if sample is None:
                 ticker.done(started, worked=False)
                 continue
-            sample = loop.measure(frame, self._joints_at(frame.timestamp))
             state.features.publish(sample, frame.timestamp)
             self.latency.publish.append(self.clock.now() - frame.timestamp)
             ticker.done(started)
