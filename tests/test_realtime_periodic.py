@@ -43,3 +43,23 @@ def test_sleep_until_returns_false_as_soon_as_stopped():
     started = time.perf_counter()
     assert sleep_until(started + 5.0, stop) is False
     assert time.perf_counter() - started < 1.0
+
+
+def test_while_waiting_is_called_until_each_release_instead_of_sleeping():
+    period, stop = 0.01, threading.Event()
+    stats = ThreadStats("arm", period)
+    ticker = PeriodicTicker(stats, stop, epoch=time.perf_counter())
+    deadlines = []
+
+    def while_waiting(deadline: float) -> None:
+        deadlines.append(deadline)
+        time.sleep(max(0.0, min(0.003, deadline - time.perf_counter())))
+
+    for k, started in enumerate(ticker.ticks(while_waiting)):
+        assert not deadlines or started >= deadlines[-1]  # a tick starts only once its release has come
+        if k == 5:
+            time.sleep(0.025)  # overrun: a deadline miss, as without while_waiting
+        if k == 10:
+            stop.set()
+    assert stats.summary()["ticks"] == 11 and stats.deadline_misses >= 1
+    assert len(set(deadlines)) >= 10  # called for every release it waited for

@@ -19,6 +19,7 @@ import math
 import threading
 import time
 from array import array
+from collections.abc import Callable
 
 import numpy as np
 
@@ -105,9 +106,14 @@ class PeriodicTicker:
         self.phase_s = phase_s
 
     def __iter__(self):
+        return self.ticks()
+
+    def ticks(self, while_waiting: Callable[[float], None] | None = None):
+        """The ticks; with `while_waiting`, it is called with the next release until then, instead
+        of sleeping (each call must return by the release it was given)."""
         period = self.stats.period_s
         release = next_slot(self.epoch + self.phase_s, time.perf_counter(), period)
-        if not sleep_until(release, self.stop, self.spin_s):
+        if not self._wait(release, while_waiting):
             return
         while not self.stop.is_set():
             started = time.perf_counter()
@@ -118,8 +124,16 @@ class PeriodicTicker:
             if finished > release:
                 self.stats.deadline_misses += 1
                 release = finished
-            if not sleep_until(release, self.stop, self.spin_s):
+            if not self._wait(release, while_waiting):
                 return
+
+    def _wait(self, release: float, while_waiting: Callable[[float], None] | None) -> bool:
+        """Wait for `release`; False as soon as `stop` is set."""
+        if while_waiting is None:
+            return sleep_until(release, self.stop, self.spin_s)
+        while not self.stop.is_set() and time.perf_counter() < release:
+            while_waiting(release)
+        return not self.stop.is_set()
 
     def done(self, started: float, worked: bool = True) -> None:
         """Record the compute time of the tick that started at `started` (or that it had nothing to do)."""
