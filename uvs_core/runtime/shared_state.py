@@ -84,6 +84,11 @@ class Signal(Generic[T]):
         reference to an immutable record is atomic, so readers need not take the lock."""
         return self._latest
 
+    def latest_seq(self) -> int:
+        """The seq of the latest record, 0 before the first."""
+        latest = self._latest
+        return latest.seq if latest is not None else 0
+
     def wait_newer(self, seq: int, timeout_s: float) -> Published[T] | None:
         """The latest record once its seq is above `seq`; None if none came within timeout_s."""
         deadline = time.perf_counter() + timeout_s
@@ -104,3 +109,4 @@ class SharedState:
         self.joints: Signal = Signal("joints")           # uvs_core.records.JointState
         self.estimate: Signal = Signal("estimate")       # uvs_core.records.JacobianEstimate
         self.command: Signal = Signal("command")         # uvs_core.records.VelocityCommand
+        self.sent: Signal = Signal("sent")               # int: seq of the last command the driver accepted

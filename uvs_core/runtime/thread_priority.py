@@ -10,7 +10,12 @@ FIFO priority cannot starve the machine.
 
 from __future__ import annotations
 
+import logging
 import os
+
+from .periodic import ThreadStats
+
+log = logging.getLogger("uvs")
 
 # Above the default of kernel threads' (50 for threaded IRQs) would be rude; well above 0 is enough.
 CONTROLLER_PRIORITY = 20
@@ -26,3 +31,12 @@ def raise_to_fifo(priority: int) -> str | None:
     except OSError as exc:
         return f"SCHED_FIFO refused ({exc.strerror}); run as root, or grant CAP_SYS_NICE or an rtprio limit"
     return None
+
+
+def raise_thread_priority(stats: ThreadStats, priority: int) -> None:
+    """raise_to_fifo for the calling thread, noted in its stats (and warned once for the controller:
+    the threads restart after each re-probe)."""
+    refused, first_time = raise_to_fifo(priority), stats.os_priority == "normal"
+    stats.os_priority = f"normal: {refused}" if refused else f"SCHED_FIFO {priority}"
+    if refused and first_time and stats.name == "controller":
+        log.warning("realtime: the controller thread runs at normal priority: %s", refused)

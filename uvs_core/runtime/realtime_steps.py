@@ -1,0 +1,77 @@
+"""Control steps, from the controller thread to the main thread, which records them.
+
+The main thread records because after_control is slow (ground truth, JSON) and may raise
+RunAborted, and because signals are delivered there.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import RunAborted
+from ..records import JacobianEstimate, JointState
+from .loop import ServoLoop
+from .realtime_metrics import RealtimeMetrics
+from .servo import FeatureSample
+
+POLL_S = 0.05
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """What the controller thread hands the main thread after each tick."""
+
+    now: float
+    sample: FeatureSample | None
+    joints: JointState
+    u: np.ndarray
+    reason: str | None
+    estimate: JacobianEstimate
+    command_seq: int
+
+
+class ControlSteps:
+    def __init__(self, loop: ServoLoop, metrics: RealtimeMetrics):
+        self.loop, self.metrics = loop, metrics
+        self._queue: queue.Queue[ControlStep] = queue.Queue()
+
+    def put(self, step: ControlStep) -> None:
+        self._queue.put(step)
+
+    def record_until(self, stop: threading.Event) -> None:
+        """Record each step as it comes; set `stop` once the run is over or asks for a re-probe."""
+        while not stop.is_set():
+            try:
+                step = self._queue.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            self._record(step)
+            if self.loop.finished or self.loop.reprobe_requested:
+                stop.set()
+
+    def drain(self, last_sent_seq: int, unsent_reason: str) -> None:
+        """After the joins: the steps computed but not yet recorded. A command that never reached
+        the arm (seq above `last_sent_seq`: the port was halted, or the arm thread stopped
+        first) is recorded as the zero it was in effect, with `unsent_reason`."""
+        while True:
+            try:
+                step = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if step.command_seq > last_sent_seq:
+                step = replace(step, u=np.zeros_like(step.u), reason=unsent_reason)
+            try:
+                self._record(step)
+            except RunAborted:
+                return  # already stopping; the reason that stopped the run is the one reported
+
+    def _record(self, step: ControlStep) -> None:
+        if self.loop.finished:
+            self.metrics.steps_after_stop_decision += 1  # computed before the stop decision reached the controller
+            return
+        self.loop.use_estimate(step.estimate)  # the one the controller used
+        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason)

@@ -1,0 +1,130 @@
+"""The bodies of the realtime threads. Each reads the signals it needs and publishes its own
+(shared_state.py), and runs until its ticker's stop event is set.
+
+    arm_worker         sends each new command, samples the joint state (a few per control period)
+    features_worker    frame -> features, paired with the joint state at the frame's capture time
+    estimator_worker   the Increment between the latest feature samples -> J_hat
+    controller_worker  Algorithm 2: read the latest features and J_hat, compute u, publish it
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import DeviceError
+from ..records import JointState, VelocityCommand
+from ..stages import CameraDriver
+from .arm_port import ArmPort
+from .joint_history import JointHistory
+from .loop import ServoLoop
+from .periodic import PeriodicTicker
+from .realtime_metrics import RealtimeMetrics
+from .realtime_steps import ControlStep, ControlSteps
+from .shared_state import SharedState, Signal
+from .thread_priority import raise_thread_priority
+
+
+def arm_worker(port: ArmPort, state: SharedState, ticker: PeriodicTicker, hold_s: float,
+               metrics: RealtimeMetrics, priority: int | None) -> None:
+    """Send each new command as soon as it is published; sample the joint state once per tick."""
+    if priority is not None:
+        raise_thread_priority(ticker.stats, priority)
+    relay = CommandRelay(port, state, hold_s, metrics)
+    for started in ticker.ticks(while_waiting=relay.forward_until):
+        joints = port.read_state()
+        state.joints.publish(joints, joints.timestamp)
+        ticker.done(started)
+
+
+class CommandRelay:
+    """Between the arm's joint samples: the controller's commands to the driver, and a stop
+    when the controller falls silent for `hold_s` (wall seconds) while the arm moves."""
+
+    def __init__(self, port: ArmPort, state: SharedState, hold_s: float, metrics: RealtimeMetrics):
+        self.port, self.state, self.hold_s, self.metrics = port, state, hold_s, metrics
+        self.seen = state.command.latest_seq()  # commands from before a re-probe are not sent again
+        self.moving_since: float | None = None  # when the last non-zero command was sent
+
+    def forward_until(self, deadline: float) -> None:
+        command = self.state.command.wait_newer(self.seen, max(0.0, deadline - time.perf_counter()))
+        if command is not None:
+            self.metrics.commands_superseded += command.seq - self.seen - 1  # published while a driver call ran
+            self.seen = command.seq
+            if self.port.send_velocity(command.value.u) is not None:
+                self.metrics.command_latency.append(time.perf_counter() - command.published_at)
+                self.state.sent.publish(command.seq, command.timestamp)
+                self.moving_since = time.perf_counter() if np.any(command.value.u) else None
+        elif self.moving_since is not None and time.perf_counter() - self.moving_since > self.hold_s:
+            self.port.send_velocity(np.zeros(self.port.arm.n_joints))  # a late controller: hold still
+            self.metrics.watchdog_stops += 1
+            self.moving_since = None
+
+
+def features_worker(loop: ServoLoop, camera: CameraDriver, pairing: JointPairing, state: SharedState,
+                    ticker: PeriodicTicker, clock, metrics: RealtimeMetrics) -> None:
+    for started in ticker:
+        frame = loop.read_frame(camera)
+        sample = loop.feature_tick(frame, pairing.joints_at)
+        if sample is None:
+            ticker.done(started, worked=False)
+            continue
+        state.features.publish(sample, frame.timestamp)
+        metrics.feature_pipeline.append(clock.now() - frame.timestamp)
+        ticker.done(started)
+
+
+class JointPairing:
+    """The joint state at a frame's capture time, interpolated in the arm's history (see
+    joint_history.py), counting how each was obtained. A frame newer than every sample waits
+    up to `wait_s` for the next one, so it is bracketed."""
+
+    def __init__(self, history: JointHistory, joints: Signal, wait_s: float, counts: dict[str, int]):
+        self.history, self.joints, self.wait_s, self.counts = history, joints, wait_s, counts
+
+    def joints_at(self, t: float) -> JointState:
+        paired = self.history.at(t)
+        if paired is not None and paired.how == "after_newest":
+            self.joints.wait_newer(self.joints.latest_seq(), self.wait_s)
+            paired = self.history.at(t)
+        if paired is None:
+            raise DeviceError("realtime: no joint state to pair with a frame")
+        self.counts[paired.how] = self.counts.get(paired.how, 0) + 1
+        return paired.state
+
+
+def estimator_worker(loop: ServoLoop, state: SharedState, ticker: PeriodicTicker) -> None:
+    seen = state.features.latest_seq()  # no increment across a re-probe
+    for started in ticker:
+        latest = state.features.latest()
+        if latest is None or latest.seq == seen:
+            ticker.done(started, worked=False)
+            continue
+        seen = latest.seq
+        estimate = loop.estimator_tick(latest.value)
+        if estimate is not None:
+            state.estimate.publish(estimate, estimate.timestamp)
+        ticker.done(started)
+
+
+def controller_worker(loop: ServoLoop, state: SharedState, ticker: PeriodicTicker, clock, steps: ControlSteps,
+                      metrics: RealtimeMetrics, priority: int | None) -> None:
+    """Algorithm 2: t0 = now; latest features and J_hat; u; send; wait T_c - elapsed."""
+    if priority is not None:
+        raise_thread_priority(ticker.stats, priority)
+    seq = state.command.latest_seq()
+    for started in ticker:
+        now = clock.now()
+        features, estimate, joints = state.features.latest(), state.estimate.latest(), state.joints.latest()
+        # the run starts this thread once a joint state and an estimate were published
+        assert estimate is not None and joints is not None
+        sample = features.value if features is not None else None
+        with loop.timer.section("controller"):
+            u, reason = loop.control(sample, estimate.value, joints.value, now)
+        seq += 1  # the only publisher of commands: the record's seq equals the signal's
+        command = state.command.publish(VelocityCommand(u, now, seq, reason), now)
+        steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value, command.seq))
+        if sample is not None:
+            metrics.feature_use.append(now - sample.features.timestamp)
+        ticker.done(started)
