@@ -23,9 +23,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-# time.sleep on this kind of machine overshoots by ~0.1 ms typically and by up to a few ms at
-# the 99th percentile (timer slack, VM scheduling); the last stretch before a release is spent
-# polling the clock instead. It holds the GIL meanwhile, so only the controller uses it.
+# time.sleep overshoots (docs/realtime.md): the controller polls the clock for the last stretch
+# before a release instead. Polling keeps the GIL, so only the controller does it.
 CONTROLLER_SPIN_S = 0.0015
 
 

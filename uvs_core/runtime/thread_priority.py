@@ -1,11 +1,9 @@
 """Real-time OS priority for the threads whose timing matters (the controller, the arm I/O).
 
-On a small, busy machine the kernel may let a ready thread wait a few milliseconds for a core;
-SCHED_FIFO runs it as soon as it wakes. Measured on 2 vCPUs during a realtime SAPIEN run: the
-controller's p99 wake-up past its release 2.4 ms at normal priority, 0.7 ms with SCHED_FIFO.
-It needs root or CAP_SYS_NICE (or an rtprio limit); without them the thread keeps normal
-priority and the timing report says why. Every tick of these threads is short and bounded, so a
-FIFO priority cannot starve the machine.
+On a small, busy machine the kernel may let a ready thread wait for a core; SCHED_FIFO runs it
+as soon as it wakes (measurements in docs/realtime.md). It needs root or CAP_SYS_NICE (or an
+rtprio limit); without them the thread keeps normal priority and the timing report says why.
+Every tick of these threads is short and bounded, so a FIFO priority cannot starve the machine.
 """
 
 from __future__ import annotations
