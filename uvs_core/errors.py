@@ -6,6 +6,7 @@ exits with the error's `exit_code`; README "Exit status" is this table (a test c
 
 from __future__ import annotations
 
+import signal
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -18,6 +19,9 @@ class ExitCode(IntEnum):
     STAGE_FAILED = 4  # a stage or device failed: a plugin raised, a driver reported an error
     INTERRUPTED = 130  # SIGINT (Ctrl-C)
     TERMINATED = 143  # SIGTERM
+
+
+STOP_SIGNALS = {signal.SIGINT: ExitCode.INTERRUPTED, signal.SIGTERM: ExitCode.TERMINATED}  # and the status of each
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from pydantic import ValidationError
 from .config.load import apply_overrides, describe
 from .config.yaml_positions import parse_yaml
 from .context import RunContext, seeded_rng
-from .errors import ConfigError, UvsError
+from .errors import ConfigError, ExitCode, UvsError
 from .host import PluginHost
 from .jacobian import relative_error
 from .records import GroundTruth, Increment
@@ -199,4 +199,4 @@ def cmd_replay(args, host: PluginHost) -> int:
     print(f"                       replayed: {err(summary['J_hat_error_replayed'])}")
     print(f"  max |J_replayed - J_recorded| = {summary['max_abs_diff_to_recorded']:.3g} px/rad")
     print(f"  {out / 'replay.jsonl'}, {plot}")
-    return 0
+    return ExitCode.OK

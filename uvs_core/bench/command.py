@@ -41,7 +41,7 @@ def cmd_bench(args, host: PluginHost) -> int:
         if args.results is None:
             raise UvsError("uvs bench report: give the results file, e.g. uvs bench report bench-out/wide.jsonl")
         print(write_report(args.results))
-        return 0
+        return ExitCode.OK
     if args.results is not None:
         raise UvsError(f"uvs bench: unexpected argument {args.results}; "
                        f"did you mean `uvs bench report {args.results}`?")

@@ -11,7 +11,7 @@ import numpy as np
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
-from ..errors import ExitCode, RunAborted
+from ..errors import STOP_SIGNALS, RunAborted
 from ..faults.camera import with_camera_faults
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator, as_kind
@@ -110,11 +110,9 @@ class TerminationSignals:
     """Turn SIGTERM (and SIGINT) into RunAborted in the main thread while a run is active, so the
     same cleanup path runs as for any error."""
 
-    EXIT_CODES = {signal.SIGINT: ExitCode.INTERRUPTED, signal.SIGTERM: ExitCode.TERMINATED}
-
     def __enter__(self):
         self._previous = {}
-        for signum in self.EXIT_CODES:
+        for signum in STOP_SIGNALS:
             try:
                 self._previous[signum] = signal.signal(signum, self._handle)
             except ValueError:  # not the main thread: leave handlers alone
@@ -122,7 +120,7 @@ class TerminationSignals:
         return self
 
     def _handle(self, signum, frame):
-        raise RunAborted(f"stopped by {signal.Signals(signum).name}", exit_code=self.EXIT_CODES[signum])
+        raise RunAborted(f"stopped by {signal.Signals(signum).name}", exit_code=STOP_SIGNALS[signum])
 
     def __exit__(self, *exc_info):
         for signum, handler in self._previous.items():
