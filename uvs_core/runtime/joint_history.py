@@ -49,13 +49,15 @@ class JointHistory:
                 return
             self._samples.append(state)
 
-    def newest(self) -> JointState | None:
-        with self._lock:
-            return self._samples[-1] if self._samples else None
-
     def __len__(self) -> int:
         with self._lock:
             return len(self._samples)
+
+    def state_at(self, t: float) -> JointState:
+        """The joint state at time t (see at()); the history must not be empty."""
+        paired = self.at(t)
+        assert paired is not None, "the history is empty"
+        return paired.state
 
     def at(self, t: float) -> PairedJoints | None:
         """The joint state at time t (same clock as the samples' timestamps); None when empty."""

@@ -19,12 +19,12 @@ import math
 import threading
 import time
 from array import array
+from collections.abc import Callable
 
 import numpy as np
 
-# time.sleep on this kind of machine overshoots by ~0.1 ms typically and by up to a few ms at
-# the 99th percentile (timer slack, VM scheduling); the last stretch before a release is spent
-# polling the clock instead. It holds the GIL meanwhile, so only the controller uses it.
+# time.sleep overshoots (docs/realtime.md): the controller polls the clock for the last stretch
+# before a release instead. Polling keeps the GIL, so only the controller does it.
 CONTROLLER_SPIN_S = 0.0015
 
 
@@ -105,9 +105,14 @@ class PeriodicTicker:
         self.phase_s = phase_s
 
     def __iter__(self):
+        return self.ticks()
+
+    def ticks(self, while_waiting: Callable[[float], None] | None = None):
+        """The ticks; with `while_waiting`, it is called with the next release until then, instead
+        of sleeping (each call must return by the release it was given)."""
         period = self.stats.period_s
         release = next_slot(self.epoch + self.phase_s, time.perf_counter(), period)
-        if not sleep_until(release, self.stop, self.spin_s):
+        if not self._wait(release, while_waiting):
             return
         while not self.stop.is_set():
             started = time.perf_counter()
@@ -118,8 +123,16 @@ class PeriodicTicker:
             if finished > release:
                 self.stats.deadline_misses += 1
                 release = finished
-            if not sleep_until(release, self.stop, self.spin_s):
+            if not self._wait(release, while_waiting):
                 return
+
+    def _wait(self, release: float, while_waiting: Callable[[float], None] | None) -> bool:
+        """Wait for `release`; False as soon as `stop` is set."""
+        if while_waiting is None:
+            return sleep_until(release, self.stop, self.spin_s)
+        while not self.stop.is_set() and time.perf_counter() < release:
+            while_waiting(release)
+        return not self.stop.is_set()
 
     def done(self, started: float, worked: bool = True) -> None:
         """Record the compute time of the tick that started at `started` (or that it had nothing to do)."""

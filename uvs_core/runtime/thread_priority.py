@@ -1,16 +1,19 @@
 """Real-time OS priority for the threads whose timing matters (the controller, the arm I/O).
 
-On a small, busy machine the kernel may let a ready thread wait a few milliseconds for a core;
-SCHED_FIFO runs it as soon as it wakes. Measured on 2 vCPUs during a realtime SAPIEN run: the
-controller's p99 wake-up past its release 2.4 ms at normal priority, 0.7 ms with SCHED_FIFO.
-It needs root or CAP_SYS_NICE (or an rtprio limit); without them the thread keeps normal
-priority and the timing report says why. Every tick of these threads is short and bounded, so a
-FIFO priority cannot starve the machine.
+On a small, busy machine the kernel may let a ready thread wait for a core; SCHED_FIFO runs it
+as soon as it wakes (measurements in docs/realtime.md). It needs root or CAP_SYS_NICE (or an
+rtprio limit); without them the thread keeps normal priority and the timing report says why.
+Every tick of these threads is short and bounded, so a FIFO priority cannot starve the machine.
 """
 
 from __future__ import annotations
 
+import logging
 import os
+
+from .periodic import ThreadStats
+
+log = logging.getLogger("uvs")
 
 # Above the default of kernel threads' (50 for threaded IRQs) would be rude; well above 0 is enough.
 CONTROLLER_PRIORITY = 20
@@ -26,3 +29,12 @@ def raise_to_fifo(priority: int) -> str | None:
     except OSError as exc:
         return f"SCHED_FIFO refused ({exc.strerror}); run as root, or grant CAP_SYS_NICE or an rtprio limit"
     return None
+
+
+def raise_thread_priority(stats: ThreadStats, priority: int) -> None:
+    """raise_to_fifo for the calling thread, noted in its stats (and warned once for the controller:
+    the threads restart after each re-probe)."""
+    refused, first_time = raise_to_fifo(priority), stats.os_priority == "normal"
+    stats.os_priority = f"normal: {refused}" if refused else f"SCHED_FIFO {priority}"
+    if refused and first_time and stats.name == "controller":
+        log.warning("realtime: the controller thread runs at normal priority: %s", refused)
