@@ -229,6 +229,8 @@ class FakeDots(FeatureExtractor):
         hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
                                                     "second frame (counted from the first servo frame)")
         raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
+        lose_frames: tuple[int, int] | None = Field(None, description="dot 3 is lost from the first to the second "
+                                                    "frame (counted from the run's first frame)")
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -251,6 +253,9 @@ class FakeDots(FeatureExtractor):
         reason = None
         if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
             valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"
+        lost = self.config.lose_frames
+        if lost is not None and lost[0] <= self.frames < lost[1]:
+            valid[2], f[4:6], reason = False, np.nan, "dot 3 glitched"
         hide = self.config.hide_frames
         if hide is not None and self.servo_frames is not None:
             self.servo_frames += 1

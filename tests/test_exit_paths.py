@@ -55,6 +55,22 @@ def test_the_arm_is_commanded_to_zero_on_every_way_out(fake_host, tmp_path, mode
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_dot_lost_at_rest_before_a_probe_is_waited_for_up_to_the_feature_loss_timeout(fake_host, tmp_path, mode):
+    # frame 1 is the goal image, frame 2 the start of the first probe: a dot lost there for a few
+    # frames is waited for and the run goes on; lost for longer than the timeout, the run ends
+    # before that probe moves the arm
+    brief = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="brief", mode=mode,
+                                                      features="lose_frames: [2, 6]"))
+    assert brief.exit_code == ExitCode.OK, brief.summary["end_reason"]
+    lost = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="lost", mode=mode,
+                                                     features="lose_frames: [2, 100000]"))
+    assert lost.exit_code == ExitCode.ABORTED
+    assert "before exploratory move 1: dot 3 glitched (waited schedule.feature_loss_timeout_s" in \
+        lost.summary["end_reason"]
+    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == ZERO
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host, tmp_path, mode):
     result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
                                                        arm="stop_raises: true", max_steps=40))

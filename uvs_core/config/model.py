@@ -69,7 +69,8 @@ class ScheduleConfig(Strict):
                                      description="older features make the controller command zero velocity")
     feature_loss_timeout_s: float = Field(default=2.0, gt=0,
                                           description="while features are lost or stale the arm holds "
-                                                      "still; after this long the run ends (exit 3), s")
+                                                      "still (servoing, or at rest before a probe); after "
+                                                      "this long the run ends (exit 3), s")
     probe_duration_s: float = Field(default=0.5, gt=0, description="time each exploratory move of the estimator takes")
     probe_margin_px: float = Field(default=15.0, ge=0, description="an exploratory move stops when a point comes this "
                                                                    "close to the image border")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,6 +12,8 @@ from ..config.model import ScheduleConfig, TaskConfig
 from ..errors import ConfigError, RunAborted
 from ..records import Features, GroundTruth, Increment, JointState
 from .session import RunSession
+
+log = logging.getLogger("uvs")
 
 
 @dataclass(frozen=True)
@@ -138,13 +141,29 @@ def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule
     return probes
 
 
+def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfig):
+    """grab_at_rest, again each frame period while a point is missing, for up to
+    schedule.feature_loss_timeout_s on the run's clock: a dot hidden for a moment (a hand, a
+    glitch) while the arm stands still before a probe is waited for, as it is while servoing."""
+    started = clock.now()
+    grabbed = grab_at_rest(session, clock, schedule.feature_period_s)
+    if not grabbed[0].all_valid:
+        log.warning("at rest before an exploratory move: %s; waiting up to %g s", grabbed[0].lost_reason,
+                    schedule.feature_loss_timeout_s)
+    while not grabbed[0].all_valid and clock.now() - started < schedule.feature_loss_timeout_s:
+        clock.wait(schedule.feature_period_s)
+        grabbed = grab_at_rest(session, clock, schedule.feature_period_s)
+    return grabbed
+
+
 def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig, index: int):
     """One exploratory move and back; the Increment measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
-    start, q0, size = grab_at_rest(session, clock, schedule.feature_period_s)
+    start, q0, size = _grab_all_points_at_rest(session, clock, schedule)
     if not start.all_valid:
-        raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason}")
+        raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason} (waited "
+                         f"schedule.feature_loss_timeout_s, {schedule.feature_loss_timeout_s} s, at rest)")
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
     duration = chunks * period
     velocity = dq / duration
