@@ -231,11 +231,14 @@ class FakeDots(FeatureExtractor):
         raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
         lose_frames: tuple[int, int] | None = Field(None, description="dot 3 is lost from the first to the second "
                                                     "frame (counted from the run's first frame)")
+        frozen_frames: tuple[int, int] | None = Field(None, description="from the first to the second frame, the "
+                                                      "features of the frame before (a frozen sensor)")
 
     def __init__(self, config=None):
         super().__init__(config)
         self.frames = 0
         self.servo_frames: int | None = None  # counting once the schedule resets it after the probes
+        self.last_f: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -250,6 +253,10 @@ class FakeDots(FeatureExtractor):
             raise RuntimeError(f"fake_dots: bug at frame {self.frames}")
         valid = np.ones(4, bool)
         f = np.array(frame.points, float)
+        frozen = self.config.frozen_frames
+        if frozen is not None and frozen[0] <= self.frames < frozen[1] and self.last_f is not None:
+            f = self.last_f.copy()
+        self.last_f = f.copy()
         reason = None
         if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
             valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"

@@ -93,3 +93,13 @@ def test_the_block_form_equals_the_paper_form_over_many_updates():
         x, P = paper_form_update(x, P, dq, df, 0.7, 0.2)
     np.testing.assert_allclose(kf.x, x, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(kf.P, P, rtol=1e-7, atol=1e-9)
+
+
+def test_the_prior_std_sets_the_starting_covariance_and_the_innovation_is_reported_before_the_correction():
+    kf = make(initial_std=2.0)
+    started = kf.initialize(2, 2, [])
+    np.testing.assert_allclose(kf.P, 4.0 * np.eye(4))  # initial_std^2 per entry of J
+    assert started.info["innovation_px"] == 0.0
+    # J = I: the innovation df - J dq = (0.3 - 0.1, -0.1 - 0.2); its RMS over the m = 2 rows, in px
+    updated = kf.update(step(np.array([0.1, 0.2]), np.array([0.3, -0.1])))
+    assert updated.info["innovation_px"] == pytest.approx(np.sqrt((0.2**2 + 0.3**2) / 2), rel=1e-12)

@@ -95,6 +95,7 @@ def build_summary(loop: ServoLoop | None, error: BaseException | None, exit_code
         "goal_probe_time_s": loop.goal.probe_time_s if loop is not None and loop.goal is not None else None,
         "faults_injected": loop.faults.injected if loop is not None else 0,
         "frames_repeated": loop.frames_repeated if loop is not None else 0,
+        "samples_unchanged": loop.tracker.unchanged if loop is not None and loop.tracker is not None else 0,
         "camera_faults_injected": injected_counts(loop.session.camera) if loop is not None else {},
         "outliers_gated": loop.gate.rejected if loop is not None and loop.gate is not None else 0,
         "final_error_px": row.get("error_px"),

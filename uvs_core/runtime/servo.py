@@ -26,6 +26,11 @@ class IncrementTracker:
     sample breaks the chain: the next increment starts from the next valid sample, never across
     the gap, and carries after_gap=True.
 
+    A sample whose features are bit-identical to the previous one is not fed either: sub-pixel
+    centroids of a new image never repeat exactly, so it is the same image again (a frozen
+    sensor stamping an old image as new), and pairing it with the joints of now would teach the
+    estimator that the joints move nothing. The next new image pairs with the last real one.
+
     The estimates it returns have seq = the number of increments taken since the estimator was
     initialised (what the record and `uvs replay` pair estimates by). Every increment fed waits
     in `fed` until the recorder takes it (safe across threads: deque append/popleft are atomic).
@@ -36,6 +41,7 @@ class IncrementTracker:
         self.previous: FeatureSample | None = None
         self.gap = False
         self.count = 0
+        self.unchanged = 0  # samples not fed because their features repeated the previous ones exactly
         self.fed: collections.deque[Increment] = collections.deque()
 
     def offer(self, sample: FeatureSample | None) -> JacobianEstimate | None:
@@ -44,6 +50,9 @@ class IncrementTracker:
             return None
         if not sample.features.all_valid:
             self.break_chain()
+            return None
+        if self.previous is not None and np.array_equal(sample.features.f, self.previous.features.f):
+            self.unchanged += 1
             return None
         previous, self.previous = self.previous, sample
         if previous is None:

@@ -136,9 +136,20 @@ def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule
         probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
         if probe is None:
             probe = _probe(session, clock, -np.asarray(dq, float), schedule, index)
+        for _ in range(PROBE_ATTEMPTS - 1):
+            if probe is None or not np.array_equal(probe.f1, probe.f0):
+                break
+            log.warning("exploratory move %d: the image after the move was the image before it (a frozen "
+                        "camera?); moving again", index + 1)
+            probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
         if probe is not None:
             probes.append(probe)
     return probes
+
+
+# Tries of an exploratory move whose features came back bit-identical although the joints moved:
+# no new image shows exactly the same sub-pixel centroids, so the camera repeated an old one.
+PROBE_ATTEMPTS = 3
 
 
 def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfig):

@@ -1,0 +1,75 @@
+"""A frozen sensor (the last image stamped as new) must not teach the estimator that the joints
+move nothing: bit-identical features are not fed, and an exploratory move whose image did not
+change is made again."""
+
+import json
+
+import numpy as np
+import pytest
+import realtime_fakes
+
+from uvs_core.errors import ExitCode
+from uvs_core.host import PluginHost
+from uvs_core.records import Features, JacobianEstimate, JointState
+from uvs_core.runtime import task
+from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.servo import FeatureSample, IncrementTracker
+
+
+class RecordingEstimator:
+    def __init__(self):
+        self.increments = []
+
+    def update(self, increment):
+        self.increments.append(increment)
+        return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
+
+
+def sample(f, q, t):
+    return FeatureSample(Features(f=np.array(f, float), valid=np.ones(1, bool), timestamp=t, seq=int(t)),
+                         JointState(np.array([q], float), np.zeros(1), t, int(t)))
+
+
+def test_a_sample_repeating_the_previous_features_exactly_is_not_fed_and_the_next_pairs_with_the_last_real_one():
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    first, frozen, fresh = sample([10.0, 20.0], 0.0, 1), sample([10.0, 20.0], 0.1, 2), sample([11.0, 20.5], 0.2, 3)
+    assert tracker.offer(first) is None
+    assert tracker.offer(frozen) is None and tracker.unchanged == 1
+    assert tracker.offer(fresh) is not None
+    [increment] = estimator.increments
+    assert (increment.q0.tolist(), increment.q1.tolist(), increment.t0, increment.t1) == ([0.0], [0.2], 1, 3)
+
+
+@pytest.fixture
+def fake_host():
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    return host
+
+
+def probes_of(result) -> list[dict]:
+    return json.loads((result.run_dir / "goal.json").read_text())["probes"]
+
+
+def test_an_exploratory_move_that_saw_a_frozen_image_is_made_again(fake_host, tmp_path, monkeypatch):
+    # frame 2 starts the first exploratory move; frames 3-8 repeat its features (the move and its end)
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="again", mode="lockstep",
+                                                       features="frozen_frames: [3, 9]"))
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    assert all(np.any(np.asarray(p["f1"]) != np.asarray(p["f0"])) for p in probes_of(result))
+    monkeypatch.setattr(task, "PROBE_ATTEMPTS", 1)  # without the second try, that move measures nothing
+    once = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="once", mode="lockstep",
+                                                     features="frozen_frames: [3, 9]", max_steps=5))
+    assert np.array_equal(probes_of(once)[0]["f1"], probes_of(once)[0]["f0"])
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_frozen_frames_while_servoing_are_not_fed_to_the_estimator(fake_host, tmp_path, mode):
+    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="servo", mode=mode,
+                                                       features="frozen_frames: [60, 72]"))
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    assert result.summary["samples_unchanged"] >= 3
+    fed = [i for row in read_steps(result.run_dir) for i in row["increments"]]
+    assert fed and not any(np.array_equal(i["f0"], i["f1"]) for i in fed)
