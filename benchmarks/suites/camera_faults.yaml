@@ -4,7 +4,8 @@
 # alone, side by side with the same seeds without faults (the seed draws the faults and the
 # dither): how many converge, how fast, how each run ended and whether any safety limit was
 # exceeded (README "Reliability"). The classes with a target (frame drops, a short occlusion, a
-# border distractor) run 20 seeds; the others 10, to keep the whole suite near 40 min on 2 cores.
+# border distractor) and frozen frames run 20 seeds; the others 10, to keep the whole suite near
+# 45 min on 2 cores.
 # See docs/faults.md for each fault.
 #
 #   uvs bench benchmarks/suites/camera_faults.yaml --jobs 2
@@ -26,7 +27,6 @@ scenarios:
   - name: distractor_border           # a static 8 px blob on the border, from when the servo loop runs
     set: [faults.camera.distractor.radius_px=8, faults.camera.distractor.start_s=3.5]
   - name: freeze                      # 1 % of frames start a 5-frame freeze
-    trials: 10
     set: [faults.camera.freeze.rate=0.01, faults.camera.freeze.frames=5]
   - name: latency_spikes              # 0.5 % of frames start 0.5 s of 0.1 s extra latency
     trials: 10
