@@ -104,6 +104,10 @@ class OpenCVCamera(CameraDriver):
         return isinstance(self.config.source, str) and "://" not in self.config.source
 
     @property
+    def device_label(self) -> str:
+        return self.device
+
+    @property
     def counters(self) -> dict[str, int]:
         """Of the current (or last) connection: frames grabbed from the device, frames dropped
         (gaps in live timestamps, skipped file positions), stalls (read() timeouts) and
@@ -191,9 +195,8 @@ class OpenCVCamera(CameraDriver):
     def read(self) -> Frame:
         """The next frame the grabber publishes (for live sources the newest one), waiting at most
         read_timeout_s; DeviceError naming the device on a stall, end of file or failure."""
-        if not self.is_connected or self._grabber is None:
-            raise DeviceError(f"{self.device}: not connected; call connect() first")
-        return self._grabber.next_frame(self.config.read_timeout_s)
+        grabber = self._grabber if self.is_connected else None  # a closed connection's grabber stays, for counters
+        return self._require_connected(grabber).next_frame(self.config.read_timeout_s)
 
 
 class _Grabber:

@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from .context import RunContext, context_for
+from .errors import DeviceError
 from .records import ControlInput, Features, Frame, Increment, JacobianEstimate, JointState
 from .resources import Resources
 
@@ -36,6 +37,7 @@ class StageConfig(BaseModel):
 
 
 ConfigT = TypeVar("ConfigT", bound=StageConfig)
+HandleT = TypeVar("HandleT")
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,18 @@ class Driver(Stage[ConfigT]):
     @property
     def is_connected(self) -> bool:
         return self._connected
+
+    @property
+    def device_label(self) -> str:
+        """How this driver's errors name its device (default: the plugin name)."""
+        return self.name
+
+    def _require_connected(self, handle: HandleT | None) -> HandleT:
+        """`handle` (what connect() opened: a world, a serial link, a frame grabber), or, when it
+        is None, the DeviceError every driver raises for a call that needs connect() first."""
+        if handle is None:
+            raise DeviceError(f"{self.device_label}: not connected; call connect() first")
+        return handle
 
     def connect(self, resources: Resources | None = None) -> None:
         self._connect(resources if resources is not None else Resources())

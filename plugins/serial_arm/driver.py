@@ -214,10 +214,12 @@ class SerialArm(ArmDriver):
 
     # -- helpers -----------------------------------------------------------------------------
 
+    @property
+    def device_label(self) -> str:
+        return f"serial arm on {self.config.port}"
+
     def _require_link(self) -> SerialLink:
-        if self._link is None:
-            raise DeviceError(f"serial arm on {self.config.port}: not connected; call connect() first")
-        return self._link
+        return self._require_connected(self._link)
 
     def _request(self, frame_type: int, payload: bytes) -> tuple[proto.Frame, float]:
         """A request answered with STATE; on failure, try to stop the arm before reporting it."""
@@ -245,9 +247,8 @@ class SerialArm(ArmDriver):
 
     def _joint_state(self, reply: proto.Frame, received_at: float) -> JointState:
         report = msg.decode_state(reply.payload, self.n_joints)  # the link checked its length
-        if self.device_info is None:  # set by connect() before any state is read
-            raise DeviceError(f"serial arm on {self.config.port}: not connected; call connect() first")
-        problem = state_problem(report, self.device_info)
+        info = self._require_connected(self.device_info)  # set by connect() before any state is read
+        problem = state_problem(report, info)
         if problem:
             raise DeviceError(f"{self._require_link().describe()}: STATE reply {problem} (CRC valid: the arm "
                               "itself reports it)")
