@@ -105,7 +105,10 @@ def describe(doc: PositionedYaml, loc: tuple, err: Mapping[str, Any], model: typ
     if err["type"] == "extra_forbidden":
         message = "unknown key" + (f" for plugin {plugin!r}" if plugin else "")
         allowed = _fields_at(model, loc[skip:-1])
-        if allowed:
+        home = next((name for name in allowed if loc[-1] in _fields_at(model, (*loc[skip:-1], name))), None)
+        if home is not None:  # a key of a nested block given one level up (sapien_arm's world options moved so)
+            message += f"; it goes in the {home!r} block: {'.'.join(str(part) for part in (*loc[:-1], home, loc[-1]))}"
+        elif allowed:
             close = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
             message += f"; did you mean {close[0]!r}?" if close else f"; allowed keys: {', '.join(allowed)}"
     elif err["type"] == "missing":
