@@ -27,7 +27,7 @@ import numpy as np
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import (
+from uvs_plugins.sapien_sim.geometry.scenario import (
     PAPER_DESIRED_JOINTS,
     PAPER_START_JOINTS,
     StartDistribution,

@@ -22,7 +22,12 @@ import numpy as np
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, random_start, scenario_truth
+from uvs_plugins.sapien_sim.geometry.scenario import (
+    PAPER_DESIRED_JOINTS,
+    PAPER_START_JOINTS,
+    random_start,
+    scenario_truth,
+)
 from uvs_plugins.white_blobs import WhiteBlobs
 
 STEP_FRACTION = 0.004  # of the way to the desired joints per frame

@@ -16,7 +16,7 @@ import numpy as np
 
 from uvs_core.resources import Resources
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera
-from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, random_start
+from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, random_start
 
 
 def blob_centroids(image: np.ndarray) -> list[tuple[float, float, int]]:

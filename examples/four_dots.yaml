@@ -11,6 +11,7 @@
 arm:
   type: sapien_arm              # simulated arm; also creates the world the camera renders
   joint_velocity_limit_rad_s: 3.15
+  world: {}                     # the robot URDF, physics, board and dots: the defaults
 
 camera:
   type: sapien_camera           # 640x480 on the flange; its intrinsics stay inside the simulator

@@ -31,7 +31,7 @@ def env():
 
 
 def near_goal():
-    from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS
+    from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS
     return PAPER_DESIRED_JOINTS + np.array([0.03, -0.02, 0.02, 0.0, 0.0, 0.05])
 
 

@@ -25,9 +25,9 @@ from uvs_core.runtime.runner import run_pipeline
 from uvs_core.stages import ArmDriver
 from uvs_core.testing import check_camera_driver
 from uvs_plugins.sapien_sim import SapienMirrorCamera
-from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS
-from uvs_plugins.sapien_sim.truth import TruthModel
-from uvs_plugins.sapien_sim.world_config import WorldGeometry
+from uvs_plugins.sapien_sim.geometry.projection import TruthModel
+from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS
+from uvs_plugins.sapien_sim.geometry.world_config import WorldGeometry
 from uvs_plugins.serial_arm.arm_model import ArmSpec
 from uvs_plugins.serial_arm.emulator import ArmEmulator
 from uvs_plugins.white_blobs import WhiteBlobs

@@ -148,7 +148,7 @@ def sim_video(tmp_path_factory):
         arm_cls, camera_cls = host.registry.get("arm", "sapien_arm"), host.registry.get("camera", "sapien_camera")
     except KeyError as exc:
         pytest.skip(f"the sapien_sim plugin is not available: {exc}")
-    from uvs_plugins.sapien_sim.scenario import PAPER_START_JOINTS
+    from uvs_plugins.sapien_sim.geometry.scenario import PAPER_START_JOINTS
     resources = Resources()
     arm, sim_camera = arm_cls(), camera_cls(camera_cls.Config(supersample=1))
     try:

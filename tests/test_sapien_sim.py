@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
+import textwrap
 import time
 
 import cv2
@@ -21,10 +23,15 @@ from uvs_core.resources import Resources
 from uvs_core.testing import check_arm_driver, check_camera_driver, check_stage_class
 from uvs_plugins.sapien_sim import SapienArm, SapienCamera, scene_setup
 from uvs_plugins.sapien_sim.eye_renderer import WINDOW_PX, window_corners
+from uvs_plugins.sapien_sim.geometry.scenario import (
+    PAPER_DESIRED_JOINTS,
+    PAPER_START_JOINTS,
+    derive_paper_joints,
+    random_start,
+)
+from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig
 from uvs_plugins.sapien_sim.render_process import RenderProcess
-from uvs_plugins.sapien_sim.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, derive_paper_joints, random_start
 from uvs_plugins.sapien_sim.world import SimWorld
-from uvs_plugins.sapien_sim.world_config import WorldConfig
 
 SIM_MARKS = [pytest.mark.sim, needs_sim]
 
@@ -60,7 +67,7 @@ def blob_centroids(image: np.ndarray) -> list[tuple[float, float, int]]:
 # ----- without a simulator ------------------------------------------------------------------------
 
 def test_configs_reject_unknown_keys_and_defaults_work():
-    assert SapienArm.Config().urdf == "builtin:ur5_like" and SapienCamera.Config().width == 640
+    assert SapienArm.Config().world.urdf == "builtin:ur5_like" and SapienCamera.Config().width == 640
     for cls in (SapienArm, SapienCamera):
         check_stage_class(cls)
         with pytest.raises(ValidationError, match="extra"):
@@ -80,6 +87,21 @@ def test_missing_sapien_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "sapien", None)  # makes `import sapien` raise ImportError
     with pytest.raises(DependencyNotInstalled, match="install"):
         SapienArm().connect(Resources())
+
+
+def test_the_geometry_works_without_sapien():
+    # A fresh interpreter in which `import sapien` fails: the geometry subpackage must not need it.
+    script = textwrap.dedent("""
+        import sys
+        sys.modules["sapien"] = None
+        import numpy as np
+        from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, random_start, scenario_truth
+        geometry, truth = scenario_truth()
+        q = random_start(geometry, truth, np.random.default_rng(0), PAPER_DESIRED_JOINTS)
+        assert truth.inside_image(q, 30.0) and geometry.chain.n == 6
+        assert not [name for name in sys.modules if name.startswith("uvs_plugins.sapien_sim.world")]
+    """)
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=60)
 
 
 def test_scenario_constants_are_what_the_derivation_gives():
@@ -214,10 +236,10 @@ class TestWithSimulator:
         assert not world.rendering_offloaded
 
     def test_a_render_process_that_fails_or_dies_is_a_device_error(self):
-        K = SapienCamera.Config(supersample=1).intrinsics
+        camera = SapienCamera.Config(supersample=1).camera_spec
         with pytest.raises(DeviceError, match="render process: cannot build the scene"):
-            RenderProcess(WorldConfig(camera_link="no_such_link"), K, 1, 0.01, 10.0)
-        process = RenderProcess(WorldConfig(), K, 1, 0.01, 10.0)
+            RenderProcess(WorldConfig(camera_link="no_such_link"), camera)
+        process = RenderProcess(WorldConfig(), camera)
         try:
             assert process.render(PAPER_START_JOINTS).shape == (480, 640)
             os.kill(process.pid, signal.SIGKILL)

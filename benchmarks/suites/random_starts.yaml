@@ -7,7 +7,7 @@
 #
 #   uvs bench benchmarks/suites/random_starts.yaml --jobs 2
 #
-# Start distribution (sapien_arm's defaults, plugins/sapien_sim/scenario.py DEFAULT_STARTS):
+# Start distribution (sapien_arm's defaults, plugins/sapien_sim/geometry/scenario.py DEFAULT_STARTS):
 # roll U(-100, 100) deg about the optical axis, 0.6-0.85 m from the board (0.10-0.35 m farther
 # than the goal), +-0.05 m lateral, tilt U(0, 10) deg, every dot's rim >= 30 px inside the image.
 name: random_starts

@@ -28,7 +28,7 @@ from uvs_core.records import Features, Frame
 from uvs_core.resources import Resources
 
 from ..sapien_sim import SapienArm, SapienCamera
-from ..sapien_sim.scenario import (
+from ..sapien_sim.geometry.scenario import (
     PAPER_DESIRED_JOINTS,
     StartDistribution,
     random_start,
@@ -57,7 +57,7 @@ class FourDotsEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self.starts = StartDistribution(**(starts or {}))
         arm_config = SapienArm.Config(**(arm or {}))
         camera_config = SapienCamera.Config(**(DEFAULT_CAMERA | (camera or {})))
-        self._geometry, self._truth = scenario_truth(arm_config, camera_config.intrinsics)
+        self._geometry, self._truth = scenario_truth(arm_config.world, camera_config.intrinsics)
         self._resources = Resources()
         self.arm, self.camera = SapienArm(arm_config), SapienCamera(camera_config)
         self.features = WhiteBlobs(WhiteBlobsConfig(**(features or {})))

@@ -4,7 +4,7 @@ renders a kinematic copy of any other arm where that arm reports it is (`sapien_
 for hardware-in-the-loop runs).
 
 Importing this package needs no SAPIEN; connecting the arm does (DependencyNotInstalled
-otherwise). See scenario.py for the paper's start and desired joint positions.
+otherwise). See geometry/scenario.py for the paper's start and desired joint positions.
 """
 
 from uvs_core import hookimpl

@@ -11,10 +11,11 @@ from pydantic import Field, field_validator
 from uvs_core.errors import ConfigError, DeviceError
 from uvs_core.records import GroundTruth, JointState, as_vector, clamp_preserving_direction
 from uvs_core.resources import Resources
-from uvs_core.stages import ArmDriver
+from uvs_core.stages import ArmDriver, StageConfig
 
-from .scenario import StartDistribution, random_start, scenario_truth
-from .world_config import WorldConfig
+from .geometry.scenario import StartDistribution, random_start, scenario_truth
+from .geometry.world_config import WorldConfig, WorldGeometry
+from .rendered_image import RenderedImageConfig
 
 WORLD_KEY = "sapien_world"
 
@@ -23,15 +24,17 @@ class SapienArm(ArmDriver):
     """A UR5-like arm in SAPIEN that tracks joint velocity commands (PD drive toward a
     float64-integrated reference plus velocity feed-forward, gravity compensated).
 
-    The world's options (robot, physics, target board) are this block's options too. Besides
-    the ArmDriver contract it is Steppable (sim_time, advance), Placeable (place), a
+    It creates the simulated world, whose options (robot, physics, target board) are its `world:`
+    block. Besides the ArmDriver contract it is Steppable (sim_time, advance), Placeable (place), a
     GroundTruthSource (ground_truth: features ordered [u1, v1, ..., u4, v4], dot 1 the large
-    one, see truth.py) and a RealtimeSimulation (start_realtime).
+    one, see geometry/projection.py) and a RealtimeSimulation (start_realtime).
     """
 
     name = "sapien_arm"
 
-    class Config(WorldConfig):
+    class Config(StageConfig):
+        world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, physics, board "
+                                   "and dots (the camera renders this world)")
         joint_velocity_limit_rad_s: float | list[float] = Field(default=
             3.15, description="speed limit per joint, rad/s (one number for all, or one per joint); commands "
                               "above it are scaled down as a whole, keeping their direction")
@@ -54,7 +57,7 @@ class SapienArm(ArmDriver):
     def _connect(self, resources: Resources) -> None:
         from .world import SimWorld  # keeps plugin import light
 
-        self.world = resources.get_or_create(WORLD_KEY, lambda: SimWorld(self.config), close=SimWorld.close)
+        self.world = resources.get_or_create(WORLD_KEY, lambda: SimWorld(self.config.world), close=SimWorld.close)
         if self._limits_option.size not in (1, self.world.n):
             raise ConfigError.at("arm.joint_velocity_limit_rad_s", f"give 1 or {self.world.n} values (the arm has "
                                  f"{self.world.n} joints), got {self._limits_option.size}")
@@ -62,17 +65,16 @@ class SapienArm(ArmDriver):
 
     def _close(self) -> None:
         if self.world is not None:
-            self.world.realtime.stop()
+            self.world.physics_thread.stop()
             if not self.world.closed:
                 self.world.set_command(np.zeros(self.world.n))
         self.world = None
 
     def _require_world(self):
-        if self.world is None:
-            raise DeviceError("sapien_arm: not connected; call connect() first")
-        if self.world.realtime.error is not None:
-            raise DeviceError(f"sapien_arm: realtime physics thread failed: {self.world.realtime.error!r}")
-        return self.world
+        world = self._require_connected(self.world)
+        if world.physics_thread.error is not None:
+            raise DeviceError(f"sapien_arm: realtime physics thread failed: {world.physics_thread.error!r}")
+        return world
 
     # ----- ArmDriver ---------------------------------------------------------------------------
     @property
@@ -80,10 +82,9 @@ class SapienArm(ArmDriver):
         return self._require_world().n
 
     @classmethod
-    def joint_count(cls, config: WorldConfig) -> int:
+    def joint_count(cls, config: Config) -> int:
         """The URDF's joints up to the camera link (read without SAPIEN)."""
-        from .world_config import WorldGeometry
-        return WorldGeometry(config).chain.n
+        return WorldGeometry(config.world).chain.n
 
     @property
     def velocity_limits(self) -> np.ndarray:
@@ -130,10 +131,9 @@ class SapienArm(ArmDriver):
                      distribution: StartDistribution) -> np.ndarray:
         """A random start q (n,), rad, for the world of configs["arm"] seen by configs["camera"]
         (scenario.random_start; needs no simulator)."""
-        from .camera import RenderedImageConfig
         camera = configs.get("camera")
         intrinsics = camera.intrinsics if isinstance(camera, RenderedImageConfig) else None
-        geometry, truth = scenario_truth(configs["arm"], intrinsics)
+        geometry, truth = scenario_truth(configs["arm"].world, intrinsics)
         return random_start(geometry, truth, rng, desired_joints, distribution)
 
     @property
@@ -146,7 +146,7 @@ class SapienArm(ArmDriver):
         up exactly and sim time stays within dt/2 of their sum, so durations that are not a
         multiple of dt do not drift."""
         world = self._require_world()
-        if world.realtime.running:
+        if world.physics_thread.running:
             raise DeviceError("sapien_arm: advance() is not available while the simulation runs in realtime")
         if not (math.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"advance: duration_s must be finite and >= 0, got {duration_s}")
@@ -168,4 +168,4 @@ class SapienArm(ArmDriver):
 
     def start_realtime(self, rate_factor: float = 1.0) -> None:
         """Advance physics in a daemon thread so sim time follows wall time x rate_factor, until close()."""
-        self._require_world().realtime.start(rate_factor)
+        self._require_world().physics_thread.start(rate_factor)

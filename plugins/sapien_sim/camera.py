@@ -2,54 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from pydantic import Field
 
-from pydantic import Field, model_validator
-
-from uvs_core.errors import ConfigError, DeviceError
+from uvs_core.errors import ConfigError
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
-from uvs_core.stages import CameraDriver, Needs, StageConfig
+from uvs_core.stages import CameraDriver, Needs
 
 from .arm import WORLD_KEY
 from .frame_stream import FrameStream
-from .truth import Intrinsics
-
-
-class RenderedImageConfig(StageConfig):
-    """The image a simulated camera renders (shared by sapien_camera and sapien_mirror_camera)."""
-
-    width: int = Field(default=640, ge=16, le=4096, description="image width, px")
-    height: int = Field(default=480, ge=16, le=4096, description="image height, px")
-    focal_px: float = Field(default=600.0, gt=0, description="focal length fx = fy, px")
-    supersample: int = Field(default=2, ge=1, le=4, description="render k*W x k*H and box-filter down: anti-aliasing "
-                             "(2: ~0.016 px centroid noise at ~40 ms a frame on a CPU; 1: ~0.04 px, ~8 ms)")
-    near_m: float = Field(default=0.01, gt=0, description="near clipping distance, m")
-    far_m: float = Field(default=10.0, gt=0, description="far clipping distance, m")
-    render_process: Literal["auto", "always", "never"] = Field(default=
-        "auto", description="render in a child process: 'auto' in the realtime schedule (SAPIEN keeps the GIL "
-        "for a whole render, 10-45 ms, which would stall the controller thread), 'always', or 'never'")
-
-    @model_validator(mode="after")
-    def _near_before_far(self):
-        if self.near_m >= self.far_m:
-            raise ValueError(f"near_m ({self.near_m}) must be less than far_m ({self.far_m})")
-        return self
-
-    @property
-    def intrinsics(self) -> Intrinsics:
-        return Intrinsics(self.width, self.height, self.focal_px, self.focal_px)
-
-    def mount_on(self, world) -> None:
-        """Mount this camera on a SimWorld's optical-frame link."""
-        world.mount_camera(self.intrinsics, self.supersample, self.near_m, self.far_m)
-        if self.render_process == "always":
-            world.offload_rendering()
-
-    def offload_on(self, world) -> None:
-        """The schedule asks for renders that do not hold this process's GIL (see OffloadableRendering)."""
-        if self.render_process != "never":
-            world.offload_rendering()
+from .geometry.camera_spec import Intrinsics
+from .rendered_image import RenderedImageConfig
 
 
 class SapienCamera(CameraDriver):
@@ -93,9 +56,7 @@ class SapienCamera(CameraDriver):
         return self._require_world().intrinsics
 
     def _require_world(self):
-        if self.world is None:
-            raise DeviceError("sapien_camera: not connected; call connect() first")
-        return self.world
+        return self._require_connected(self.world)
 
     def offload_rendering(self) -> None:
         """Render in a child process from now on, unless render_process is 'never'."""
@@ -108,7 +69,7 @@ class SapienCamera(CameraDriver):
         (see frame_stream.py).
         """
         world = self._require_world()
-        if world.realtime.running and self.config.latency_s > 0:
+        if world.physics_thread.running and self.config.latency_s > 0:
             if self._stream is None:
                 self._stream = FrameStream(world, self.config.latency_s, self.config.timeout_s)
             image, captured = self._stream.read()

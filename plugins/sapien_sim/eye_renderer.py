@@ -16,11 +16,13 @@ too large or too many of them for the windows makes the frame fall back to one f
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 
 from . import scene_setup
-from .truth import Intrinsics
+from .geometry.camera_spec import CameraSpec, Intrinsics
 
 BRIGHT_LEVEL = 200  # the dots are white (255); the light-grey robot links (~165) and the rest stay below
 WINDOW_PX = 80  # side of a window at 1x; a dot up to ~40 px in radius fits with the margin
@@ -31,15 +33,16 @@ MAX_WINDOWS = 8
 class EyeRenderer:
     """Renders the grey (H, W) uint8 image of a camera mounted on `link_entity`."""
 
-    def __init__(self, sapien, scene, link_entity, intrinsics: Intrinsics, supersample: int, near: float, far: float):
-        self.scene, self.intrinsics, self.k, self.near, self.far = scene, intrinsics, supersample, near, far
-        mount = lambda size, k: scene_setup.mount_camera(sapien, link_entity, size, k, near, far, scene)  # noqa: E731
-        self.base = mount(intrinsics, 1)
-        self.full = mount(intrinsics, supersample) if supersample > 1 else None
-        self.window_size = Intrinsics(WINDOW_PX, WINDOW_PX, intrinsics.fx, intrinsics.fy)
-        fits = min(intrinsics.width, intrinsics.height) >= WINDOW_PX
-        windowed = supersample > 1 and fits
-        self.windows = [mount(self.window_size, supersample) for _ in range(MAX_WINDOWS)] if windowed else []
+    def __init__(self, sapien, scene, link_entity, camera: CameraSpec):
+        self.scene, self.camera = scene, camera
+        self.intrinsics, self.k = camera.intrinsics, camera.supersample
+        mount = lambda spec: scene_setup.mount_camera(sapien, scene, link_entity, spec)  # noqa: E731
+        self.base = mount(replace(camera, supersample=1))
+        self.full = mount(camera) if self.k > 1 else None
+        self.window_size = Intrinsics(WINDOW_PX, WINDOW_PX, self.intrinsics.fx, self.intrinsics.fy)
+        windowed = self.k > 1 and min(self.intrinsics.width, self.intrinsics.height) >= WINDOW_PX
+        window = replace(camera, intrinsics=self.window_size)
+        self.windows = [mount(window) for _ in range(MAX_WINDOWS)] if windowed else []
         self.full_renders = 0  # frames that fell back to one full k x render
 
     def render(self) -> np.ndarray:

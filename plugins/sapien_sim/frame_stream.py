@@ -53,7 +53,7 @@ class FrameStream:
             frame = self._newest_readable(self.world.sim_time)
             if frame is not None:
                 return frame
-            if not self.world.realtime.running or time.perf_counter() > deadline:
+            if not self.world.physics_thread.running or time.perf_counter() > deadline:
                 raise DeviceError(f"sapien_camera: no frame delivered within {self.timeout_s} s "
                                   f"(latency_s {self.latency_s}; realtime simulation stopped or too slow)")
             time.sleep(POLL_S)

@@ -17,8 +17,8 @@ from uvs_core.records import Frame
 from uvs_core.resources import Resources
 from uvs_core.stages import ArmDriver, CameraDriver
 
-from .camera import RenderedImageConfig
-from .world_config import WorldConfig
+from .geometry.world_config import WorldConfig
+from .rendered_image import RenderedImageConfig
 
 ARM_KEY = "arm"  # where RunSession shares the pipeline's connected arm
 
@@ -41,7 +41,7 @@ class SapienMirrorCamera(CameraDriver):
 
     class Config(RenderedImageConfig):
         world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, board and "
-                                   "dots (sapien_arm's world options); its URDF must have the real arm's joints")
+                                   "dots (as sapien_arm's world:); its URDF must have the real arm's joints")
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -76,21 +76,18 @@ class SapienMirrorCamera(CameraDriver):
 
     def offload_rendering(self) -> None:
         """Render in a child process from now on, unless render_process is 'never'."""
-        if self.world is None:
-            raise DeviceError(f"{self.name}: not connected; call connect() first")
-        self.config.offload_on(self.world)
+        self.config.offload_on(self._require_connected(self.world))
 
     def read(self) -> Frame:
         """Read the arm's joint state, place the simulated robot there and render it."""
-        if self.world is None or self.arm is None:
-            raise DeviceError(f"{self.name}: not connected; call connect() first")
-        state = self.arm.read_state()
+        world, arm = self._require_connected(self.world), self._require_connected(self.arm)
+        state = arm.read_state()
         try:
-            self.world.place(state.q)
+            world.place(state.q)
         except ValueError:
-            raise DeviceError(f"{self.name}: arm type {self.arm.name!r} reports q = "
+            raise DeviceError(f"{self.name}: arm type {arm.name!r} reports q = "
                               f"{np.round(state.q, 4).tolist()} rad, outside the URDF's joint limits "
-                              f"[{self.world.lower.tolist()}, {self.world.upper.tolist()}]") from None
-        image, _ = self.world.render()
+                              f"[{world.lower.tolist()}, {world.upper.tolist()}]") from None
+        image, _ = world.render()
         self._seq += 1
         return Frame(image=image, timestamp=state.timestamp, seq=self._seq)

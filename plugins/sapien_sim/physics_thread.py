@@ -1,8 +1,8 @@
-"""A daemon thread that advances a world's physics with the wall clock.
+"""PhysicsThread: a daemon thread that steps a world's physics with the wall clock.
 
 Sim time tracks wall time x rate_factor: the thread runs the physics steps that are due, one
 lock acquisition per step (so camera renders interleave), and sleeps until the next one is due.
-When the machine cannot keep up, sim time falls behind; `lag_s` says by how much.
+When the machine cannot keep up, sim time falls behind.
 """
 
 from __future__ import annotations
@@ -11,13 +11,15 @@ import threading
 import time
 
 
-class RealtimeClock:
+class PhysicsThread:
+    """Steps `world` (a SimWorld) from start() to stop(); a failure is kept in `error` for the arm's
+    next call to raise."""
+
     def __init__(self, world):
         self._world = world
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.rate_factor = 1.0
-        self.lag_s = 0.0
         self.error: BaseException | None = None
 
     @property
@@ -43,20 +45,10 @@ class RealtimeClock:
                 behind = int((due - world.sim_time) / dt)
                 if behind > 0:
                     world.step(1)
-                    self.lag_s = max(0.0, due - world.sim_time)
                 else:  # sleep until the next step is due
                     self._stop.wait(max(0.0, (world.sim_time + dt - due) / self.rate_factor))
         except BaseException as exc:  # surfaced by the arm's next call
             self.error = exc
-
-    def wait_until(self, sim_time: float, timeout_s: float) -> bool:
-        """Block until the world's sim time reaches sim_time; False on timeout or stop."""
-        deadline = time.perf_counter() + timeout_s
-        while self._world.sim_time < sim_time:
-            if not self.running or time.perf_counter() > deadline:
-                return False
-            time.sleep(min(0.001, self._world.dt / self.rate_factor))
-        return True
 
     def stop(self) -> None:
         self._stop.set()

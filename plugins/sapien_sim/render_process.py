@@ -6,7 +6,8 @@ a 50 Hz loop's jitter budget. Here a child process builds its own copy of the sc
 WorldConfig, so the same robot, board and dots) and renders it at the joint positions the parent
 sends; the parent's camera thread waits on a socket, which releases the GIL, for the picture.
 
-The child is `python -m uvs_plugins.sapien_sim.render_process` (not multiprocessing's spawn,
+This module is the parent's end and the protocol; render_child.py is the child's end. The child
+is `python -m uvs_plugins.sapien_sim.render_child` (not multiprocessing's spawn,
 which re-imports the parent's __main__ and so breaks in scripts without a main guard). It talks
 over a socket pair with multiprocessing's length-prefixed messages, one request at a time: the
 parent sends the float32 joint positions, the child answers b"I" + the grey (H, W) uint8 image
@@ -17,10 +18,8 @@ closing) stops the child.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -30,8 +29,8 @@ import numpy as np
 
 from uvs_core.errors import DeviceError
 
-from .truth import Intrinsics
-from .world_config import WorldConfig
+from .geometry.camera_spec import CameraSpec
+from .geometry.world_config import WorldConfig
 
 READY_TIMEOUT_S = 60.0  # spawn, import sapien, build the scene
 RENDER_TIMEOUT_S = 10.0
@@ -44,18 +43,17 @@ STOP = b""
 RENDER_NICENESS = 19
 SOFTWARE_RENDER_THREADS = "1"
 READY, IMAGE, ERROR = b"R", b"I", b"E"  # tags of the child's answers
+CHILD_MODULE = "uvs_plugins.sapien_sim.render_child"
 
 
 class RenderProcess:
     """A child process that renders `world_config`'s scene from its `camera_link` at any q."""
 
-    def __init__(self, world_config: WorldConfig, intrinsics: Intrinsics, supersample: int, near: float, far: float):
-        self.intrinsics = intrinsics
+    def __init__(self, world_config: WorldConfig, camera: CameraSpec):
+        self.intrinsics = camera.intrinsics
         parent_end, child_end = socket.socketpair()
-        request = {"world": world_options(world_config), "width": intrinsics.width, "height": intrinsics.height,
-                   "fx": intrinsics.fx, "fy": intrinsics.fy, "supersample": supersample, "near": near, "far": far}
-        command = [sys.executable, "-m", __name__, "--fd", str(child_end.fileno()),
-                   "--scene", json.dumps(request)]
+        command = [sys.executable, "-m", CHILD_MODULE, "--fd", str(child_end.fileno()),
+                   "--scene", scene_request(world_config, camera)]
         self._process = None
         self._conn = Connection(parent_end.detach())
         try:
@@ -114,48 +112,11 @@ class RenderProcess:
         self._conn.close()
 
 
-def world_options(config: WorldConfig) -> dict:
-    """The world's own options (a sapien_arm's Config adds arm-only ones), as JSON."""
-    return WorldConfig(**{name: getattr(config, name) for name in WorldConfig.model_fields}).model_dump(mode="json")
+def scene_request(world_config: WorldConfig, camera: CameraSpec) -> str:
+    """The child's --scene argument: the world's options and the camera spec, as JSON."""
+    return json.dumps({"world": world_config.model_dump(mode="json"), "camera": camera.as_json()})
 
 
-def serve(conn: Connection, scene: dict) -> None:
-    """The child's loop. Ctrl-C reaches the whole process group: the parent decides when to stop."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.nice(RENDER_NICENESS)
-    from .world import SimWorld  # here, not at the top: world.py imports this module
-
-    try:  # a kinematic copy of the parent's world: physics never steps, the robot is put at each q
-        world = SimWorld(WorldConfig(**scene["world"]))
-        world.mount_camera(Intrinsics(scene["width"], scene["height"], scene["fx"], scene["fy"]),
-                           scene["supersample"], scene["near"], scene["far"])
-    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
-        conn.send_bytes(ERROR + f"cannot build the scene: {exc}".encode())
-        return
-    conn.send_bytes(READY)
-    while True:
-        try:
-            request = conn.recv_bytes()
-        except EOFError:  # the parent is gone
-            return
-        if request == STOP:
-            return
-        try:
-            world.place_as_held(np.frombuffer(request, dtype=np.float32))
-            grey, _ = world.render()
-        except Exception as exc:  # noqa: BLE001
-            conn.send_bytes(ERROR + f"{type(exc).__name__}: {exc}".encode())
-            continue
-        conn.send_bytes(IMAGE + np.ascontiguousarray(grey).tobytes())
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description="uvs: render a SAPIEN scene for a parent process (internal)")
-    parser.add_argument("--fd", type=int, required=True, help="the socket to the parent")
-    parser.add_argument("--scene", required=True, help="JSON: world options, image size, focal, supersample, near, far")
-    args = parser.parse_args()
-    serve(Connection(args.fd), json.loads(args.scene))
-
-
-if __name__ == "__main__":
-    main()
+def parse_scene_request(text: str) -> tuple[WorldConfig, CameraSpec]:
+    scene = json.loads(text)
+    return WorldConfig(**scene["world"]), CameraSpec.from_json(scene["camera"])

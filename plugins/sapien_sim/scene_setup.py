@@ -10,8 +10,8 @@ import numpy as np
 
 from uvs_core.errors import DependencyNotInstalled, DeviceError
 
-from .truth import Intrinsics
-from .world_config import WorldConfig, WorldGeometry
+from .geometry.camera_spec import CameraSpec, Intrinsics
+from .geometry.world_config import WorldConfig, WorldGeometry
 
 # SAPIEN's camera entity looks along its x with y left and z up; this rotation (columns: camera
 # x, y, z in the optical frame) mounts it so the optical frame is z forward, x right, y down.
@@ -120,13 +120,13 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
     static("target_board", board)
 
 
-def mount_camera(sapien, link_entity, intrinsics: Intrinsics, supersample: int, near: float, far: float, scene):
+def mount_camera(sapien, scene, link_entity, camera: CameraSpec):
     """A camera rendering supersample x the image size, mounted on the optical-frame link."""
     pose = np.eye(4)
     pose[:3, :3] = OPTICAL_TO_SAPIEN_CAMERA
+    size, k = camera.intrinsics, camera.supersample
     return scene.add_mounted_camera("eye_in_hand", link_entity, sapien.Pose(pose.astype(np.float32)),
-                                    intrinsics.width * supersample, intrinsics.height * supersample,
-                                    intrinsics.fovy_rad, near, far)
+                                    size.width * k, size.height * k, size.fovy_rad, camera.near_m, camera.far_m)
 
 
 def picture_to_grey(rgba: np.ndarray, supersample: int, intrinsics: Intrinsics) -> np.ndarray:

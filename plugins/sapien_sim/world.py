@@ -2,7 +2,7 @@
 eye-in-hand camera, shared by SapienArm and SapienCamera through the pipeline's resources.
 
 Thread safety: every access to the scene holds `lock`, so a render never overlaps a physics step
-(the realtime thread steps physics while the camera renders from another thread). Once rendering
+(the physics thread steps it while the camera renders from another thread). Once rendering
 is offloaded to a child process (render_process.py), a render holds the lock only to read q.
 """
 
@@ -17,17 +17,18 @@ from uvs_core.records import GroundTruth
 
 from . import scene_setup
 from .eye_renderer import EyeRenderer
-from .realtime import RealtimeClock
+from .geometry.camera_spec import CameraSpec, Intrinsics
+from .geometry.projection import TruthModel
+from .geometry.world_config import WorldConfig, WorldGeometry
+from .physics_thread import PhysicsThread
 from .render_process import RenderProcess
-from .truth import Intrinsics, TruthModel
-from .world_config import WorldConfig, WorldGeometry
 
 
 class SimWorld:
     """The simulated arm, target and camera. Joint vectors are (n,) float64, rad and rad/s.
     `options_key`: where the world's options are in the pipeline file, for error messages."""
 
-    def __init__(self, config: WorldConfig | None = None, options_key: str = "arm"):
+    def __init__(self, config: WorldConfig | None = None, options_key: str = "arm.world"):
         self.config = config if config is not None else WorldConfig()
         self.closed = False
         sapien = scene_setup.import_sapien()
@@ -50,7 +51,7 @@ class SimWorld:
         self._steps = 0
         self._command = np.zeros(self.n)
         self._reference = self.joint_positions()
-        self.realtime = RealtimeClock(self)
+        self.physics_thread = PhysicsThread(self)
 
     # ----- state -------------------------------------------------------------------------------
     @property
@@ -117,7 +118,7 @@ class SimWorld:
 
     def _physics_step(self, robot, scene) -> None:
         # The reference is integrated in float64: float32 joint positions cannot absorb
-        # increments under half an ulp, which made small velocities stall (SIM_NOTES).
+        # increments under half an ulp, which made small velocities stall.
         wanted = self._reference + self._command * self.dt
         self._reference = np.clip(wanted, self.lower, self.upper)
         feed_forward = np.where(self._reference == wanted, self._command, 0.0)  # stop at a limit
@@ -139,14 +140,13 @@ class SimWorld:
         return self.robot, self.scene
 
     # ----- camera ------------------------------------------------------------------------------
-    def mount_camera(self, intrinsics: Intrinsics, supersample: int, near: float, far: float) -> None:
+    def mount_camera(self, camera: CameraSpec) -> None:
         """Mount the eye-in-hand camera on the optical-frame link (one camera per world)."""
         with self.lock:
             if self._renderer is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
-            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, intrinsics,
-                                         supersample, near, far)
-            self.truth.intrinsics = intrinsics
+            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, camera)
+            self.truth.intrinsics = camera.intrinsics
 
     @property
     def renderer(self) -> EyeRenderer | None:
@@ -163,8 +163,7 @@ class SimWorld:
         if renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
         if self._render_process is None:
-            self._render_process = RenderProcess(self.config, renderer.intrinsics, renderer.k, renderer.near,
-                                                 renderer.far)
+            self._render_process = RenderProcess(self.config, renderer.camera)
 
     def render(self) -> tuple[np.ndarray, float]:
         """Render the current state: (grey image (H, W) uint8, sim time of capture, s)."""
@@ -196,10 +195,10 @@ class SimWorld:
             return np.asarray(self._camera_link.entity_pose.to_transformation_matrix(), dtype=np.float64)
 
     def close(self) -> None:
-        """Stop the realtime thread and release the scene; safe to call twice."""
+        """Stop the physics thread and release the scene; safe to call twice."""
         if self.closed:
             return
-        self.realtime.stop()
+        self.physics_thread.stop()
         if self._render_process is not None:
             self._render_process.close()
             self._render_process = None

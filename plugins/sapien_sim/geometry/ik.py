@@ -24,7 +24,7 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     return angle * skew / (2 * np.sin(angle))
 
 
-def pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
+def body_pose_error(T: np.ndarray, T_target: np.ndarray) -> np.ndarray:
     """Body-frame error (6,) [dp; dtheta] taking pose T (4, 4) to T_target (4, 4)."""
     R = T[:3, :3]
     return np.concatenate([R.T @ (T_target[:3, 3] - T[:3, 3]), rotation_log(R.T @ T_target[:3, :3])])
@@ -37,7 +37,7 @@ def solve_pose(chain: SerialChain, base: np.ndarray, target: np.ndarray, seed: n
     q = np.array(seed, dtype=float)
     lower, upper = chain.lower, chain.upper
     for _ in range(max_iter):
-        err = pose_error(chain.tip_pose(q, base), target)
+        err = body_pose_error(chain.tip_pose(q, base), target)
         if np.linalg.norm(err) < tol:
             return q, True
         J = chain.body_jacobian(q, base)
@@ -45,4 +45,4 @@ def solve_pose(chain: SerialChain, base: np.ndarray, target: np.ndarray, seed: n
         scale = min(1.0, 0.5 / max(np.abs(step).max(), 1e-300))  # at most 0.5 rad per iteration
         q = np.clip(q + scale * step, lower, upper)
         damping = max(damping * 0.5, 1e-9) if np.linalg.norm(err) < 1e-3 else damping
-    return q, bool(np.linalg.norm(pose_error(chain.tip_pose(q, base), target)) < tol * 1e3)
+    return q, bool(np.linalg.norm(body_pose_error(chain.tip_pose(q, base), target)) < tol * 1e3)

@@ -1,5 +1,5 @@
-"""Ground-truth geometry without SAPIEN: pinhole intrinsics, the dot target and the true
-projections and joint-image Jacobian as functions of q (all float64).
+"""Ground truth without SAPIEN: the dot target and the true projections and joint-image Jacobian
+as functions of q (all float64).
 
 Feature order: [u1, v1, ..., u4, v4]. Dot 1 is the large dot. In the board frame (x, y on the
 board surface, z up out of it) the dot centres are 1: (+h, +h), 2: (-h, +h), 3: (-h, -h),
@@ -15,35 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .camera_spec import Intrinsics
 from .chain import SerialChain
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole camera with pixel-centre convention: pixel (row i, col j) is centred at
-    (j + 0.5, i + 0.5), so u = fx X/Z + cx with cx = W/2, cy = H/2."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-
-    @property
-    def cx(self) -> float:
-        return self.width / 2
-
-    @property
-    def cy(self) -> float:
-        return self.height / 2
-
-    @property
-    def matrix(self) -> np.ndarray:
-        """K, shape (3, 3)."""
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
-
-    @property
-    def fovy_rad(self) -> float:
-        return 2 * math.atan(self.height / 2 / self.fy)
 
 
 @dataclass(frozen=True)

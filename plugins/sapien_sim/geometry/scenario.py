@@ -19,8 +19,9 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .camera_spec import DEFAULT_INTRINSICS, Intrinsics
 from .ik import solve_pose
-from .truth import Intrinsics, TruthModel
+from .projection import TruthModel
 from .world_config import WorldConfig, WorldGeometry
 
 DESIRED_DISTANCE_M, START_DISTANCE_M, START_ROLL_DEG = 0.5, 0.8, 90.0
@@ -139,7 +140,6 @@ def scenario_truth(world: WorldConfig | None = None,
                    intrinsics: Intrinsics | None = None) -> tuple[WorldGeometry, TruthModel]:
     """The SAPIEN-free geometry and ground truth of a world (default: the default WorldConfig)
     seen by a camera with `intrinsics` (default: sapien_camera's defaults), for drawing starts."""
-    from .camera import RenderedImageConfig
     geometry = WorldGeometry(world if world is not None else WorldConfig())
-    intrinsics = intrinsics if intrinsics is not None else RenderedImageConfig().intrinsics
+    intrinsics = intrinsics if intrinsics is not None else DEFAULT_INTRINSICS
     return geometry, TruthModel(geometry.chain, geometry.robot_base, geometry.target, intrinsics)

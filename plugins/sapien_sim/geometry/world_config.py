@@ -1,5 +1,5 @@
-"""Options of the simulated world (they live in sapien_arm's YAML block, since the arm creates the
-world, or under sapien_mirror_camera's `world:`) and the SAPIEN-free geometry derived from them."""
+"""Options of the simulated world (the `world:` block of the stage that creates one: sapien_arm,
+or sapien_mirror_camera) and the SAPIEN-free geometry derived from them."""
 
 from __future__ import annotations
 
@@ -14,10 +14,10 @@ from uvs_core.errors import ConfigError
 from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
-from .truth import DotTarget
+from .projection import DotTarget
 
 BUILTIN_PREFIX = "builtin:"
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the built-in URDFs ship with the plugin
 
 
 class WorldConfig(StageConfig):
@@ -53,7 +53,7 @@ class WorldConfig(StageConfig):
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
 
-def urdf_path(spec: str, key: str = "arm.urdf") -> Path:
+def urdf_path(spec: str, key: str) -> Path:
     """Resolve the `urdf` option (at `key` in the pipeline file) to an existing file or raise
     ConfigError naming it."""
     if spec.startswith(BUILTIN_PREFIX):
@@ -74,7 +74,7 @@ class WorldGeometry:
     link, the robot base pose and the dot target. `options_key`: where the options are in the
     pipeline file, for error messages."""
 
-    def __init__(self, config: WorldConfig, options_key: str = "arm"):
+    def __init__(self, config: WorldConfig, options_key: str = "arm.world"):
         self.config = config
         self.urdf_file = urdf_path(config.urdf, f"{options_key}.urdf")
         self.urdf_text = self.urdf_file.read_text()
