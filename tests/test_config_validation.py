@@ -45,6 +45,15 @@ def test_misspelt_key_wrong_type_and_unknown_plugin_all_reported_with_lines(uvs_
     assert controller.startswith("controller.gian at p.yaml:7:3:") and "did you mean 'gain'" in controller
 
 
+def test_a_world_option_at_the_arm_top_level_is_named_with_its_place_under_world(uvs_host):
+    problems = problems_of(GOOD.replace("arm: {type: sapien_arm}", "arm: {type: sapien_arm, physics_rate_hz: 1000}"),
+                           uvs_host)
+    assert problems == ["arm.physics_rate_hz at p.yaml:1:25: unknown key for plugin 'sapien_arm'; it goes in the "
+                        "'world' block: arm.world.physics_rate_hz"]
+    assert validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["arm.world.physics_rate_hz=1000"]) \
+        .stage_configs["arm"].world.physics_rate_hz == 1000
+
+
 def test_skeleton_errors_point_at_the_key(uvs_host):
     text = GOOD + "schedule: {mode: lockstep, control_period: 0.02}\nrecord: {plots: maybe}\n"
     problems = problems_of(text, uvs_host)
