@@ -19,7 +19,7 @@ import numpy as np
 from .config import WhiteBlobsConfig
 
 if TYPE_CHECKING:
-    from .measure import ComponentLabels
+    from .components import ComponentLabels
 
 BlobStatus = Literal["ok", "border", "shape"]
 

@@ -22,8 +22,9 @@ import cv2
 import numpy as np
 
 from .centroid import measure_blobs
+from .components import ComponentLabels
 from .config import WhiteBlobsConfig
-from .measure import ComponentLabels, Detection
+from .measure import Detection
 
 Window = tuple[int, int, int, int]
 Seed = tuple[int, int]  # a pixel (x, y) where a dot is expected
