@@ -13,21 +13,16 @@ in a run (sapien_camera renders one in ~8-40 ms, white_blobs extracts it in ~1-4
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-
-from synthetic_images import render_discs  # noqa: E402
-
-from uvs_core.context import context_for  # noqa: E402
-from uvs_core.faults.camera import with_camera_faults  # noqa: E402
-from uvs_core.faults.config import CameraFaultsConfig  # noqa: E402
-from uvs_core.records import Frame  # noqa: E402
-from uvs_core.stages import CameraDriver  # noqa: E402
+from uvs_core.context import context_for
+from uvs_core.faults.camera import with_camera_faults
+from uvs_core.faults.config import CameraFaultsConfig
+from uvs_core.records import Frame
+from uvs_core.stages import CameraDriver
+from uvs_core.testing.synthetic_images import render_discs
 
 SIZE = (480, 640)
 DOTS = [[260.0, 180.0], [260.0, 300.0], [380.0, 300.0], [380.0, 180.0]]

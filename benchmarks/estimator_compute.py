@@ -1,6 +1,6 @@
 """Estimator update + controller command per control step, for every built-in estimator, on
 paper-sized data (m = 8, n = 6), side by side with the paper-form baseline (Algorithm 1 over all
-48 states with np.kron and numpy's pinv: tests/test_kalman.py's reference), alternating calls so
+48 states with np.kron and numpy's pinv: uvs_core.testing.paper_kalman), alternating calls so
 both see the same machine state. Not a timed test: numbers for the README.
 
     .venv/bin/python benchmarks/estimator_compute.py [--iterations 3000]
@@ -12,21 +12,16 @@ caches as a 50 Hz loop leaves them, are in `uvs bench` reports (est+ctrl ms/step
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-
-from test_kalman import paper_form_update  # noqa: E402 - the test's reference implementation
-
-from uvs_core.context import RunContext, seeded_rng  # noqa: E402
-from uvs_core.records import ControlInput, Increment, JointState  # noqa: E402
-from uvs_core.testing.conformance import LinearWorld  # noqa: E402
-from uvs_plugins.estimators import ESTIMATORS  # noqa: E402
-from uvs_plugins.proportional import Proportional  # noqa: E402
+from uvs_core.context import RunContext, seeded_rng
+from uvs_core.records import ControlInput, Increment, JointState
+from uvs_core.testing.conformance import LinearWorld
+from uvs_core.testing.paper_kalman import paper_form_update
+from uvs_plugins.estimators import ESTIMATORS
+from uvs_plugins.proportional import Proportional
 
 
 def measure(iterations: int) -> list[dict]:

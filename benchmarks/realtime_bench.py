@@ -39,7 +39,6 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "four_dots.yaml"
 BASE = ["schedule.mode=realtime", "record.plots=false", "record.progress=false"]
 FAST_PROBES = ["schedule.probe_duration_s=0.2"]  # same probe size, less time before servoing
-sys.path.insert(0, str(ROOT / "tests"))  # the tests' paper-form filter and kinematic world serve as baselines
 
 
 def uvs_run(overrides: list[str], run_dir: Path, timeout_s: float = 600) -> dict:
@@ -67,9 +66,8 @@ def isolated_compute(iterations: int = 1500) -> list[dict]:
     (m = 8, n = 6), against the paper-form filter and numpy's pinv: back to back ("hot") and
     after a 20 ms busy gap, as once per control period in the loop ("cold": on this VM a call
     after any gap runs several times slower, caches being shared with other tenants)."""
-    from test_kalman import paper_form_update  # the test's reference: Algorithm 1 over all m*n states
-
     from uvs_core.records import ControlInput, Increment, JointState
+    from uvs_core.testing.paper_kalman import paper_form_update  # Algorithm 1 over all m*n states
     from uvs_plugins.estimators import KalmanJacobian
     from uvs_plugins.proportional import Proportional
 
@@ -143,18 +141,17 @@ def timing_row(name: str, summary: dict) -> dict:
 
 
 def fake_world_summary(work: Path, steps: int) -> dict:
-    """The same threads and stages (Kalman, proportional) on tests/realtime_fakes.py's kinematic
-    world, whose 8 ms 'render' sleeps without the GIL: what the schedule itself achieves."""
-    import realtime_fakes
-
+    """The same threads and stages (Kalman, proportional) on uvs_core.testing.kinematic_world,
+    whose 8 ms 'render' sleeps without the GIL: what the schedule itself achieves."""
     from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
+    from uvs_core.testing import kinematic_world
 
     host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    pipeline = realtime_fakes.fake_pipeline(host, work, name="timing-fake", camera="render_s: 0.008",
-                                            controller="type: proportional, gain: 0.5",
-                                            tolerance_px=1e-9, max_steps=steps)
+    host.register(kinematic_world, "kinematic_world")
+    pipeline = kinematic_world.fake_pipeline(host, work, name="timing-fake", camera="render_s: 0.008",
+                                             controller="type: proportional, gain: 0.5",
+                                             tolerance_px=1e-9, max_steps=steps)
     return run_pipeline(pipeline).summary
 
 

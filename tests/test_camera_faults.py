@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 import pytest
 from simulator import needs_sim
-from synthetic_images import BACKGROUND, render_discs
 
 from uvs_core.capabilities import OffloadableRendering, Steppable
 from uvs_core.cli import main as uvs_main
@@ -24,6 +23,7 @@ from uvs_core.records import Frame
 from uvs_core.runtime.session import RunSession
 from uvs_core.stages import CameraDriver, StageConfig
 from uvs_core.testing import check_camera_driver
+from uvs_core.testing.synthetic_images import BACKGROUND, render_discs
 from uvs_plugins.white_blobs import WhiteBlobs
 
 SIZE = (120, 160)  # (H, W)

@@ -11,9 +11,10 @@ from uvs_core.errors import DeviceError, ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.session import RunSession
+from uvs_core.testing import kinematic_world
 
 ZERO = [0.0] * 6
-SLOW = realtime_fakes.ESTIMATOR + ", fail_at_update: 10"
+SLOW = kinematic_world.ESTIMATOR + ", fail_at_update: 10"
 NEVER_DONE = {"tolerance_px": 1e-9}  # the run is still going when the injected failure comes, however fast it is
 
 # name: (pipeline parts, exit status, words in the end reason)
@@ -44,12 +45,12 @@ def fake_host():
 @pytest.mark.parametrize("path", PATHS)
 def test_the_arm_is_commanded_to_zero_on_every_way_out(fake_host, tmp_path, mode, path):
     parts, exit_code, reason = PATHS[path]
-    worlds = len(realtime_fakes.WORLDS)
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
-                                                       **parts))
+    worlds = len(kinematic_world.WORLDS)
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
+                                                        **parts))
     assert result.exit_code == exit_code and reason in result.summary["end_reason"], result.summary["end_reason"]
-    world = realtime_fakes.WORLDS[-1]
-    assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands, "the arm got no command at all"
+    world = kinematic_world.WORLDS[-1]
+    assert len(kinematic_world.WORLDS) == worlds + 1 and world.commands, "the arm got no command at all"
     assert world.commands[-1][2].tolist() == ZERO
     assert result.summary["stop_failures"] == []
 
@@ -59,24 +60,24 @@ def test_a_dot_lost_at_rest_before_a_probe_is_waited_for_up_to_the_feature_loss_
     # frame 1 is the goal image, frame 2 the start of the first probe: a dot lost there for a few
     # frames is waited for and the run goes on; lost for longer than the timeout, the run ends
     # before that probe moves the arm
-    brief = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="brief", mode=mode,
-                                                      features="lose_frames: [2, 6]"))
+    brief = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="brief", mode=mode,
+                                                       features="lose_frames: [2, 6]"))
     assert brief.exit_code == ExitCode.OK, brief.summary["end_reason"]
-    lost = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="lost", mode=mode,
-                                                     features="lose_frames: [2, 100000]"))
+    lost = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="lost", mode=mode,
+                                                      features="lose_frames: [2, 100000]"))
     assert lost.exit_code == ExitCode.ABORTED
     assert "before exploratory move 1: dot 3 glitched (waited schedule.feature_loss_timeout_s" in \
         lost.summary["end_reason"]
-    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == ZERO
+    assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == ZERO
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host, tmp_path, mode):
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
-                                                       arm="stop_raises: true", max_steps=40))
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
+                                                        arm="stop_raises: true", max_steps=40))
     assert result.exit_code in (ExitCode.NOT_CONVERGED, ExitCode.STAGE_FAILED)
     assert any("stop not acknowledged" in failure for failure in result.summary["stop_failures"]), result.summary
-    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == ZERO  # zero was sent before the driver raised
+    assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == ZERO  # zero was sent before the driver raised
 
 
 def test_an_arm_that_cannot_connect_fails_the_run_with_its_own_error(fake_host, tmp_path, monkeypatch):
@@ -84,8 +85,8 @@ def test_an_arm_that_cannot_connect_fails_the_run_with_its_own_error(fake_host, 
     def refuse(self, resources):
         raise DeviceError("fake_arm: no such port")
 
-    monkeypatch.setattr(realtime_fakes.FakeArm, "_connect", refuse)
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
+    monkeypatch.setattr(kinematic_world.FakeArm, "_connect", refuse)
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
     assert result.exit_code == ExitCode.STAGE_FAILED and "no such port" in result.summary["end_reason"], result.summary
 
 
@@ -93,22 +94,22 @@ def test_a_camera_that_cannot_connect_leaves_the_connected_arm_commanded_to_zero
     def refuse(self, resources):
         raise DeviceError("fake_camera: no such device")
 
-    monkeypatch.setattr(realtime_fakes.FakeCamera, "_connect", refuse)
-    worlds = len(realtime_fakes.WORLDS)
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
+    monkeypatch.setattr(kinematic_world.FakeCamera, "_connect", refuse)
+    worlds = len(kinematic_world.WORLDS)
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode="lockstep"))
     assert result.exit_code == ExitCode.STAGE_FAILED, result.summary
     assert "no such device" in result.summary["end_reason"], result.summary
-    world = realtime_fakes.WORLDS[-1]
-    assert len(realtime_fakes.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO
+    world = kinematic_world.WORLDS[-1]
+    assert len(kinematic_world.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO
 
 
 def test_each_stage_gets_the_seed_its_own_generator_and_the_truth_only_when_calibrated(fake_host, tmp_path,
                                                                                        monkeypatch):
     """What RunSession.start_run hands the stages, on the way in rather than out."""
     # the fake arm as a simulator that knows the ground truth
-    monkeypatch.setattr(realtime_fakes.FakeArm, "ground_truth", lambda self: None, raising=False)
-    monkeypatch.setattr(realtime_fakes.FakeArm, "true_jacobian", lambda self, q: None, raising=False)
-    pipeline = realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")
+    monkeypatch.setattr(kinematic_world.FakeArm, "ground_truth", lambda self: None, raising=False)
+    monkeypatch.setattr(kinematic_world.FakeArm, "true_jacobian", lambda self, q: None, raising=False)
+    pipeline = kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")
     with RunSession(pipeline) as session:
         assert session.truth is session.arm
         session.estimator.calibrated = True  # a calibrated baseline, like the oracle estimator

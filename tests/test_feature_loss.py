@@ -10,6 +10,7 @@ from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
+from uvs_core.testing import kinematic_world
 
 HIDDEN = "dot 3 hidden"
 
@@ -22,7 +23,7 @@ def fake_host():
 
 
 def _run(fake_host, tmp_path, mode, hide, timeout_s=2.0):
-    pipeline = realtime_fakes.fake_pipeline(
+    pipeline = kinematic_world.fake_pipeline(
         fake_host, str(tmp_path / "runs"), name=mode, mode=mode, features=f"hide_frames: {list(hide)}",
         controller="type: proportional, gain: 1.0", schedule=f"feature_loss_timeout_s: {timeout_s}")
     result = run_pipeline(pipeline)
@@ -52,7 +53,7 @@ def test_a_loss_longer_than_the_timeout_ends_the_run_with_the_arm_stopped(fake_h
     assert HIDDEN in result.summary["end_reason"] and "feature_loss_timeout_s (0.5 s)" in result.summary["end_reason"]
     held = [row for row in rows if row["zero_reason"] and HIDDEN in row["zero_reason"]]
     assert held[-1]["t"] - held[0]["t"] == pytest.approx(0.5, abs=0.1)
-    world = realtime_fakes.WORLDS[-1]
+    world = kinematic_world.WORLDS[-1]
     assert world.commands[-1][2].tolist() == [0.0] * 6  # what the arm received last
 
 

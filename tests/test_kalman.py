@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from uvs_core.records import Increment
+from uvs_core.testing.paper_kalman import paper_form_update
 from uvs_plugins.estimators import KalmanJacobian
 
 
@@ -69,15 +70,6 @@ def test_tiny_moves_are_skipped_and_bad_numbers_rejected():
         kf.update(step(np.full(6, 0.01), np.full(8, np.inf)))
     with pytest.raises(ValueError, match=r"dq: expected shape \(6,\)"):
         kf.update(step(np.zeros(5), np.zeros(8)))
-
-
-def paper_form_update(x, P, dq, df, q_std, r_std):
-    """Algorithm 1 written out over all m*n states, as in the paper (the reference)."""
-    m, mn = df.size, x.size
-    H = np.kron(np.eye(m), dq[None, :])  # blockdiag(dq^T, ..., dq^T)
-    P_prior = P + q_std**2 * np.eye(mn)
-    K = P_prior @ H.T @ np.linalg.inv(H @ P_prior @ H.T + r_std**2 * np.eye(m))
-    return x + K @ (df - H @ x), (np.eye(mn) - K @ H) @ P_prior
 
 
 def test_the_block_form_equals_the_paper_form_over_many_updates():

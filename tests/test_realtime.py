@@ -1,4 +1,4 @@
-"""The realtime schedule on a small kinematic world (tests/realtime_fakes.py, no SAPIEN needed):
+"""The realtime schedule on a small kinematic world (uvs_core.testing.kinematic_world, no SAPIEN needed):
 convergence, the timing report, capture-time pairing, and every way a run can go wrong leaving
 the arm commanded to zero and the record intact."""
 
@@ -7,13 +7,15 @@ import json
 import numpy as np
 import pytest
 import realtime_fakes
-from realtime_fakes import FAILURE_TIMES, WORLDS, fake_pipeline
+from realtime_fakes import FAILURE_TIMES
 
 from uvs_core.records import JointState
 from uvs_core.runtime import loop as servo_loop
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import FeatureSample
+from uvs_core.testing import kinematic_world
+from uvs_core.testing.kinematic_world import WORLDS, fake_pipeline
 
 CONTROL_PERIOD_S = 0.02
 
@@ -138,7 +140,7 @@ def test_a_non_finite_command_is_replaced_by_zero(host, tmp_path):
 
 def test_a_camera_that_raises_fails_the_run_naming_the_thread(host, tmp_path, monkeypatch):
     calls = [0]
-    original = realtime_fakes.FakeCamera.read
+    original = kinematic_world.FakeCamera.read
 
     def read(self):
         calls[0] += 1
@@ -146,7 +148,7 @@ def test_a_camera_that_raises_fails_the_run_naming_the_thread(host, tmp_path, mo
             raise OSError("USB camera unplugged")
         return original(self)
 
-    monkeypatch.setattr(realtime_fakes.FakeCamera, "read", read)
+    monkeypatch.setattr(kinematic_world.FakeCamera, "read", read)
     result, rows, world = _run(host, tmp_path)
     assert result.exit_code == 4
     assert result.summary["end_reason"] == "features thread failed: OSError: USB camera unplugged"

@@ -14,17 +14,15 @@ import pytest
 
 from uvs_core.runtime.record import read_steps
 
-TESTS = Path(__file__).resolve().parent
 CONTROL_PERIOD_S = 0.02
 
 SCRIPT = textwrap.dedent("""
     import json, sys, time
-    sys.path.insert(0, {tests!r})
     import numpy as np
-    import realtime_fakes
     from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
     from uvs_core.runtime.session import TerminationSignals
+    from uvs_core.testing import kinematic_world
 
     handled = []
     original_handle = TerminationSignals._handle
@@ -36,10 +34,10 @@ SCRIPT = textwrap.dedent("""
     TerminationSignals._handle = handle
 
     host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
+    host.register(kinematic_world, "kinematic_world")
     # a tolerance it cannot reach, so the run is still going when the signal comes
-    result = run_pipeline(realtime_fakes.fake_pipeline(host, {record_dir!r}, name="sig", tolerance_px=1.0e-9))
-    world = realtime_fakes.WORLDS[-1]
+    result = run_pipeline(kinematic_world.fake_pipeline(host, {record_dir!r}, name="sig", tolerance_px=1.0e-9))
+    world = kinematic_world.WORLDS[-1]
     print(json.dumps({{"exit_code": result.exit_code, "end_reason": result.summary["end_reason"],
                       "commands": [(t, u.tolist()) for t, _, u in world.commands],
                       "timing": result.summary["schedule_timing"], "handled": handled}}))
@@ -62,7 +60,7 @@ def _wait_for_steps(run_dir: Path, count: int, process, timeout_s: float = 30.0)
 @pytest.mark.parametrize("signum, exit_code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_stops_the_arm_within_a_control_period(tmp_path, signum, exit_code):
     script = tmp_path / "run.py"
-    script.write_text(SCRIPT.format(tests=str(TESTS), record_dir=str(tmp_path / "runs")))
+    script.write_text(SCRIPT.format(record_dir=str(tmp_path / "runs")))
     process = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run_dir = tmp_path / "runs" / "sig"
     _wait_for_steps(run_dir, 20, process)

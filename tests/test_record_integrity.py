@@ -19,22 +19,20 @@ from uvs_core.host import PluginHost
 from uvs_core.runtime import record as record_module
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
-
-TESTS = Path(__file__).resolve().parent
+from uvs_core.testing import kinematic_world
 
 SCRIPT = textwrap.dedent("""
     import json, sys
-    sys.path.insert(0, {tests!r})
-    import realtime_fakes
     from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
+    from uvs_core.testing import kinematic_world
 
     host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    pipeline = realtime_fakes.fake_pipeline(host, {record_dir!r}, name="run", tolerance_px=1.0e-9,
-                                            max_steps=100000, mode="lockstep")
+    host.register(kinematic_world, "kinematic_world")
+    pipeline = kinematic_world.fake_pipeline(host, {record_dir!r}, name="run", tolerance_px=1.0e-9,
+                                             max_steps=100000, mode="lockstep")
     result = run_pipeline(pipeline)
-    world = realtime_fakes.WORLDS[-1]
+    world = kinematic_world.WORLDS[-1]
     print(json.dumps({{"exit_code": result.exit_code, "last_command": world.commands[-1][2].tolist()}}))
     sys.exit(result.exit_code)
 """)
@@ -49,7 +47,7 @@ def fake_host():
 
 def _start(tmp_path):
     script = tmp_path / "run.py"
-    script.write_text(SCRIPT.format(tests=str(TESTS), record_dir=str(tmp_path / "runs")))
+    script.write_text(SCRIPT.format(record_dir=str(tmp_path / "runs")))
     return subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -93,23 +91,23 @@ def test_sigterm_in_lockstep_stops_the_arm_and_writes_the_summary(tmp_path):
 def test_a_run_directory_that_cannot_be_created_is_a_config_error_before_any_device(tmp_path, fake_host):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
-    worlds = len(realtime_fakes.WORLDS)
+    worlds = len(kinematic_world.WORLDS)
     with pytest.raises(Exception) as caught:
-        run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(blocker / "runs"), mode="lockstep"))
+        run_pipeline(kinematic_world.fake_pipeline(fake_host, str(blocker / "runs"), mode="lockstep"))
     assert getattr(caught.value, "exit_code", None) == ExitCode.CONFIG
     assert str(caught.value).startswith("record.dir at fake.yaml:")
     assert "cannot create the run directory" in str(caught.value)
-    assert len(realtime_fakes.WORLDS) == worlds  # no arm was connected
+    assert len(kinematic_world.WORLDS) == worlds  # no arm was connected
 
 
 def test_a_disk_without_room_for_the_run_is_a_config_error_before_any_device(tmp_path, fake_host, monkeypatch):
     monkeypatch.setattr(record_module.shutil, "disk_usage", lambda path: type("Usage", (), {"free": 5_000_000})())
-    worlds = len(realtime_fakes.WORLDS)
+    worlds = len(kinematic_world.WORLDS)
     with pytest.raises(Exception) as caught:
-        run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
-                                                  mode="lockstep"))
+        run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
+                                                   mode="lockstep"))
     assert getattr(caught.value, "exit_code", None) == ExitCode.CONFIG and "5 MB free" in str(caught.value)
-    assert not (tmp_path / "runs" / "full").exists() and len(realtime_fakes.WORLDS) == worlds
+    assert not (tmp_path / "runs" / "full").exists() and len(kinematic_world.WORLDS) == worlds
 
 
 def test_a_disk_filling_up_mid_run_stops_the_arm_and_keeps_the_steps_before(tmp_path, fake_host, monkeypatch):
@@ -121,9 +119,9 @@ def test_a_disk_filling_up_mid_run_stops_the_arm_and_keeps_the_steps_before(tmp_
         original(self, row)
 
     monkeypatch.setattr(record_module.RunRecorder, "step", step)
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
-                                                       mode="lockstep", tolerance_px=1e-9))
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="full",
+                                                        mode="lockstep", tolerance_px=1e-9))
     assert result.exit_code == ExitCode.STAGE_FAILED
     assert "recording step 31 failed (the disk is full)" in result.summary["end_reason"]
     assert len(read_steps(result.run_dir)) == 30
-    assert realtime_fakes.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6
+    assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6

@@ -12,6 +12,7 @@ from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.safety import CommandGuard
+from uvs_core.testing import kinematic_world
 
 N = 6
 DT = 0.02
@@ -164,11 +165,11 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
     newest command, so the arm may skip one of the sequence: then over two periods.)"""
     host = PluginHost(discover="builtin", disabled=set())
     host.register(realtime_fakes, "realtime_fakes")
-    pipeline = realtime_fakes.fake_pipeline(
+    pipeline = kinematic_world.fake_pipeline(
         host, str(tmp_path / "runs"), name=mode, mode=mode, max_steps=200, schedule="reprobe_on_stall: false",
         controller="type: failing_proportional, gain: 1.0, fail_at_step: 5, failure: huge")
     result = run_pipeline(pipeline)
-    log = realtime_fakes.WORLDS[-1].commands  # (wall time, sim time, u) of each command the arm got
+    log = kinematic_world.WORLDS[-1].commands  # (wall time, sim time, u) of each command the arm got
     received = np.array([u for _, _, u in log])
     rows = read_steps(result.run_dir)
     commanded = np.array([row["u"] for row in rows])
@@ -200,12 +201,12 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
 
     host = PluginHost(discover="builtin", disabled=set())
     host.register(realtime_fakes, "realtime_fakes")
-    pipeline = realtime_fakes.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep")
+    pipeline = kinematic_world.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep")
     margin = 0.02  # the pipeline's default safety.position_margin_rad
     with RunSession(pipeline) as session:
         session.arm.place(np.array([np.pi - margin, 0, 0, 0, 0, 0]))  # joint 0 at its upper limit
         sent = session.send_velocity(np.array([1.0, 0.1, 0, 0, 0, 0]))
-        received = realtime_fakes.WORLDS[-1].commands[-1][2]
+        received = kinematic_world.WORLDS[-1].commands[-1][2]
     np.testing.assert_array_equal(received, sent)
     assert sent[0] == 0.0 and sent[1] > 0
 
@@ -220,7 +221,7 @@ def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_
     host.register(realtime_fakes, "realtime_fakes")
     a_max, dt, margin, room = 40.0, 0.02, 0.02, 0.01  # the pipeline's defaults; 0.01 rad left
     for mode, hold in (("lockstep", dt), ("realtime", 3 * dt)):
-        pipeline = realtime_fakes.fake_pipeline(host, str(tmp_path / mode), mode=mode)
+        pipeline = kinematic_world.fake_pipeline(host, str(tmp_path / mode), mode=mode)
         with RunSession(pipeline) as session:
             session.arm.place(np.array([np.pi - margin - room, 0, 0, 0, 0, 0]))
             sent = session.send_velocity(np.array([1.0, 0, 0, 0, 0, 0]))

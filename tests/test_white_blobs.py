@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from synthetic_images import SMALL_RADIUS, dot_radii, frame_of, render_discs, square_target
 
+from uvs_core.testing.synthetic_images import SMALL_RADIUS, dot_radii, frame_of, render_discs, square_target
 from uvs_plugins import white_blobs
 from uvs_plugins.white_blobs import WhiteBlobs
 

@@ -1,0 +1,307 @@
+"""A small kinematic world for testing and timing the schedules without SAPIEN: an arm integrating
+joint velocities in a thread of its own (like sapien_arm's realtime mode), a camera that sees
+four points through a mildly nonlinear joint-to-image map, and an extractor that reads them.
+
+Register it in a host with `host.register(kinematic_world, "kinematic_world")` and build
+pipelines with `fake_pipeline(host, tmp_path, ...)`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import typing
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field
+
+from .. import hookimpl
+from ..config.load import validate_pipeline
+from ..config.yaml_positions import parse_yaml
+from ..errors import DeviceError
+from ..records import Features, Frame, JointState, as_vector
+from ..stages import ArmDriver, CameraDriver, FeatureExtractor, StageConfig
+
+WORLD_KEY = "fake_world"
+N_JOINTS = 6
+Q_GOAL = np.array([0.1, -0.2, 0.3, -0.1, 0.2, 0.05])
+Q_START = Q_GOAL + np.array([0.10, -0.08, 0.06, 0.09, -0.07, 0.12])
+SQUARE = np.array([[260, 180], [260, 300], [380, 300], [380, 180]], float).ravel()
+WORLDS: list["FakeWorld"] = []  # every world created, newest last: tests inspect it after a run
+
+
+class FakeWorld:
+    """q (n,) integrated from the commanded velocity at physics_rate_hz of sim time.
+
+    image(q) = SQUARE + A q + B sin(q) px: a Jacobian A + B diag(cos q) that changes with q, so
+    the estimator has something to track.
+    """
+
+    def __init__(self, physics_rate_hz: float):
+        rng = np.random.default_rng(7)
+        self.A = rng.normal(0.0, 150.0, (8, N_JOINTS))
+        self.B = rng.normal(0.0, 40.0, (8, N_JOINTS))
+        self.dt = 1.0 / physics_rate_hz
+        self.lock = threading.Lock()
+        self.q = np.zeros(N_JOINTS)
+        self.u = np.zeros(N_JOINTS)
+        self.steps = 0
+        self.commands: list[tuple[float, float, np.ndarray]] = []  # (time.monotonic(), sim, u) of every command
+        self.captures: dict[int, np.ndarray] = {}  # frame seq -> q at its capture
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.rate_factor = 1.0
+        WORLDS.append(self)
+
+    @property
+    def sim_time(self) -> float:
+        return self.steps * self.dt
+
+    def image_points(self, q: np.ndarray) -> np.ndarray:
+        return SQUARE + self.A @ (q - Q_GOAL) + self.B @ np.sin(q - Q_GOAL)
+
+    def step(self, count: int) -> None:
+        for _ in range(count):
+            with self.lock:
+                self.q = self.q + self.u * self.dt
+                self.steps += 1
+
+    def start(self, rate_factor: float) -> None:
+        self.rate_factor = rate_factor
+        self._thread = threading.Thread(target=self._run, name="fake-physics", daemon=True)
+        self._thread.start()
+
+    @property
+    def realtime(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        wall0, sim0 = time.perf_counter(), self.sim_time
+        while not self._stop.is_set():
+            due = sim0 + (time.perf_counter() - wall0) * self.rate_factor
+            behind = int((due - self.sim_time) / self.dt)
+            if behind > 0:
+                self.step(behind)
+            else:
+                self._stop.wait(self.dt / self.rate_factor)
+
+    def wait_until(self, sim_time: float) -> None:
+        while self.sim_time < sim_time and self.realtime:
+            time.sleep(0.0005)
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+
+
+class FakeArm(ArmDriver):
+    """Kinematic arm: Steppable (lockstep), Placeable, RealtimeSimulation."""
+
+    name = "fake_arm"
+
+    class Config(StageConfig):
+        physics_rate_hz: float = 1000.0
+        velocity_limit_rad_s: float = 2.0
+        stop_raises: bool = Field(False, description="stop() commands zero, then raises DeviceError (a driver "
+                                  "that cannot confirm the stop)")
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world: FakeWorld | None = None
+        self._seq = 0
+
+    @property
+    def _world(self) -> FakeWorld:
+        return self._require_connected(self.world)
+
+    def _connect(self, resources) -> None:
+        self.world = resources.get_or_create(WORLD_KEY, lambda: FakeWorld(self.config.physics_rate_hz),
+                                             close=FakeWorld.close)
+
+    def _close(self) -> None:
+        self._world.close()
+
+    @property
+    def n_joints(self) -> int:
+        return N_JOINTS
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.full(N_JOINTS, self.config.velocity_limit_rad_s)
+
+    @property
+    def position_limits(self) -> np.ndarray:
+        return np.tile([-np.pi, np.pi], (N_JOINTS, 1))
+
+    def read_state(self) -> JointState:
+        with self._world.lock:
+            q, u, t = self._world.q.copy(), self._world.u.copy(), self._world.sim_time
+        self._seq += 1
+        return JointState(q, u, t, self._seq)
+
+    def send_velocity(self, u: np.ndarray) -> np.ndarray:
+        u = as_vector(u, N_JOINTS, "fake_arm: u")
+        ratio = np.max(np.abs(u) / self.velocity_limits)
+        sent = u / ratio if ratio > 1 else u
+        with self._world.lock:
+            self._world.u = sent.copy()
+            self._world.commands.append((time.monotonic(), self._world.sim_time, sent.copy()))
+        return sent
+
+    @property
+    def sim_time(self) -> float:
+        return self._world.sim_time
+
+    def advance(self, duration_s: float) -> None:
+        self._world.step(int(round(duration_s / self._world.dt)))
+
+    def stop(self) -> None:
+        super().stop()
+        if self.config.stop_raises:
+            raise DeviceError("fake_arm: stop not acknowledged")
+
+    def place(self, q: np.ndarray) -> None:
+        with self._world.lock:
+            self._world.q = np.asarray(q, float).copy()
+            self._world.u = np.zeros(N_JOINTS)
+
+    def start_realtime(self, rate_factor: float = 1.0) -> None:
+        self._world.start(rate_factor)
+
+
+@dataclass(frozen=True)
+class PointsFrame(Frame):
+    """A blank 640x480 image plus the true projections the fake extractor 'finds' in it."""
+
+    points: np.ndarray | None = None
+
+
+class FakeCamera(CameraDriver):
+    name = "fake_camera"
+
+    class Config(StageConfig):
+        render_s: float = Field(0.005, description="wall seconds a frame takes (sleeps, like a GIL-free render)")
+        latency_s: float = Field(0.0, description="sim seconds between capture and delivery (realtime only)")
+        freeze_after_frames: int | None = Field(None, description="after this many frames, keep returning the last one")
+        raise_at_frame: int | None = Field(None, description="read() raises DeviceError at this frame")
+
+    BLANK = np.zeros((480, 640), np.uint8)
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.world: FakeWorld | None = None
+        self._seq = 0
+        self._last: PointsFrame | None = None
+
+    @property
+    def _world(self) -> FakeWorld:
+        return self._require_connected(self.world)
+
+    def _connect(self, resources) -> None:
+        self.world = resources.get(WORLD_KEY)
+        if self.world is None:
+            raise DeviceError("fake_camera needs fake_arm")
+
+    def _close(self) -> None:
+        pass
+
+    def read(self) -> Frame:
+        if self.config.raise_at_frame is not None and self._seq + 1 >= self.config.raise_at_frame:
+            raise DeviceError("fake_camera: USB transfer failed")
+        limit = self.config.freeze_after_frames
+        if limit is not None and self._seq >= limit and self._last is not None:
+            time.sleep(self.config.render_s)
+            return self._last  # a stuck driver handing out an old frame: features go stale
+        with self._world.lock:
+            q, captured = self._world.q.copy(), self._world.sim_time
+        time.sleep(self.config.render_s)
+        if self.config.latency_s > 0 and self._world.realtime:
+            self._world.wait_until(captured + self.config.latency_s)
+        self._seq += 1
+        self._world.captures[self._seq] = q
+        self._last = PointsFrame(image=self.BLANK, timestamp=captured, seq=self._seq,
+                                 points=self._world.image_points(q))
+        return self._last
+
+
+class FakeDots(FeatureExtractor):
+    name = "fake_dots"
+
+    class Config(StageConfig):
+        lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
+        hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
+                                                    "second frame (counted from the first servo frame)")
+        raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
+        lose_frames: tuple[int, int] | None = Field(None, description="dot 3 is lost from the first to the second "
+                                                    "frame (counted from the run's first frame)")
+
+    def __init__(self, config=None):
+        super().__init__(config)
+        self.frames = 0
+        self.servo_frames: int | None = None  # counting once the schedule resets it after the probes
+
+    @property
+    def n_points(self) -> int:
+        return 4
+
+    def reset(self) -> None:
+        self.servo_frames = 0
+
+    def extract(self, frame: Frame) -> Features:
+        self.frames += 1
+        if self.config.raise_at_frame is not None and self.frames >= self.config.raise_at_frame:
+            raise RuntimeError(f"fake_dots: bug at frame {self.frames}")
+        valid = np.ones(4, bool)
+        f = np.array(typing.cast(PointsFrame, frame).points, float)
+        reason = None
+        if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
+            valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"
+        lost = self.config.lose_frames
+        if lost is not None and lost[0] <= self.frames < lost[1]:
+            valid[2], f[4:6], reason = False, np.nan, "dot 3 glitched"
+        hide = self.config.hide_frames
+        if hide is not None and self.servo_frames is not None:
+            self.servo_frames += 1
+            if hide[0] <= self.servo_frames < hide[1]:
+                valid[2], f[4:6], reason = False, np.nan, "dot 3 hidden"
+        return Features(f=f, valid=valid, timestamp=frame.timestamp, seq=self.frames, frame_seq=frame.seq,
+                        lost_reason=reason)
+
+
+STAGES = (FakeArm, FakeCamera, FakeDots)
+
+
+@hookimpl
+def uvs_register_stages(register):
+    for cls in STAGES:
+        register(cls)
+
+
+ESTIMATOR = "type: kalman, measurement_noise_px: 0.1, state_noise: 1.0, init: explore, explore_step_rad: 0.01"
+
+
+def pipeline_text(record_dir, name: str = "run", camera: str = "", features: str = "",
+                  controller: str = "type: proportional, gain: 3.0", schedule: str = "",
+                  tolerance_px: float = 0.1, max_steps: int = 1500, mode: str = "realtime", arm: str = "",
+                  estimator: str = ESTIMATOR) -> str:
+    return f"""
+arm: {{type: fake_arm{', ' + arm if arm else ''}}}
+camera: {{type: fake_camera{', ' + camera if camera else ''}}}
+features: {{type: fake_dots{', ' + features if features else ''}}}
+estimator: {{{estimator}}}
+controller: {{{controller}}}
+task:
+  desired: {{from_joints: {Q_GOAL.tolist()}}}
+  start: {{joints: {Q_START.tolist()}}}
+  tolerance_px: {tolerance_px}
+  max_steps: {max_steps}
+schedule: {{mode: {mode}, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
+           probe_duration_s: 0.1{', ' + schedule if schedule else ''}}}
+record: {{dir: {record_dir}, name: {name}, plots: false, progress: false}}
+"""
+
+
+def fake_pipeline(host, record_dir, **parts):
+    return validate_pipeline(parse_yaml(pipeline_text(record_dir, **parts), "fake.yaml"), host)
