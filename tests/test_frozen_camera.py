@@ -1,6 +1,6 @@
 """A frozen sensor (the last image stamped as new) must not teach the estimator that the joints
-move nothing: bit-identical features are not fed, and an exploratory move whose image did not
-change is made again."""
+move nothing: a sample of the same image as the frame before is not fed, and an exploratory move
+whose features did not change is made again."""
 
 import json
 
@@ -15,6 +15,7 @@ from uvs_core.runtime import task
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import FeatureSample, IncrementTracker
+from uvs_core.testing import kinematic_world
 
 
 class RecordingEstimator:
@@ -26,15 +27,16 @@ class RecordingEstimator:
         return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
 
 
-def sample(f, q, t):
+def sample(f, q, t, same_image=False):
     return FeatureSample(Features(f=np.array(f, float), valid=np.ones(1, bool), timestamp=t, seq=int(t)),
-                         JointState(np.array([q], float), np.zeros(1), t, int(t)))
+                         JointState(np.array([q], float), np.zeros(1), t, int(t)), same_image)
 
 
-def test_a_sample_repeating_the_previous_features_exactly_is_not_fed_and_the_next_pairs_with_the_last_real_one():
+def test_a_sample_of_the_same_image_is_not_fed_and_the_next_pairs_with_the_last_new_one():
     estimator = RecordingEstimator()
     tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
-    first, frozen, fresh = sample([10.0, 20.0], 0.0, 1), sample([10.0, 20.0], 0.1, 2), sample([11.0, 20.5], 0.2, 3)
+    first, frozen, fresh = (sample([10.0, 20.0], 0.0, 1), sample([10.0, 20.001], 0.1, 2, same_image=True),
+                            sample([11.0, 20.5], 0.2, 3))
     assert tracker.offer(first) is None
     assert tracker.offer(frozen) is None and tracker.unchanged == 1
     assert tracker.offer(fresh) is not None
@@ -55,20 +57,20 @@ def probes_of(result) -> list[dict]:
 
 def test_an_exploratory_move_that_saw_a_frozen_image_is_made_again(fake_host, tmp_path, monkeypatch):
     # frame 2 starts the first exploratory move; frames 3-8 repeat its features (the move and its end)
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="again", mode="lockstep",
-                                                       features="frozen_frames: [3, 9]"))
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="again", mode="lockstep",
+                                                       camera="frozen_frames: [3, 9]"))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     assert all(np.any(np.asarray(p["f1"]) != np.asarray(p["f0"])) for p in probes_of(result))
     monkeypatch.setattr(task, "PROBE_ATTEMPTS", 1)  # without the second try, that move measures nothing
-    once = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="once", mode="lockstep",
-                                                     features="frozen_frames: [3, 9]", max_steps=5))
+    once = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="once", mode="lockstep",
+                                                     camera="frozen_frames: [3, 9]", max_steps=5))
     assert np.array_equal(probes_of(once)[0]["f1"], probes_of(once)[0]["f0"])
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_frozen_frames_while_servoing_are_not_fed_to_the_estimator(fake_host, tmp_path, mode):
-    result = run_pipeline(realtime_fakes.fake_pipeline(fake_host, str(tmp_path), name="servo", mode=mode,
-                                                       features="frozen_frames: [60, 72]"))
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="servo", mode=mode,
+                                                       camera="frozen_frames: [60, 72]"))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     assert result.summary["samples_unchanged"] >= 3
     fed = [i for row in read_steps(result.run_dir) for i in row["increments"]]

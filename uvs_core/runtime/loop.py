@@ -45,6 +45,7 @@ class ServoLoop:
         self._pending_init: list[Increment] | None = None  # probes of an (re)initialisation, for the next row
         self.steps = 0
         self._last_frame_seq: int | None = None
+        self._last_image: np.ndarray | None = None  # a copy: a camera may fill the same buffer each frame
         self.frames_repeated = 0  # frames the camera handed out again (no new frame that period)
         self.below_tolerance = 0
         self.zero_since: float | None = None
@@ -143,7 +144,9 @@ class ServoLoop:
             features = self.session.features.extract(frame)
         if self.faults.active:
             features = self.faults.apply(features)
-        sample = FeatureSample(features, joints)
+        same_image = self._last_image is not None and np.array_equal(frame.image, self._last_image)
+        self._last_image = frame.image.copy()
+        sample = FeatureSample(features, joints, same_image)
         return self.gate.check(sample, self.estimate) if self.gate is not None else sample
 
     def control(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,

@@ -53,7 +53,7 @@ class OutlierGate:
         reason = (f"point {worst + 1} jumped {residual[worst]:.1f} px from where the joint motion puts it "
                   f"(outlier gate {limit[worst]:.1f} px)")
         gated = dataclasses.replace(features, valid=features.valid & ~outliers, lost_reason=reason)
-        return FeatureSample(gated, sample.joints)
+        return dataclasses.replace(sample, features=gated)
 
     def reset(self) -> None:
         """Forget the last sample (after a pause: the arm may have moved meanwhile)."""

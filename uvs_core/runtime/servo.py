@@ -15,10 +15,13 @@ from .excitation import Excitation
 
 @dataclass(frozen=True)
 class FeatureSample:
-    """Features with the joint state at the moment their frame was captured."""
+    """Features with the joint state at the moment their frame was captured. same_image: the
+    frame's pixels were those of the frame before, bit for bit (a frozen sensor, or a scene that
+    did not move)."""
 
     features: Features
     joints: JointState
+    same_image: bool = False
 
 
 class IncrementTracker:
@@ -26,10 +29,10 @@ class IncrementTracker:
     sample breaks the chain: the next increment starts from the next valid sample, never across
     the gap, and carries after_gap=True.
 
-    A sample whose features are bit-identical to the previous one is not fed either: sub-pixel
-    centroids of a new image never repeat exactly, so it is the same image again (a frozen
-    sensor stamping an old image as new), and pairing it with the joints of now would teach the
-    estimator that the joints move nothing. The next new image pairs with the last real one.
+    A sample of the same image as the frame before is not fed either: from a frozen sensor that
+    stamps an old image as new, pairing it with the joints of now would teach the estimator that
+    the joints move nothing (and from a scene that did not move it holds nothing new). The next
+    new image pairs with the last one that was new.
 
     The estimates it returns have seq = the number of increments taken since the estimator was
     initialised (what the record and `uvs replay` pair estimates by). Every increment fed waits
@@ -41,7 +44,7 @@ class IncrementTracker:
         self.previous: FeatureSample | None = None
         self.gap = False
         self.count = 0
-        self.unchanged = 0  # samples not fed because their features repeated the previous ones exactly
+        self.unchanged = 0  # samples not fed because their image repeated the frame before
         self.fed: collections.deque[Increment] = collections.deque()
 
     def offer(self, sample: FeatureSample | None) -> JacobianEstimate | None:
@@ -51,7 +54,7 @@ class IncrementTracker:
         if not sample.features.all_valid:
             self.break_chain()
             return None
-        if self.previous is not None and np.array_equal(sample.features.f, self.previous.features.f):
+        if sample.same_image:
             self.unchanged += 1
             return None
         previous, self.previous = self.previous, sample
