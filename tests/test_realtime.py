@@ -74,8 +74,8 @@ def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_
     pairs = {}
 
     class RecordingSample(FeatureSample):
-        def __init__(self, features, joints: JointState):
-            super().__init__(features, joints)
+        def __init__(self, features, joints: JointState, *rest, **named):
+            super().__init__(features, joints, *rest, **named)
             # publishing builds a frozen copy through __init__ again: keep the first, made on arrival
             pairs.setdefault(features.frame_seq, (joints.q.copy(), WORLDS[-1].q.copy()))
 
