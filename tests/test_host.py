@@ -1,5 +1,6 @@
 """The plugin host: typed registry, duplicate names, broken and disabled plugins."""
 
+import json
 import subprocess
 import sys
 import types
@@ -71,3 +72,16 @@ def test_disable_by_environment_variable_shows_in_uvs_plugins():
                          env={"UVS_DISABLE_PLUGINS": "estimators, proportional", "PATH": ""}, check=True).stdout
     assert any(line.startswith("estimators") and "disabled" in line for line in out.splitlines())
     assert any(line.startswith("proportional") and "disabled" in line for line in out.splitlines())
+
+
+def test_uvs_plugins_lists_each_builtin_plugin_with_its_stages_as_text_and_json(capsys):
+    from uvs_core.cli import main as uvs_main
+    assert uvs_main(["plugins"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.startswith("estimators") and "estimator:kalman" in line and " ok " in line for line in lines)
+    assert any("estimator:oracle (calibrated baseline, simulation only)" in line for line in lines)
+    assert uvs_main(["plugins", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    stages = {(s["kind"], s["name"]) for row in rows for s in row["stages"]}
+    assert {("estimator", "kalman"), ("controller", "proportional"), ("features", "white_blobs"),
+            ("arm", "sapien_arm"), ("arm", "serial_arm"), ("camera", "opencv_camera")} <= stages

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -154,6 +155,9 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             traceback.print_exc()
         return exit_code_for(exc)
+    except BrokenPipeError:  # `uvs plugins --json | head`: the reader left; nothing to report
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
+        return ExitCode.OK
     except Exception as exc:  # a bug in uvs or a plugin: say so in one line, the traceback on request
         print(f"error: internal error: {type(exc).__name__}: {exc} (a bug in uvs or a plugin: please report it "
               "with the output of --debug)", file=sys.stderr)
