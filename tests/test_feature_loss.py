@@ -77,6 +77,7 @@ def test_frames_late_at_rest_are_waited_for_on_the_clock():
 
     clock, image = Clock(), np.zeros((4, 4), np.uint8)
     session = SimpleNamespace(
+        last_image=None,
         arm=SimpleNamespace(read_state=lambda: JointState(np.zeros(6), np.zeros(6), clock.t, 0)),
         camera=SimpleNamespace(name="late", read=lambda: Frame(image, clock.t - 0.1, 0)),
         features=SimpleNamespace(extract=lambda frame: Features(np.zeros(8), np.ones(4, bool), frame.timestamp, 0)))

@@ -55,15 +55,30 @@ def probes_of(result) -> list[dict]:
     return json.loads((result.run_dir / "goal.json").read_text())["probes"]
 
 
-def test_an_exploratory_move_that_saw_a_frozen_image_is_made_again(fake_host, tmp_path, monkeypatch):
-    # frame 2 starts the first exploratory move; frames 3-8 repeat its features (the move and its end)
+def test_an_exploratory_move_seen_through_a_frozen_camera_is_measured_on_a_new_image_at_rest(fake_host, tmp_path,
+                                                                                              monkeypatch):
+    # frame 2 starts the first exploratory move; frames 3-8 repeat its image (the whole move and
+    # the first frame at rest): the end is measured on the first new image, at rest (in one try)
+    monkeypatch.setattr(task, "PROBE_ATTEMPTS", 1)
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="rest", mode="lockstep",
+                                                        camera="frozen_frames: [3, 9]"))
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    first = probes_of(result)[0]
+    world = kinematic_world.WORLDS[-1]
+    np.testing.assert_allclose(first["f1"], world.image_points(np.asarray(first["q1"])), atol=1e-9)
+
+
+def test_an_exploratory_move_frozen_for_longer_than_the_wait_is_made_again(fake_host, tmp_path, monkeypatch):
+    # frozen for longer than schedule.feature_loss_timeout_s (2 s, 100 frames): the end is taken
+    # on the old image after the wait, the move measures nothing, and it is made again
+    frozen = "frozen_frames: [3, 150]"
     result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="again", mode="lockstep",
-                                                       camera="frozen_frames: [3, 9]"))
+                                                        camera=frozen))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     assert all(np.any(np.asarray(p["f1"]) != np.asarray(p["f0"])) for p in probes_of(result))
     monkeypatch.setattr(task, "PROBE_ATTEMPTS", 1)  # without the second try, that move measures nothing
     once = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name="once", mode="lockstep",
-                                                     camera="frozen_frames: [3, 9]", max_steps=5))
+                                                      camera=frozen, max_steps=5))
     assert np.array_equal(probes_of(once)[0]["f1"], probes_of(once)[0]["f0"])
 
 

@@ -33,6 +33,7 @@ class RunSession:
         self.estimator = as_kind(stages["estimator"], JacobianEstimator)
         self.controller = as_kind(stages["controller"], Controller)
         self.resources = Resources()
+        self.last_image: np.ndarray | None = None  # the image runtime.task measured last (a frozen camera repeats it)
         self.stop_failures: list[str] = []
         self.guard: CommandGuard | None = None  # set once the arm is connected (it needs the arm's limits)
 

@@ -43,15 +43,23 @@ def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int,
     return _measure(session, session.camera.read())
 
 
-def grab_at_rest(session: RunSession, clock, period_s: float) -> tuple[Features, JointState, tuple[int, int]]:
+def grab_at_rest(session: RunSession, clock, period_s: float,
+                 moved_within_s: float = 0.0) -> tuple[Features, JointState, tuple[int, int]]:
     """Like grab_features, for an arm at rest: skips frames captured before now (a camera with
     latency still delivers frames of the arm moving, or of where it was before a place()), so
     that the frame shows the arm where the joint state says it is. After a stale frame it waits a
-    frame period on the run's clock: in lockstep only the clock brings a newer frame."""
+    frame period on the run's clock: in lockstep only the clock brings a newer frame.
+
+    moved_within_s > 0: the arm moved since the last frame measured, so a frame with that frame's
+    very image is a frozen camera's (it stamps an old image as new): skipped too, for up to
+    moved_within_s, after which it is taken (a move too small to change a pixel)."""
     since = session.arm.read_state().timestamp  # the data clock frames are stamped with
+    started, before = clock.now(), session.last_image
     for _ in range(MAX_STALE_FRAMES):
         frame = session.camera.read()
-        if frame.timestamp >= since:
+        frozen = (before is not None and clock.now() - started < moved_within_s
+                  and np.array_equal(frame.image, before))
+        if frame.timestamp >= since and not frozen:
             return _measure(session, frame)
         clock.wait(period_s)
     raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
@@ -62,6 +70,7 @@ def _measure(session: RunSession, frame) -> tuple[Features, JointState, tuple[in
     """The frame's features, the joint state read now, and the image size (w, h)."""
     state = session.arm.read_state()
     height, width = frame.image.shape[:2]
+    session.last_image = frame.image.copy()  # a copy: a camera may fill the same buffer each frame
     return session.features.extract(frame), state, (width, height)
 
 
@@ -157,7 +166,7 @@ def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfi
     schedule.feature_loss_timeout_s on the run's clock: a dot hidden for a moment (a hand, a
     glitch) while the arm stands still before a probe is waited for, as it is while servoing."""
     started = clock.now()
-    grabbed = grab_at_rest(session, clock, schedule.feature_period_s)
+    grabbed = grab_at_rest(session, clock, schedule.feature_period_s, schedule.feature_loss_timeout_s)
     if not grabbed[0].all_valid:
         log.warning("at rest before an exploratory move: %s; waiting up to %g s", grabbed[0].lost_reason,
                     schedule.feature_loss_timeout_s)
@@ -183,9 +192,12 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     # time (a render, a camera frame) while the arm keeps moving.
     started = clock.now()
     end, q1 = start, q0
+    frozen = False  # an image repeated while the arm moved: the camera stamps old images as new
     while clock.now() - started < duration - 1e-9:
         clock.wait(min(period, duration - (clock.now() - started)))
+        before = session.last_image
         features, state, _ = grab_features(session)
+        frozen = frozen or (before is not None and np.array_equal(session.last_image, before))
         if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
@@ -193,7 +205,8 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
     if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
-        rest, q_rest, _ = grab_at_rest(session, clock, schedule.feature_period_s)
+        wait_for_new_image_s = schedule.feature_loss_timeout_s if frozen else 0.0
+        rest, q_rest, _ = grab_at_rest(session, clock, schedule.feature_period_s, wait_for_new_image_s)
         if rest.all_valid:
             end, q1 = rest, q_rest
     session.send_velocity(-velocity)
