@@ -36,10 +36,8 @@ READY_TIMEOUT_S = 60.0  # spawn, import sapien, build the scene
 RENDER_TIMEOUT_S = 10.0
 STOP = b""
 # On a small machine the renderer would otherwise take the CPU from the control loop's threads; a
-# camera that delivers a frame a little later is the lesser harm. Measured on 2 vCPUs with the
-# kinematic test world: controller p99 jitter 0.1 ms alone, 0.5-0.7 ms beside one busy process at
-# nice 19, 2-3 ms beside two (at nice 19 or SCHED_IDLE alike: the host's scheduling), so software
-# rendering (Mesa lavapipe, one thread per core unless LP_NUM_THREADS says otherwise) gets one thread.
+# camera that delivers a frame a little later is the lesser harm (measured: docs/realtime.md). So
+# software rendering (Mesa lavapipe: a thread per core unless LP_NUM_THREADS says) gets one thread.
 RENDER_NICENESS = 19
 SOFTWARE_RENDER_THREADS = "1"
 READY, IMAGE, ERROR = b"R", b"I", b"E"  # tags of the child's answers
