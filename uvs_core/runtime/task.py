@@ -197,7 +197,8 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
         clock.wait(min(period, duration - (clock.now() - started)))
         before = session.last_image
         features, state, _ = grab_features(session)
-        frozen = frozen or (before is not None and np.array_equal(session.last_image, before))
+        now_seen = session.last_image
+        frozen = frozen or (before is not None and now_seen is not None and np.array_equal(now_seen, before))
         if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
