@@ -37,15 +37,10 @@ def _placeable(session: RunSession, key: str) -> Placeable:
     return session.arm
 
 
-def grab_features(session: RunSession) -> tuple[Features, JointState, tuple[int, int]]:
-    """The features of the next frame, the joint state read after it, and the image size (w, h).
-    The two agree only while the arm is still or the frame is fresh: see grab_at_rest."""
-    return _measure(session, session.camera.read())
-
-
 def grab_at_rest(session: RunSession, clock, period_s: float,
                  moved_within_s: float = 0.0) -> tuple[Features, JointState, tuple[int, int]]:
-    """Like grab_features, for an arm at rest: skips frames captured before now (a camera with
+    """The features of the next frame for an arm at rest (with the joint state read after it and
+    the image size (w, h)): skips frames captured before now (a camera with
     latency still delivers frames of the arm moving, or of where it was before a place()), so
     that the frame shows the arm where the joint state says it is. After a stale frame it waits a
     frame period on the run's clock: in lockstep only the clock brings a newer frame.
@@ -54,16 +49,20 @@ def grab_at_rest(session: RunSession, clock, period_s: float,
     very image is a frozen camera's (it stamps an old image as new): skipped too, for up to
     moved_within_s, after which it is taken (a move too small to change a pixel)."""
     since = session.arm.read_state().timestamp  # the data clock frames are stamped with
-    started, before = clock.now(), session.last_image
+    started = clock.now()
     for _ in range(MAX_STALE_FRAMES):
         frame = session.camera.read()
-        frozen = (before is not None and clock.now() - started < moved_within_s
-                  and np.array_equal(frame.image, before))
+        frozen = clock.now() - started < moved_within_s and _repeats_last_image(session, frame)
         if frame.timestamp >= since and not frozen:
             return _measure(session, frame)
         clock.wait(period_s)
     raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
                      f"the arm came to rest (frame timestamps and joint-state timestamps on different clocks?)")
+
+
+def _repeats_last_image(session: RunSession, frame) -> bool:
+    """Whether the frame's pixels are those of the last frame measured, bit for bit."""
+    return session.last_image is not None and np.array_equal(frame.image, session.last_image)
 
 
 def _measure(session: RunSession, frame) -> tuple[Features, JointState, tuple[int, int]]:
@@ -142,15 +141,17 @@ def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule
     started); a move that cannot start at all is tried in the opposite direction."""
     probes = []
     for index, dq in enumerate(moves):
-        probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
+        step = np.asarray(dq, float)
+        probe = _probe(session, clock, step, schedule, index)
         if probe is None:
-            probe = _probe(session, clock, -np.asarray(dq, float), schedule, index)
+            step = -step
+            probe = _probe(session, clock, step, schedule, index)
         for _ in range(PROBE_ATTEMPTS - 1):
             if probe is None or not np.array_equal(probe.f1, probe.f0):
                 break
             log.warning("exploratory move %d: the image after the move was the image before it (a frozen "
                         "camera?); moving again", index + 1)
-            probe = _probe(session, clock, np.asarray(dq, float), schedule, index)
+            probe = _probe(session, clock, step, schedule, index)  # the direction that could move
         if probe is not None:
             probes.append(probe)
     return probes
@@ -195,10 +196,9 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     frozen = False  # an image repeated while the arm moved: the camera stamps old images as new
     while clock.now() - started < duration - 1e-9:
         clock.wait(min(period, duration - (clock.now() - started)))
-        before = session.last_image
-        features, state, _ = grab_features(session)
-        now_seen = session.last_image
-        frozen = frozen or (before is not None and now_seen is not None and np.array_equal(now_seen, before))
+        frame = session.camera.read()
+        frozen = frozen or _repeats_last_image(session, frame)
+        features, state, _ = _measure(session, frame)
         if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
