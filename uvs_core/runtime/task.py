@@ -163,8 +163,8 @@ PROBE_ATTEMPTS = 3
 
 
 def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfig):
-    """grab_at_rest, again each frame period while a point is missing, for up to
-    schedule.feature_loss_timeout_s on the run's clock: a dot hidden for a moment (a hand, a
+    """grab_at_rest, again each frame period while a point is missing (the extractor reset), for
+    up to schedule.feature_loss_timeout_s on the run's clock: a dot hidden for a moment (a hand, a
     glitch) while the arm stands still before a probe is waited for, as it is while servoing."""
     started = clock.now()
     grabbed = grab_at_rest(session, clock, schedule.feature_period_s, schedule.feature_loss_timeout_s)
@@ -172,6 +172,9 @@ def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfi
         log.warning("at rest before an exploratory move: %s; waiting up to %g s", grabbed[0].lost_reason,
                     schedule.feature_loss_timeout_s)
     while not grabbed[0].all_valid and clock.now() - started < schedule.feature_loss_timeout_s:
+        # At rest the dots are found afresh rather than tracked: a tracker that lost its dots
+        # predicts them from motion that has stopped (the labels come from the cue either way).
+        session.features.reset()
         clock.wait(schedule.feature_period_s)
         grabbed = grab_at_rest(session, clock, schedule.feature_period_s)
     return grabbed
