@@ -3,9 +3,7 @@
 # The paper's task (examples/four_dots_fast.yaml, its own start) under each camera fault class
 # alone, side by side with the same seeds without faults (the seed draws the faults and the
 # dither): how many converge, how fast, how each run ended and whether any safety limit was
-# exceeded (README "Reliability"). The classes with a target (frame drops, a short occlusion, a
-# border distractor) and frozen frames run 20 seeds; the others 10, to keep the whole suite near
-# 45 min on 2 cores.
+# exceeded (README "Reliability"). Every class runs 20 seeds (about 70 min on 2 cores).
 # See docs/faults.md for each fault.
 #
 #   uvs bench benchmarks/suites/camera_faults.yaml --jobs 2
@@ -29,27 +27,20 @@ scenarios:
   - name: freeze                      # 1 % of frames start a 5-frame freeze
     set: [faults.camera.freeze.rate=0.01, faults.camera.freeze.frames=5]
   - name: latency_spikes              # 0.5 % of frames start 0.5 s of 0.1 s extra latency
-    trials: 10
     set: [faults.camera.latency.rate=0.005, faults.camera.latency.delay_s=0.1, faults.camera.latency.duration_s=0.5]
   - name: noise_2                     # Gaussian pixel noise, sigma 2 grey levels
-    trials: 10
     set: [faults.camera.noise.sigma=2]
   - name: brightness_steps            # 0.5 % of frames start 1 s at 0.6 x brightness
-    trials: 10
     set: [faults.camera.brightness.rate=0.005, faults.camera.brightness.gain=0.6]
   - name: blur                        # 1 % of frames start 5 frames of sigma 2 px blur
-    trials: 10
     set: [faults.camera.blur.rate=0.01, faults.camera.blur.sigma_px=2]
   - name: distractor_inside_moving    # a 5 px blob inside from t = 4 s, moving at 40 px/s
-    trials: 10
     set: [faults.camera.distractor.radius_px=5, faults.camera.distractor.place=inside,
           faults.camera.distractor.speed_px_s=40, faults.camera.distractor.start_s=4]
   - name: occlusion_3s_one_dot        # longer than schedule.feature_loss_timeout_s (2 s): must end cleanly, arm stopped
-    trials: 10
     set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=3]
   - name: feature_outliers            # 2 % of frames: one point displaced 5-20 px (after the extractor)
-    trials: 10
     set: [faults.feature_outliers.rate=0.02]
   - name: distractor_border_at_start  # the border blob from the first frame: at the goal image a dot-sized
-    trials: 10                        # blob cut by the border could be a clipped dot, so it is refused
+                                      # blob cut by the border could be a clipped dot, so it is refused
     set: [faults.camera.distractor.radius_px=8]
