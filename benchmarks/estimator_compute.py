@@ -15,6 +15,7 @@ import argparse
 import time
 
 import numpy as np
+from results_file import write_results
 
 from uvs_core.context import RunContext, seeded_rng
 from uvs_core.records import ControlInput, Increment, JointState
@@ -68,6 +69,7 @@ def main() -> None:
     for r in rows:
         print(f"| {r['estimator']} | {r['p50']:.3f} | {r['p99']:.3f} | {r['paper_p50']:.3f} | "
               f"{r['p50'] / r['paper_p50']:.2f} |")
+    write_results("estimator_compute", {"iterations": args.iterations, "ms_per_step": rows})
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import time
 
 import cv2
 import numpy as np
+from results_file import write_results
 
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
@@ -159,7 +160,11 @@ def main() -> None:
     print_error_against_view(per_dot, [0.0, 0.25, 0.30, 0.35, 0.40, 0.50, 1.0], 1, "depth m")
     errors = np.array([row[2] for row in per_dot]).ravel()
     shifts = np.array([row[3] for row in per_dot]).ravel()
-    print(f"\ncorrelation of the error's u and v components with the shift's: {np.corrcoef(errors, shifts)[0, 1]:.3f}")
+    correlation = float(np.corrcoef(errors, shifts)[0, 1])
+    print(f"\ncorrelation of the error's u and v components with the shift's: {correlation:.3f}")
+    write_results("feature_accuracy", {"poses": len(joints), "by_supersample": [
+        {key: value for key, value in r.items() if key != "per_dot"} for r in results],
+        "error_shift_correlation": correlation})
 
 
 if __name__ == "__main__":

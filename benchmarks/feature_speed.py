@@ -18,6 +18,7 @@ import argparse
 import time
 
 import numpy as np
+from results_file import write_results
 
 from uvs_core.records import Frame
 from uvs_core.resources import Resources
@@ -117,6 +118,7 @@ def main() -> None:
         print(f"| {name} | {r['median_ms']:.3f} | {r['mean_ms']:.3f} | {r['mean_px']:.4f} | {r['max_px']:.4f} |")
     print(f"\nfull / windows: {f['median_ms'] / w['median_ms']:.1f}x (median), "
           f"{f['mean_ms'] / w['mean_ms']:.1f}x (mean)")
+    write_results("feature_speed", {**best, "full_over_windows_median": f["median_ms"] / w["median_ms"]})
 
 
 if __name__ == "__main__":

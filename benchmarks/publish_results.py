@@ -10,28 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import subprocess
 import time
 from pathlib import Path
 
+from results_file import RESULTS_DIR, machine, provenance
+
 from uvs_core.bench.report import summarize
 from uvs_core.bench.results import latest_by_key, read_results
-
-RESULTS_DIR = Path(__file__).resolve().parent / "results"
-
-
-def git(*args: str) -> str:
-    try:
-        return subprocess.run(["git", *args], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def machine() -> dict:
-    return {"system": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(), "python": platform.python_version()}
 
 
 def written_at(path: Path) -> str:
@@ -52,8 +37,7 @@ def main() -> None:
     codes = sorted({row.get("code") or "not recorded" for row in rows})
     record = {
         "suite": suite, "command": args.command, "date": written_at(args.results),
-        "commit": args.commit or git("rev-parse", "--short", "HEAD"),
-        "dirty": False if args.commit else bool(git("status", "--porcelain", "--", "uvs_core", "plugins")),
+        **({"commit": args.commit, "dirty": False} if args.commit else provenance()),
         "note": args.note,
         "code": codes,  # the digest of the code each trial ran (uvs bench's `code` column): one when all ran the same
         "machine": machine(), "trials": len(rows), "tables": summarize(rows),

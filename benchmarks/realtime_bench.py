@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results_file import write_results
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "examples" / "four_dots.yaml"
@@ -278,6 +279,7 @@ def main() -> int:
     for title, rows in sections:
         print(f"### {title}\n\n{markdown(rows)}\n")
     print(f"run directories: {work}")
+    write_results(f"realtime_{args.part}", {title: rows for title, rows in sections})
     return 0
 
 

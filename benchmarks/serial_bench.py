@@ -19,6 +19,7 @@ import os
 import time
 
 import numpy as np
+from results_file import write_results
 
 from uvs_core.errors import DeviceError
 from uvs_plugins.serial_arm import SerialArm
@@ -134,8 +135,9 @@ def main() -> int:
     print(f"(a) SET_VELOCITY ({request} B) + STATE ({reply} B), {spec.n_joints} joints, "
           f"{args.samples} round trips; bytes on the wire alone: {wire_ms:.2f} ms at {args.baud} baud")
     print(f"    {'line':<22}{'median ms':>10}{'p99 ms':>10}{'max ms':>10}{'rate Hz':>10}{'errors':>8}")
+    latencies = {}
     for label, baud in ((f"{args.baud} baud emulated", args.baud), ("pty, unthrottled", None)):
-        r = latency(baud, args.samples, spec)
+        r = latencies[label] = latency(baud, args.samples, spec)
         print(f"    {label:<22}{r['median_ms']:>10.2f}{r['p99_ms']:>10.2f}{r['max_ms']:>10.2f}"
               f"{r['rate_hz']:>10.0f}{r['errors']:>8}")
 
@@ -163,6 +165,8 @@ def main() -> int:
         print(f"    {name:<38}{value}")
     for name, ok in checks.items():
         print(f"    {'PASS' if ok else 'FAIL'}  {name}")
+    write_results("serial", {"wire_ms": wire_ms, "round_trip": latencies, "soak": r, "checks": checks,
+                             "load_average_at_start": load})
     return 0 if all(checks.values()) else 1
 
 
