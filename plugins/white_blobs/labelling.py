@@ -5,6 +5,7 @@ frame-to-frame tracking, and back to the same numbers when a hidden dot reappear
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -254,7 +255,7 @@ class Labeller:
         if len(self._whole) != self.count:
             return current
         ratios = {label: blob.mass / max(self._whole[label].mass, 1e-12) for label, blob in current.items()}
-        typical = float(np.median(list(ratios.values())))
+        typical = statistics.median(ratios.values())  # np.median costs ~40x more on 4 numbers; the same value
         return {label: blob if abs(ratios[label] / max(typical, 1e-12) - 1.0) <= REFERENCE_MASS_CHANGE
                 else self._whole[label] for label, blob in current.items()}
 
