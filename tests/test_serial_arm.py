@@ -1,6 +1,7 @@
 """SerialArm against the arm emulator: real pyserial I/O through a pseudo-terminal."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,6 +22,7 @@ from uvs_plugins.serial_arm import protocol as proto
 from uvs_plugins.serial_arm.arm_model import ArmSpec
 from uvs_plugins.serial_arm.emulator import ArmEmulator
 from uvs_plugins.serial_arm.faults import Faults
+from uvs_plugins.serial_arm.link import CommandRejected
 
 # A watchdog period long enough that a loaded test machine does not trip it by accident.
 SPEC = ArmSpec(n_joints=6, velocity_limit_rad_s=1.0, watchdog_s=0.5)
@@ -112,12 +114,47 @@ def test_commands_are_clamped_keeping_their_direction(emulator):
         np.testing.assert_allclose(sent, [0.1, 0, 0, 0, 0, 0], rtol=1e-6)
 
 
-def test_invalid_commands_raise_value_error_and_stop_the_arm(emulator):
+def test_invalid_commands_raise_value_error_and_stop_the_arm(emulator, caplog):
     with connect(emulator) as arm:
         arm.send_velocity(np.full(6, 0.3))
-        with pytest.raises(ValueError, match=r"expected shape \(6,\), got \(3,\)"):
+        with pytest.raises(ValueError, match=rf"serial arm on {emulator.port}: velocity command.* "
+                                             r"expected shape \(6,\), got \(3,\)"):
             arm.send_velocity([1, 2, 3])
         np.testing.assert_array_equal(emulator.commanded_velocity(), np.zeros(6))
+        assert stops(emulator) == 1
+    assert not caplog.records  # the stop was acknowledged: nothing to warn about
+
+
+def test_the_stop_after_an_invalid_command_is_tried_once_and_its_failure_logged(emulator, caplog):
+    with connect(emulator, timeout_s=0.05, retries=2) as arm:
+        emulator.mute_replies = True
+        with pytest.raises(ValueError, match="expected shape"):  # the caller's error, not the stop's
+            arm.send_velocity([1, 2, 3])
+        assert stops(emulator) == 1  # one attempt: the error is reported anyway
+        emulator.mute_replies = False
+    [warning] = [r for r in caplog.records if r.levelname == "WARNING"]
+    assert re.fullmatch(rf"serial arm on {emulator.port}: STOP failed after 1 attempt\(s\), last problem: "
+                        r"no reply .* \(while stopping after an error\)", warning.getMessage())
+
+
+def test_an_invalid_command_before_connect_or_after_an_unplug_is_still_a_value_error(emulator, caplog):
+    with pytest.raises(ValueError, match="expected shape"):
+        SerialArm.from_options(port=emulator.port, n_joints=6).send_velocity([1, 2, 3])
+    arm = connect(emulator)
+    emulator.disconnect()
+    with pytest.raises(DeviceError):
+        arm.send_velocity(np.full(6, 0.1))
+    with pytest.raises(ValueError, match="expected shape"):
+        arm.send_velocity([1, 2, 3])
+    arm.close()
+    assert not [r for r in caplog.records if "while stopping" in r.getMessage()]  # no stop tried on a dead port
+
+
+def test_commands_are_sent_and_returned_as_the_float32_the_arm_receives(emulator):
+    with connect(emulator) as arm:
+        sent = arm.send_velocity([0.1, -0.2, 0.3, 0, 0, 1 / 3])
+        np.testing.assert_array_equal(sent, np.float32([0.1, -0.2, 0.3, 0, 0, 1 / 3]))
+        np.testing.assert_array_equal(sent, emulator.commanded_velocity())
         with pytest.raises(ValueError, match="non-finite"):
             arm.send_velocity([0, 0, np.nan, 0, 0, 0])
 
@@ -142,8 +179,9 @@ def test_watchdog_trips_when_commands_stop_and_not_while_they_flow(emulator_fact
         np.testing.assert_array_equal(emulator.commanded_velocity(), np.zeros(6))
         assert arm.read_state().q_dot[0] < 0.05  # decayed with the arm's 50 ms time constant
         assert arm.last_report.watchdog_tripped
-        with pytest.raises(DeviceError, match="watchdog tripped"):
+        with pytest.raises(CommandRejected, match="watchdog tripped") as rejected:
             arm.send_velocity(np.full(6, 0.2))
+        assert rejected.value.code == msg.WATCHDOG_TRIPPED
         arm.stop()  # re-enables motion
         arm.send_velocity(np.full(6, 0.2))
 
@@ -240,7 +278,7 @@ def test_unplugging_mid_run_is_a_device_error_and_close_still_works(emulator):
     emulator.disconnect()
     with pytest.raises(DeviceError, match=f"{emulator.port}: .*unplugged"):
         arm.send_velocity(np.full(6, 0.1))
-    with pytest.raises(DeviceError, match="not usable"):
+    with pytest.raises(DeviceError, match=r"not usable \((read|write) error \("):  # names the first failure
         arm.read_state()
     arm.close()
     arm.close()

@@ -151,11 +151,29 @@ def test_a_partial_frame_can_be_abandoned_when_the_line_goes_quiet():
     assert parser.abandon_partial() == [] and parser.pending == 0  # too short to be a frame head
 
 
+def test_abandoning_partial_frames_counts_every_byte_it_drops():
+    parser = proto.FrameParser()
+    parser.feed(b"\xa5\x5a\xc4\x82\x07" + EXAMPLES[4])
+    parser.abandon_partial()
+    # The head's first byte goes, and the 4 behind it are skipped to the next start of frame.
+    assert (parser.counters.truncated, parser.counters.bytes_discarded) == (1, 4)
+    parser.feed(b"\xa5\x5a\x10\x82\x09")  # exactly a frame head: a truncated frame, not noise
+    assert parser.abandon_partial() == [proto.FrameError("truncated", 0x82, 0x09)]
+    assert (parser.counters.truncated, parser.counters.bytes_discarded) == (2, 8)
+    parser.feed(b"\xa5\x5a\x10\x82")  # shorter than a head: dropped as noise
+    assert parser.abandon_partial() == []
+    assert (parser.counters.truncated, parser.counters.bytes_discarded, parser.pending) == (2, 12, 0)
+
+
 def test_payload_decoders_refuse_wrong_lengths():
     with pytest.raises(msg.MessageError, match="STATE payload has 3 bytes, expected 21"):
         msg.decode_state(b"abc", 2)
-    with pytest.raises(msg.MessageError, match="SET_VELOCITY"):
+    with pytest.raises(msg.MessageError, match="^SET_VELOCITY payload has 12 bytes, expected 8$"):
         msg.decode_velocity(bytes(12), 2)
+    with pytest.raises(msg.MessageError, match="^ACK payload has 2 bytes, expected 1$"):
+        msg.decode_ack(bytes(2))
+    with pytest.raises(msg.MessageError, match="^NACK payload has 1 bytes, expected 2$"):
+        msg.decode_nack(bytes(1))
     with pytest.raises(msg.MessageError, match="17 joints"):
         msg.decode_hello_reply(bytes([1, 17, 0, 0]))
     with pytest.raises(ValueError, match="exceeds"):
@@ -168,3 +186,8 @@ def test_float32_round_trip_and_state_flags():
     assert report.device_time_us == 5  # the device clock wraps at 2**32
     assert report.watchdog_tripped
     np.testing.assert_allclose(report.q, q, rtol=1e-7)
+
+
+def test_error_codes_are_described_and_unknown_ones_named_by_number():
+    assert msg.describe_error(msg.WATCHDOG_TRIPPED) == msg.ERROR_DESCRIPTIONS[msg.WATCHDOG_TRIPPED]
+    assert msg.describe_error(200) == "error code 200"
