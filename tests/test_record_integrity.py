@@ -125,3 +125,19 @@ def test_a_disk_filling_up_mid_run_stops_the_arm_and_keeps_the_steps_before(tmp_
     assert "recording step 31 failed (the disk is full)" in result.summary["end_reason"]
     assert len(read_steps(result.run_dir)) == 30
     assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6
+
+
+def test_a_write_error_names_the_step_the_error_and_where_the_steps_before_are(tmp_path):
+    recorder = record_module.RunRecorder(tmp_path)
+    recorder.step({"k": 1})
+    recorder._steps.write = lambda text: (_ for _ in ()).throw(OSError(5, "Input/output error"))
+    with pytest.raises(record_module.RunAborted) as caught:
+        recorder.step({"k": 2})
+    assert str(caught.value) == (f"recording step 2 failed: Input/output error; the 1 steps before it are in "
+                                 f"{tmp_path / 'steps.jsonl'}")  # not "the disk is full": it is not
+    recorder.close()
+
+
+def test_reading_the_steps_skips_a_last_line_cut_short_and_keeps_the_rest(tmp_path):
+    (tmp_path / "steps.jsonl").write_text('{"k": 1}\n{"k": 2}\n{"k": 3, "f": [1.0, 2')
+    assert read_steps(tmp_path) == [{"k": 1}, {"k": 2}]
