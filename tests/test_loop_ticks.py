@@ -1,0 +1,74 @@
+"""What the servo loop's feature tick hands on, seen from outside a lockstep run: the timing
+sections of the summary, every measured frame to the observer and the video, a frame handed out
+again counted and not measured twice, injected outliers caught by the outlier gate."""
+
+import numpy as np
+import pytest
+import realtime_fakes
+
+from uvs_core.config.load import validate_pipeline
+from uvs_core.config.yaml_positions import parse_yaml
+from uvs_core.errors import ExitCode
+from uvs_core.host import PluginHost
+from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.video import read_video
+from uvs_core.testing import kinematic_world
+
+
+@pytest.fixture
+def fake_host():
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    return host
+
+
+def pipeline(host, tmp_path, extra: str = "", video: bool = False, **parts):
+    text = kinematic_world.pipeline_text(str(tmp_path), mode="lockstep", **parts)
+    if video:
+        text = text.replace("progress: false}", "progress: false, video: true}")
+    return validate_pipeline(parse_yaml(text + extra, "fake.yaml"), host)
+
+
+class FrameCollector:
+    def __init__(self):
+        self.rows, self.frames = [], []
+
+    def row(self, row):
+        self.rows.append(row)
+
+    def frame(self, frame):
+        self.frames.append(frame)
+
+
+def test_every_measured_frame_reaches_the_observer_and_the_video_and_is_timed(fake_host, tmp_path):
+    observer = FrameCollector()
+    result = run_pipeline(pipeline(fake_host, tmp_path, video=True), observer=observer)
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    timing, steps = result.summary["timing"], result.summary["steps"]
+    assert set(timing) == {"physics", "render", "features", "estimator", "controller"}
+    assert timing["render"]["calls"] == timing["features"]["calls"] == timing["controller"]["calls"] == steps
+    assert 0 < timing["estimator"]["calls"] <= steps
+    assert observer.rows == read_steps(result.run_dir)
+    assert len(observer.frames) == steps
+    assert all(isinstance(frame.image, np.ndarray) for frame in observer.frames)
+    video = list(read_video(result.run_dir))
+    assert [(index, t) for index, t, _ in video] == [(k, frame.timestamp) for k, frame in enumerate(observer.frames)]
+    assert video[0][2].shape == (480, 640, 3)
+
+
+def test_a_frame_handed_out_again_is_counted_not_measured_and_the_arm_stops(fake_host, tmp_path):
+    result = run_pipeline(pipeline(fake_host, tmp_path, camera="freeze_after_frames: 60"))
+    assert result.exit_code == ExitCode.ABORTED and "features stale" in result.summary["end_reason"]
+    timing = result.summary["timing"]
+    repeated = timing["render"]["calls"] - timing["features"]["calls"]
+    assert repeated > 50 and result.summary["frames_repeated"] == repeated
+    assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6
+
+
+def test_injected_outliers_are_caught_by_the_outlier_gate_and_the_run_converges(fake_host, tmp_path):
+    result = run_pipeline(pipeline(fake_host, tmp_path, schedule="outlier_gate_px: 3.0",
+                                   extra="faults: {feature_outliers: {rate: 0.05, min_px: 10, max_px: 20}}\n"))
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    gated = [row for row in read_steps(result.run_dir) if "outlier gate" in (row["zero_reason"] or "")]
+    assert result.summary["outliers_gated"] >= len(gated) > 0
