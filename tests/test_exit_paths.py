@@ -3,14 +3,18 @@ on what the (fake) arm received last, not on what the code meant to send. Signal
 test_record_integrity.py (lockstep) and test_realtime_signals.py (realtime); lost features in
 test_feature_loss.py."""
 
+import os
+import signal
+import time
+
 import pytest
 import realtime_fakes
 
 from uvs_core.context import seeded_rng
-from uvs_core.errors import DeviceError, ExitCode
+from uvs_core.errors import DeviceError, ExitCode, RunAborted
 from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline
-from uvs_core.runtime.session import RunSession
+from uvs_core.runtime.session import RunSession, TerminationSignals
 from uvs_core.testing import kinematic_world
 
 ZERO = [0.0] * 6
@@ -118,3 +122,14 @@ def test_each_stage_gets_the_seed_its_own_generator_and_the_truth_only_when_cali
             assert stage.context.seed == 11, block
             assert stage.context.rng.random() == seeded_rng(11, block).random(), block  # its own stream
             assert stage.context.truth is (session.arm if block == "estimator" else None), block
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, ExitCode.TERMINATED), (signal.SIGINT, ExitCode.INTERRUPTED)])
+def test_a_stop_signal_during_a_run_is_a_run_aborted_with_its_exit_status_and_handlers_come_back(signum, code):
+    before = signal.getsignal(signum)
+    with pytest.raises(RunAborted, match=f"^stopped by {signal.Signals(signum).name}$") as caught:
+        with TerminationSignals():
+            os.kill(os.getpid(), signum)
+            time.sleep(1.0)  # the handler runs at the next bytecode; this is not reached
+    assert caught.value.exit_code == code
+    assert signal.getsignal(signum) is before
