@@ -8,10 +8,8 @@ import realtime_fakes
 
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
-from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
-from uvs_core.runtime.servo import FeatureSample, IncrementTracker
 from uvs_core.testing import kinematic_world
 
 HIDDEN = "dot 3 hidden"
@@ -86,33 +84,3 @@ def test_frames_late_at_rest_are_waited_for_on_the_clock():
     features, joints, size = grab_at_rest(session, clock, 0.02)
     assert features.timestamp >= 1.0 and clock.t == pytest.approx(1.1) and size == (4, 4)
 
-
-class _RecordingEstimator:
-    def __init__(self):
-        self.increments = []
-
-    def update(self, increment):
-        self.increments.append(increment)
-        return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
-
-
-def _sample(q, t, valid=True):
-    return FeatureSample(Features(f=np.array([10.0 + q, 20.0]), valid=np.array([valid]), timestamp=t, seq=int(t)),
-                         JointState(np.array([q], float), np.zeros(1), t, int(t)))
-
-
-def test_an_increment_after_a_broken_chain_is_marked_after_gap_and_only_that_one():
-    estimator = _RecordingEstimator()
-    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
-    tracker.break_chain()  # nothing before it to be cut off: no gap
-    for k in range(3):
-        tracker.offer(_sample(0.1 * k, k))
-    tracker.offer(_sample(0.3, 3, valid=False))  # a lost sample breaks the chain
-    tracker.offer(_sample(0.4, 4))
-    tracker.offer(_sample(0.5, 5))
-    tracker.break_chain()  # the arm moved without samples (exploratory moves)
-    tracker.offer(_sample(0.6, 6))
-    tracker.offer(_sample(0.7, 7))
-    tracker.offer(_sample(0.8, 8))
-    assert [(i.t0, i.t1, i.after_gap) for i in estimator.increments] == [
-        (0, 1, False), (1, 2, False), (4, 5, True), (6, 7, True), (7, 8, False)]

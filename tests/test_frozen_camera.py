@@ -10,38 +10,10 @@ import realtime_fakes
 
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
-from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime import task
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
-from uvs_core.runtime.servo import FeatureSample, IncrementTracker
 from uvs_core.testing import kinematic_world
-
-
-class RecordingEstimator:
-    def __init__(self):
-        self.increments = []
-
-    def update(self, increment):
-        self.increments.append(increment)
-        return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
-
-
-def sample(f, q, t, same_image=False):
-    return FeatureSample(Features(f=np.array(f, float), valid=np.ones(1, bool), timestamp=t, seq=int(t)),
-                         JointState(np.array([q], float), np.zeros(1), t, int(t)), same_image)
-
-
-def test_a_sample_of_the_same_image_is_not_fed_and_the_next_pairs_with_the_last_new_one():
-    estimator = RecordingEstimator()
-    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
-    first, frozen, fresh = (sample([10.0, 20.0], 0.0, 1), sample([10.0, 20.001], 0.1, 2, same_image=True),
-                            sample([11.0, 20.5], 0.2, 3))
-    assert tracker.offer(first) is None
-    assert tracker.offer(frozen) is None and tracker.unchanged == 1
-    assert tracker.offer(fresh) is not None
-    [increment] = estimator.increments
-    assert (increment.q0.tolist(), increment.q1.tolist(), increment.t0, increment.t1) == ([0.0], [0.2], 1, 3)
 
 
 @pytest.fixture

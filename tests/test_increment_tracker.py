@@ -1,0 +1,50 @@
+"""IncrementTracker, what the estimator is fed: one increment between consecutive valid samples
+of new images, never across a lost sample, a gap in the chain or a repeated image."""
+
+import numpy as np
+
+from uvs_core.records import Features, JacobianEstimate, JointState
+from uvs_core.runtime.servo import FeatureSample, IncrementTracker
+
+
+class RecordingEstimator:
+    def __init__(self):
+        self.increments = []
+
+    def update(self, increment):
+        self.increments.append(increment)
+        return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
+
+
+def sample(f, q, t, same_image=False, valid=True):
+    return FeatureSample(Features(f=np.array(f, float), valid=np.array([valid]), timestamp=t, seq=int(t)),
+                         JointState(np.array([q], float), np.zeros(1), t, int(t)), same_image)
+
+
+def test_a_sample_of_the_same_image_is_not_fed_and_the_next_pairs_with_the_last_new_one():
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    first, frozen, fresh = (sample([10.0, 20.0], 0.0, 1), sample([10.0, 20.001], 0.1, 2, same_image=True),
+                            sample([11.0, 20.5], 0.2, 3))
+    assert tracker.offer(first) is None
+    assert tracker.offer(frozen) is None and tracker.unchanged == 1
+    assert tracker.offer(fresh) is not None
+    [increment] = estimator.increments
+    assert (increment.q0.tolist(), increment.q1.tolist(), increment.t0, increment.t1) == ([0.0], [0.2], 1, 3)
+
+
+def test_an_increment_after_a_broken_chain_is_marked_after_gap_and_only_that_one():
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    tracker.break_chain()  # nothing before it to be cut off: no gap
+    for k in range(3):
+        tracker.offer(sample([10.0, 20.0], 0.1 * k, k))
+    tracker.offer(sample([10.0, 20.0], 0.3, 3, valid=False))  # a lost sample breaks the chain
+    tracker.offer(sample([10.0, 20.0], 0.4, 4))
+    tracker.offer(sample([10.0, 20.0], 0.5, 5))
+    tracker.break_chain()  # the arm moved without samples (exploratory moves)
+    tracker.offer(sample([10.0, 20.0], 0.6, 6))
+    tracker.offer(sample([10.0, 20.0], 0.7, 7))
+    tracker.offer(sample([10.0, 20.0], 0.8, 8))
+    assert [(i.t0, i.t1, i.after_gap) for i in estimator.increments] == [
+        (0, 1, False), (1, 2, False), (4, 5, True), (6, 7, True), (7, 8, False)]
