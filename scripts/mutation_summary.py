@@ -18,7 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 EQUIVALENT_FILE = ROOT / "scripts" / "mutation-equivalent.txt"
-KILLED = {"killed", "timeout", "caught by type check"}
+KILLED = {"killed", "timeout", "segfault", "caught by type check"}  # a test run that crashed noticed the mutant too
 
 
 def read_equivalent() -> dict[str, str]:

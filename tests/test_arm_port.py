@@ -54,7 +54,9 @@ def test_commands_pass_through_and_the_ones_the_driver_changed_are_counted():
     port = ArmPort(arm, JointHistory())  # type: ignore[arg-type]
     np.testing.assert_array_equal(port.send_velocity(np.array([0.5, -0.5])), [0.5, -0.5])
     np.testing.assert_array_equal(port.send_velocity(np.array([2.0, 0.0])), [1.0, 0.0])
-    assert port.driver_clamped == 1 and arm.calls == [("send", [0.5, -0.5]), ("send", [2.0, 0.0])]
+    np.testing.assert_array_equal(port.send_velocity(np.array([0.0, -3.0])), [0.0, -1.0])
+    assert port.driver_clamped == 2
+    assert arm.calls == [("send", [0.5, -0.5]), ("send", [2.0, 0.0]), ("send", [0.0, -3.0])]
 
 
 def test_the_states_read_go_into_the_history():

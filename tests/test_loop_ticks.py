@@ -1,6 +1,7 @@
 """What the servo loop's feature tick hands on, seen from outside a lockstep run: the timing
 sections of the summary, every measured frame to the observer and the video, a frame handed out
-again counted and not measured twice, injected outliers caught by the outlier gate."""
+again counted and not measured twice, injected outliers caught by the outlier gate; and the
+commander's zero commands with their reasons."""
 
 import numpy as np
 import pytest
@@ -10,10 +11,13 @@ from uvs_core.config.load import validate_pipeline
 from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
+from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.servo import Commander, FeatureSample
 from uvs_core.runtime.video import read_video
 from uvs_core.testing import kinematic_world
+from uvs_plugins.proportional import Proportional
 
 
 @pytest.fixture
@@ -72,3 +76,23 @@ def test_injected_outliers_are_caught_by_the_outlier_gate_and_the_run_converges(
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     gated = [row for row in read_steps(result.run_dir) if "outlier gate" in (row["zero_reason"] or "")]
     assert result.summary["outliers_gated"] >= len(gated) > 0
+
+
+def test_the_commander_gives_zero_and_says_why_whenever_its_inputs_cannot_be_trusted():
+    commander = Commander(Proportional(), f_star=np.zeros(2), velocity_limits=np.ones(1),
+                          position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.25)
+    estimate, joints = JacobianEstimate(np.ones((2, 1)), 0.0, 1), JointState(np.zeros(1), np.zeros(1), 1.0, 1)
+
+    def features(timestamp=1.0, valid=True):
+        return FeatureSample(Features(f=np.array([1.0, 2.0]), valid=np.array([valid]), timestamp=timestamp, seq=1,
+                                      lost_reason=None if valid else "dot 1 hidden"), joints)
+
+    def command(sample):
+        u, reason = commander.command(sample, estimate, joints, now=1.0)
+        return u.tolist(), reason
+
+    assert command(None) == ([0.0], "no features yet")
+    assert command(features(valid=False)) == ([0.0], "features lost: dot 1 hidden")
+    assert command(features(timestamp=0.5)) == ([0.0], "features stale: 500 ms old (limit 250 ms)")
+    u, reason = command(features())
+    assert reason is None and u[0] < 0  # toward f* = 0 along J = [1, 1]
