@@ -8,10 +8,12 @@ import pytest
 import realtime_fakes
 
 from uvs_core.config.load import validate_pipeline
+from uvs_core.config.model import ExcitationConfig
 from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.records import Features, JacobianEstimate, JointState
+from uvs_core.runtime.excitation import Excitation
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import Commander, FeatureSample
@@ -96,3 +98,67 @@ def test_the_commander_gives_zero_and_says_why_whenever_its_inputs_cannot_be_tru
     assert command(features(timestamp=0.5)) == ([0.0], "features stale: 500 ms old (limit 250 ms)")
     u, reason = command(features())
     assert reason is None and u[0] < 0  # toward f* = 0 along J = [1, 1]
+
+
+class ScriptedController:
+    """Answers every command with `output` and keeps what it was given."""
+
+    name = "scripted"
+
+    def __init__(self, output):
+        self.output, self.inputs = output, []
+
+    def command(self, inputs):
+        self.inputs.append(inputs)
+        return self.output
+
+    def error_norm(self, f, f_star):
+        return float(np.linalg.norm(f - f_star))
+
+
+def scripted_commander(output, n=1, **options):
+    return Commander(ScriptedController(output), f_star=np.zeros(2), velocity_limits=np.ones(n),  # type: ignore[arg-type]
+                     position_limits=np.tile([-3.0, 3.0], (n, 1)), dt=0.02, max_feature_age_s=0.25, **options)
+
+
+def captured(q, timestamp=1.0):
+    joints = JointState(np.array(q, float), np.zeros(len(q)), timestamp, 1)
+    return FeatureSample(Features(f=np.array([1.0, 2.0]), valid=np.ones(1, bool), timestamp=timestamp, seq=1), joints)
+
+
+def test_the_controller_gets_every_input_and_with_latency_compensation_features_moved_on_to_now():
+    goal_jacobian, estimate = np.full((2, 1), 7.0), JacobianEstimate(np.array([[1.0], [2.0]]), 0.0, 1)
+    now_joints = JointState(np.array([0.1]), np.zeros(1), 1.2, 2)
+    for compensate, f_expected in ((False, [1.0, 2.0]), (True, [1.1, 2.2])):
+        commander = scripted_commander([1], compensate_latency=compensate, goal_jacobian=goal_jacobian)
+        u, reason = commander.command(captured([0.0]), estimate, now_joints, now=1.2)
+        assert reason is None and u.dtype == np.float64 and u.tolist() == [1.0]
+        [inputs] = commander.controller.inputs  # type: ignore[attr-defined]
+        np.testing.assert_allclose(inputs.f, f_expected, rtol=1e-12)
+        assert inputs.estimate is estimate and inputs.joints is now_joints and inputs.dt == 0.02
+        assert inputs.f_star is commander.f_star and inputs.goal_jacobian is goal_jacobian
+        assert inputs.velocity_limits is commander.velocity_limits
+        assert inputs.position_limits is commander.position_limits
+
+
+def test_features_exactly_as_old_as_the_limit_are_still_used():
+    u, reason = scripted_commander([0.5]).command(captured([0.0], timestamp=0.75), JacobianEstimate(
+        np.ones((2, 1)), 0.0, 1), captured([0.0]).joints, now=1.0)
+    assert (u.tolist(), reason) == ([0.5], None)
+
+
+@pytest.mark.parametrize("output, says", [([0.5, 0.5], "[0.5, 0.5]"), ([float("nan")], "[nan]")])
+def test_a_mis_shaped_or_non_finite_controller_output_is_refused_and_zero_sent(output, says):
+    u, reason = scripted_commander(output).command(captured([0.0]), JacobianEstimate(np.ones((2, 1)), 0.0, 1),
+                                                   captured([0.0]).joints, now=1.0)
+    assert u.tolist() == [0.0]
+    assert reason == f"controller 'scripted' gave a non-finite or mis-shaped command {says}"
+
+
+def test_the_dither_is_added_after_the_controller_and_kept_within_the_velocity_limits():
+    excitation = Excitation(ExcitationConfig(amplitude=2.0, fade_below_px=0.0), np.random.default_rng(0))
+    commander = scripted_commander([0.9, 0.0], n=2, excitation=excitation)
+    estimate = JacobianEstimate(np.ones((2, 2)), 0.0, 1)
+    u, reason = commander.command(captured([0.0, 0.0]), estimate, captured([0.0, 0.0]).joints, now=1.0)
+    assert reason is None and u[1] != 0.0  # a dither at right angles to [0.9, 0]
+    assert np.abs(u).max() == pytest.approx(1.0)  # |0.9 + dither| went past 1 rad/s: scaled back
