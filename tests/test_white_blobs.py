@@ -187,9 +187,30 @@ def test_tracking_follows_a_fast_steady_motion_from_where_the_velocity_puts_each
         features = extract(scene(centres, faint_cue), extractor, seq=k)
         assert features.all_valid, (k, features.lost_reason)
         np.testing.assert_allclose(features.points, centres, atol=0.03)
-    # a sudden stop is 30 px from the guess: reported, not mislabelled
-    stopped = extract(scene(square_target((410, 247), roll_deg=14.0), faint_cue), extractor, seq=8)
-    assert not stopped.valid.any() and "not found within 20 px of where it was expected" in stopped.lost_reason
+    # a sudden stop is 30 px from the velocity's guess, but where the dots were: still tracked
+    stopped = square_target((410, 247), roll_deg=14.0)
+    features = extract(scene(stopped, faint_cue), extractor, seq=8)
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, stopped, atol=0.03)
+    # 30 px from where they were and from where the velocity (now zero) puts them: reported, not mislabelled
+    jumped = extract(scene(square_target((440, 247), roll_deg=14.0), faint_cue), extractor, seq=9)
+    assert not jumped.valid.any() and "not found within 20 px of where it was expected" in jumped.lost_reason
+
+
+def test_dots_whose_motion_turns_back_stay_tracked_beside_a_border_blob_the_cue_would_refuse():
+    """A dither (or any reversal) of 12 px a frame puts a dot 24 px off its constant-velocity guess
+    but 12 px from where it was. The cue cannot stand in here: a dot-sized blob cut by the border
+    could be a clipped dot, so without tracking the four would be lost."""
+    extractor = WhiteBlobs()
+    border_blob = [[3.0, 300.0]]  # appears once the dots are tracked (at the first frame it is refused)
+    u_offsets = [0, 12, 24, 36, 24, 12, 0, 12, 24]  # turns back at frames 4 and 7
+    for seq, du in enumerate(u_offsets):
+        centres = square_target((300 + du, 240), half_side=60, roll_deg=10)
+        image = with_blobs(centres, border_blob, [5.0]) if seq >= 2 else scene(centres)
+        features = extractor.extract(frame_at(image, seq, seq * 0.02))
+        assert features.all_valid, (seq, features.lost_reason)
+        np.testing.assert_allclose(features.points, centres, atol=0.03)
+        assert not extractor.diagnostics().relabelled
 
 
 def test_reset_forgets_the_tracked_labels():
@@ -507,6 +528,32 @@ def test_a_dot_covered_gradually_by_a_sliding_occluder_is_taken_back_when_whole(
         seq += 1
     assert partly_covered > 0 and not features.valid[hidden]
     features = extractor.extract(frame_at(scene(centres), seq, seq * 0.02))  # the occluder is lifted away
+    assert features.all_valid, features.lost_reason
+    np.testing.assert_allclose(features.points, centres, atol=0.03)
+
+
+def test_a_dot_partly_covered_while_the_target_moves_is_looked_for_where_the_others_put_it():
+    """An occluder covers part of dot 3 for 20 frames, moving with it, while the target moves on
+    1.5 px a frame; then it covers the dot, then it is lifted. The reference view kept for the
+    dot's return is one moment's view of all four dots, so the others place the hidden dot where
+    it is now, not where it was when the occluder first touched it (30 px off by then)."""
+    extractor = WhiteBlobs()
+
+    def target(k):
+        return square_target((250 + 1.5 * k, 240), half_side=60, roll_deg=10)
+
+    distractor = [[540.0, 400.0]]  # dot-sized, so the cue alone cannot tell which four are the dots
+    for seq in range(3):
+        assert extractor.extract(frame_at(scene(target(seq)), seq, seq * 0.02)).all_valid
+    partly_covered = 0
+    for seq, dx in enumerate([14.0] * 20 + [0.0] * 3, start=3):
+        centres = target(seq)
+        image = occluded(with_blobs(centres, distractor, [5.0]), centres[2] + [dx, 0.0], radius=14.0)
+        partly_covered += int(extractor.extract(frame_at(image, seq, seq * 0.02)).valid[2] and dx > 0)
+    assert partly_covered == 20  # tracked all along, smaller
+    seq = 26
+    centres = target(seq)
+    features = extractor.extract(frame_at(with_blobs(centres, distractor, [5.0]), seq, seq * 0.02))
     assert features.all_valid, features.lost_reason
     np.testing.assert_allclose(features.points, centres, atol=0.03)
 

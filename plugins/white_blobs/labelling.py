@@ -247,17 +247,20 @@ class Labeller:
             self._whole = {}
 
     def _still_whole(self, current: dict[int, Blob]) -> dict[int, Blob]:
-        """The reference view of every dot for when one is hidden: `current`, except for a dot
-        whose integrated intensity fell (or rose) against its siblings' since the reference, by
-        more than a frame's motion explains. That dot is being covered (an occluder sliding onto
-        it, still tracked), and its reference stays as it was whole, so that it is taken back
-        when it is whole again, not at the size it had when the occluder first touched it."""
+        """The reference view of every dot for when one is hidden: `current`, unless a dot's
+        integrated intensity fell (or rose) against its siblings' since the reference by more
+        than a frame's motion explains. That dot is being covered (an occluder sliding onto it,
+        still tracked), and the whole reference view stays as it was: the dot is taken back when
+        it is whole again, not at the size it had when the occluder first touched it, and where
+        the others put it by a similarity from one moment's view (a reference of that dot alone
+        from then, among the others' from now, would place it where it was then)."""
         if len(self._whole) != self.count:
             return current
-        ratios = {label: blob.mass / max(self._whole[label].mass, 1e-12) for label, blob in current.items()}
-        typical = statistics.median(ratios.values())  # np.median costs ~40x more on 4 numbers; the same value
-        return {label: blob if abs(ratios[label] / max(typical, 1e-12) - 1.0) <= REFERENCE_MASS_CHANGE
-                else self._whole[label] for label, blob in current.items()}
+        ratios = [blob.mass / max(self._whole[label].mass, 1e-12) for label, blob in current.items()]
+        typical = statistics.median(ratios)  # np.median costs ~40x more on 4 numbers; the same value
+        if all(abs(ratio / max(typical, 1e-12) - 1.0) <= REFERENCE_MASS_CHANGE for ratio in ratios):
+            return current
+        return self._whole
 
     def _lost(self, detection: Detection, cue_problem: str | None) -> Labelling:
         reason = cue_problem or scene_summary(detection, self.count)
@@ -269,7 +272,9 @@ class Labeller:
         expected (`guesses`), and a hidden dot's label to a blob of its size where it should be."""
         candidates = good + border
         jump = self.config.track_max_jump_px
-        matches = associate(guesses, [(blob.u, blob.v) for blob in candidates], jump)
+        positions = [(blob.u, blob.v) for blob in candidates]
+        matches = associate(guesses, positions, jump)
+        guesses = {**guesses, **self._turned_back(matches, positions, guesses)}
         unmatched = [candidates[i] for i in range(len(candidates)) if i not in matches.values()]
         result = Labelling([None] * self.count, np.zeros(self.count, bool))
         for label in range(self.count):
@@ -278,6 +283,21 @@ class Labeller:
             self._check_size_on_return(label, mass, result)
         self._check_against_cue_rules(result)
         return result
+
+    def _turned_back(self, matches: dict[int, int], positions: list[Point],
+                     guesses: dict[int, Point]) -> dict[int, Point]:
+        """Match tracked labels not found near where their velocity puts them to blobs near where
+        they were: a dot whose image motion turned back (a dither, a reversal) is off the
+        constant-velocity guess by twice its motion in a frame. Adds to `matches`; returns the
+        guesses those labels were matched from (their last positions)."""
+        last = {label: (blob.u, blob.v) for label, blob in self._last.items()
+                if label not in matches and label in guesses and guesses[label] != (blob.u, blob.v)}
+        if not last:
+            return {}
+        free = [i for i in range(len(positions)) if i not in matches.values()]
+        found = associate(last, [positions[i] for i in free], self.config.track_max_jump_px)
+        matches.update({label: free[k] for label, k in found.items()})
+        return {label: last[label] for label in found}
 
     def _carry_label(self, label: int, matches: dict[int, int], candidates: list[Blob],
                      unmatched: list[Blob], result: Labelling, expected: dict[int, Point]) -> None:
