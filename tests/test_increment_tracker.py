@@ -48,3 +48,15 @@ def test_an_increment_after_a_broken_chain_is_marked_after_gap_and_only_that_one
     tracker.offer(sample([10.0, 20.0], 0.8, 8))
     assert [(i.t0, i.t1, i.after_gap) for i in estimator.increments] == [
         (0, 1, False), (1, 2, False), (4, 5, True), (6, 7, True), (7, 8, False)]
+
+
+def test_estimates_are_numbered_by_the_increments_fed_and_a_sample_offered_twice_is_fed_once():
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    first, second, third = (sample([10.0, 20.0], 0.1 * k, k) for k in range(3))
+    assert tracker.offer(first) is None  # nothing to pair it with yet
+    assert tracker.offer(second).seq == 1  # type: ignore[union-attr]
+    assert tracker.offer(second) is None  # the same sample again (no new frame this period)
+    assert tracker.offer(third).seq == 2  # type: ignore[union-attr]
+    assert tracker.count == 2 and len(estimator.increments) == 2
+    assert [i.t1 for i in tracker.take_fed()] == [1, 2] and tracker.take_fed() == []

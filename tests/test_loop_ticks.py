@@ -155,10 +155,14 @@ def test_a_mis_shaped_or_non_finite_controller_output_is_refused_and_zero_sent(o
     assert reason == f"controller 'scripted' gave a non-finite or mis-shaped command {says}"
 
 
-def test_the_dither_is_added_after_the_controller_and_kept_within_the_velocity_limits():
-    excitation = Excitation(ExcitationConfig(amplitude=2.0, fade_below_px=0.0), np.random.default_rng(0))
+@pytest.mark.parametrize("fade_below_px, expected", [
+    (0.0, [0.5, 1.0]),  # dither 2 x 0.9 at right angles: [0.9, 1.8] is past 1 rad/s, scaled back
+    (5.0, [0.9, 1.8 * np.sqrt(5) / 5]),  # the error (sqrt(5) px) is below 5 px: the dither shrinks with it
+])
+def test_the_dither_is_added_after_the_controller_and_kept_within_the_velocity_limits(fade_below_px, expected):
+    excitation = Excitation(ExcitationConfig(amplitude=2.0, fade_below_px=fade_below_px), np.random.default_rng(0))
     commander = scripted_commander([0.9, 0.0], n=2, excitation=excitation)
     estimate = JacobianEstimate(np.ones((2, 2)), 0.0, 1)
     u, reason = commander.command(captured([0.0, 0.0]), estimate, captured([0.0, 0.0]).joints, now=1.0)
-    assert reason is None and u[1] != 0.0  # a dither at right angles to [0.9, 0]
-    assert np.abs(u).max() == pytest.approx(1.0)  # |0.9 + dither| went past 1 rad/s: scaled back
+    assert reason is None
+    np.testing.assert_allclose(np.abs(u), expected, rtol=1e-9)
