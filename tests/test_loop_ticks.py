@@ -82,7 +82,7 @@ def test_injected_outliers_are_caught_by_the_outlier_gate_and_the_run_converges(
 
 def test_the_commander_gives_zero_and_says_why_whenever_its_inputs_cannot_be_trusted():
     commander = Commander(Proportional(), f_star=np.zeros(2), velocity_limits=np.ones(1),
-                          position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.25)
+                          position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.75)
     estimate, joints = JacobianEstimate(np.ones((2, 1)), 0.0, 1), JointState(np.zeros(1), np.zeros(1), 1.0, 1)
 
     def features(timestamp=1.0, valid=True):
@@ -95,7 +95,8 @@ def test_the_commander_gives_zero_and_says_why_whenever_its_inputs_cannot_be_tru
 
     assert command(None) == ([0.0], "no features yet")
     assert command(features(valid=False)) == ([0.0], "features lost: dot 1 hidden")
-    assert command(features(timestamp=0.5)) == ([0.0], "features stale: 500 ms old (limit 250 ms)")
+    assert command(features(timestamp=0.0)) == ([0.0], "features stale: 1000 ms old (limit 750 ms)")
+    assert command(features(timestamp=0.25))[1] is None  # exactly as old as the limit: still used
     u, reason = command(features())
     assert reason is None and u[0] < 0  # toward f* = 0 along J = [1, 1]
 
