@@ -122,7 +122,9 @@ def test_invalid_commands_raise_value_error_and_stop_the_arm(emulator, caplog):
             arm.send_velocity([1, 2, 3])
         np.testing.assert_array_equal(emulator.commanded_velocity(), np.zeros(6))
         assert stops(emulator) == 1
-    assert not caplog.records  # the stop was acknowledged: nothing to warn about
+        with pytest.raises(ValueError, match="non-finite"):
+            arm.send_velocity([0, 0, np.nan, 0, 0, 0])
+    assert not caplog.records  # the stops were acknowledged: nothing to warn about
 
 
 def test_the_stop_after_an_invalid_command_is_tried_once_and_its_failure_logged(emulator, caplog):
@@ -155,8 +157,6 @@ def test_commands_are_sent_and_returned_as_the_float32_the_arm_receives(emulator
         sent = arm.send_velocity([0.1, -0.2, 0.3, 0, 0, 1 / 3])
         np.testing.assert_array_equal(sent, np.float32([0.1, -0.2, 0.3, 0, 0, 1 / 3]))
         np.testing.assert_array_equal(sent, emulator.commanded_velocity())
-        with pytest.raises(ValueError, match="non-finite"):
-            arm.send_velocity([0, 0, np.nan, 0, 0, 0])
 
 
 def test_joint_count_mismatch_is_a_device_error_and_releases_the_port(emulator):
