@@ -11,3 +11,14 @@ def installed_venv(tmp_path_factory):
     """uvs from a wheel of this checkout plus README's example plugin, in a fresh venv (built once)."""
     from installed_wheel import create_installed_venv
     return create_installed_venv(tmp_path_factory.mktemp("installed"))
+
+
+@pytest.fixture
+def fake_host():
+    """A plugin host with the built-in stages and the test fakes of realtime_fakes (fake_arm, ...)."""
+    import realtime_fakes
+
+    from uvs_core.host import PluginHost
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    return host

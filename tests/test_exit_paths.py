@@ -8,11 +8,9 @@ import signal
 import time
 
 import pytest
-import realtime_fakes
 
 from uvs_core.context import seeded_rng
 from uvs_core.errors import DeviceError, ExitCode, RunAborted
-from uvs_core.host import PluginHost
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.session import RunSession, TerminationSignals
 from uvs_core.testing import kinematic_world
@@ -36,13 +34,6 @@ PATHS = {
                              "before exploratory move"),
     "teaching fails": ({"features": "lose_after_frames: 0"}, ExitCode.ABORTED, "goal image"),
 }
-
-
-@pytest.fixture
-def fake_host():
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

@@ -4,22 +4,13 @@ is back; a loss longer than schedule.feature_loss_timeout_s ends the run (exit 3
 
 import numpy as np
 import pytest
-import realtime_fakes
 
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
 
 HIDDEN = "dot 3 hidden"
-
-
-@pytest.fixture
-def fake_host():
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
 
 
 def _run(fake_host, tmp_path, mode, hide, timeout_s=2.0):

@@ -6,21 +6,12 @@ import json
 
 import numpy as np
 import pytest
-import realtime_fakes
 
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.runtime import task
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
-
-
-@pytest.fixture
-def fake_host():
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
 
 
 def probes_of(result) -> list[dict]:

@@ -5,13 +5,11 @@ commander's zero commands with their reasons."""
 
 import numpy as np
 import pytest
-import realtime_fakes
 
 from uvs_core.config.load import validate_pipeline
 from uvs_core.config.model import ExcitationConfig
 from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime.excitation import Excitation
 from uvs_core.runtime.record import read_steps
@@ -20,13 +18,6 @@ from uvs_core.runtime.servo import Commander, FeatureSample
 from uvs_core.runtime.video import read_video
 from uvs_core.testing import kinematic_world
 from uvs_plugins.proportional import Proportional
-
-
-@pytest.fixture
-def fake_host():
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
 
 
 def pipeline(host, tmp_path, extra: str = "", video: bool = False, **parts):

@@ -12,10 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
-import realtime_fakes
 
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.runtime import record as record_module
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
@@ -36,13 +34,6 @@ SCRIPT = textwrap.dedent("""
     print(json.dumps({{"exit_code": result.exit_code, "last_command": world.commands[-1][2].tolist()}}))
     sys.exit(result.exit_code)
 """)
-
-
-@pytest.fixture
-def fake_host():
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
 
 
 def _start(tmp_path):
