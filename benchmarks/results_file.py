@@ -38,15 +38,14 @@ def provenance() -> dict:
             "dirty": bool(git("status", "--porcelain", "--", "uvs_core", "plugins"))}
 
 
-def write_results(name: str, results: dict, out: Path | None = None, note: str | None = None) -> Path:
+def write_results(name: str, results: dict, note: str | None = None) -> Path:
     """Write `results` (JSON-able; numpy numbers become floats) with their provenance; returns the path."""
     record = {"benchmark": name,
               "command": " ".join(["python", *(os.path.relpath(a) if a == sys.argv[0] else a for a in sys.argv)]),
               "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), **provenance(),
               "machine": {**machine(), "load_average_at_end": round(os.getloadavg()[0], 2)},
               "note": note, "results": results}
-    path = out or RESULTS_DIR / f"{name}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = RESULTS_DIR / f"{name}.json"
     path.write_text(json.dumps(record, indent=1, default=float) + "\n")
     print(f"results written to {os.path.relpath(path)}")
     return path
