@@ -1,8 +1,11 @@
 """`uvs validate` on whatever a user may hand it (hypothesis-generated pipelines with wrong types,
 missing blocks, unknown keys, huge numbers, NaN; an empty file; binary garbage; a good file cut or
-corrupted anywhere) exits 0 or 2 with one-line errors: never a traceback, never an internal error."""
+corrupted anywhere) exits 0 or 2 with one-line errors: never a traceback, never an internal error.
+
+A longer search: `FUZZ_EXAMPLES=3000 .venv/bin/python -m pytest tests/test_validate_fuzz.py` (120 by default)."""
 
 import math
+import os
 import tempfile
 from pathlib import Path
 
@@ -41,7 +44,8 @@ def assert_clean(code: int, err: str) -> None:
     assert code == ExitCode.OK or (err and all(line.startswith("error: ") for line in err.splitlines())), err
 
 
-FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", 120)), deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 @FUZZ
@@ -67,3 +71,11 @@ def test_the_empty_file_and_a_non_utf8_file_name_what_is_wrong(capsys):
     assert code == ExitCode.CONFIG and "arm at " in err and "required key is missing" in err
     code, err = validate("arm: {type: sapien_arm}\n# caf\xe9\n".encode("latin-1"), capsys)
     assert code == ExitCode.CONFIG and ":2:1: not a UTF-8 text file" in err, err
+
+
+def test_a_scalar_yaml_cannot_make_a_value_of_is_named_with_its_key_and_place(capsys):
+    # found by the garbage test: `=` is YAML's "value" tag, which no safe loader constructs
+    code, err = validate(b"=\n", capsys)
+    assert code == ExitCode.CONFIG and ":1:1: YAML cannot read this value" in err, err
+    code, err = validate(b"arm: {type: sapien_arm}\nrecord: {name: 2001-13-45}\n", capsys)
+    assert code == ExitCode.CONFIG and "record.name at " in err and ":2:16:" in err and "quote it" in err, err

@@ -56,6 +56,15 @@ def parse_yaml(text: str, filename: str) -> PositionedYaml:
         return PositionedYaml({}, positions, filename)
     constructor = yaml.SafeLoader("")
 
+    def construct(node, path: Path):
+        try:
+            return constructor.construct_object(node, deep=True)
+        except (yaml.YAMLError, ValueError) as exc:  # a scalar YAML cannot make a value of: `=`, a bad date
+            problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+            raise ConfigError.at(".".join(map(str, path)), f"YAML cannot read this value ({problem}); "
+                                 "quote it to make it a string",
+                                 f"{filename}:{node.start_mark.line + 1}:{node.start_mark.column + 1}") from None
+
     def build(node, path: Path):
         here = f"{filename}:{node.start_mark.line + 1}:{node.start_mark.column + 1}"
         if len(path) > MAX_DEPTH:  # also what a recursive alias (&a [*a]) looks like
@@ -68,7 +77,7 @@ def parse_yaml(text: str, filename: str) -> PositionedYaml:
                 if not isinstance(key_node, yaml.ScalarNode):
                     raise ConfigError.at(".".join(map(str, path)), "a key must be a plain name, not a list or mapping",
                                          f"{filename}:{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}")
-                key = constructor.construct_object(key_node, deep=True)
+                key = construct(key_node, path)
                 if key in result:
                     raise ConfigError.at(".".join(map(str, path + (key,))), "duplicate key", f"{filename}:"
                                           f"{key_node.start_mark.line + 1}:{key_node.start_mark.column + 1}")
@@ -78,6 +87,6 @@ def parse_yaml(text: str, filename: str) -> PositionedYaml:
             return result
         if isinstance(node, yaml.SequenceNode):
             return [build(item, path + (i,)) for i, item in enumerate(node.value)]
-        return constructor.construct_object(node, deep=True)
+        return construct(node, path)
 
     return PositionedYaml(build(node, ()), positions, filename)
