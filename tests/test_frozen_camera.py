@@ -31,6 +31,21 @@ def test_an_exploratory_move_seen_through_a_frozen_camera_is_measured_on_a_new_i
     np.testing.assert_allclose(first["f1"], world.image_points(np.asarray(first["q1"])), atol=1e-9)
 
 
+def test_a_frame_dropped_in_the_middle_of_an_exploratory_move_costs_no_wait_at_rest(fake_host, tmp_path):
+    # frame 4, in the middle of the first move, repeats frame 3 (a dropped frame); the move's last
+    # image is new, and at rest the camera repeats it as a camera watching a still arm does: the end
+    # is measured at once, not after schedule.feature_loss_timeout_s (2 s) of waiting for a change
+    def first_probe(name, camera):
+        result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path), name=name, mode="lockstep",
+                                                            camera=camera, max_steps=5))
+        return probes_of(result)[0]
+
+    clean = first_probe("clean", "pose_images: true")
+    dropped = first_probe("dropped", "pose_images: true, frozen_frames: [4, 5]")
+    assert dropped["t1"] - dropped["t0"] == pytest.approx(clean["t1"] - clean["t0"])
+    assert dropped["f1"] == clean["f1"]
+
+
 def test_an_exploratory_move_frozen_for_longer_than_the_wait_is_made_again(fake_host, tmp_path, monkeypatch):
     # frozen for longer than schedule.feature_loss_timeout_s (2 s, 100 frames): the end is taken
     # on the old image after the wait, the move measures nothing, and it is made again

@@ -196,11 +196,15 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     # time (a render, a camera frame) while the arm keeps moving.
     started = clock.now()
     end, q1 = start, q0
-    frozen = False  # an image repeated while the arm moved: the camera stamps old images as new
+    # The move's last image repeated the one before: the camera may be stamping an old image as
+    # new, so the end is measured on a new image at rest. An image repeated earlier in the move (a
+    # dropped frame) says nothing of the end: a later new image showed the arm moving, and at rest
+    # the camera rightly repeats the last image of the move.
+    frozen = False
     while clock.now() - started < duration - 1e-9:
         clock.wait(min(period, duration - (clock.now() - started)))
         frame = session.camera.read()
-        frozen = frozen or _repeats_last_image(session, frame)
+        frozen = _repeats_last_image(session, frame)
         features, state, _ = _measure(session, frame)
         if not features.all_valid or _border_distance(features, size) < margin:
             break

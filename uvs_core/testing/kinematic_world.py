@@ -189,6 +189,8 @@ class FakeCamera(CameraDriver):
         raise_at_frame: int | None = Field(None, description="read() raises DeviceError at this frame")
         frozen_frames: tuple[int, int] | None = Field(None, description="frames (numbered from 1) that repeat the "
                                                       "image before them, stamped as new (a frozen sensor)")
+        pose_images: bool = Field(False, description="each image shows the joint positions, not the frame's "
+                                  "number: as a real camera's, the images of an arm at rest are all the same")
 
     BLANK = np.zeros((480, 640), np.uint8)
 
@@ -210,11 +212,13 @@ class FakeCamera(CameraDriver):
     def _close(self) -> None:
         pass
 
-    def _image(self, seq: int) -> np.ndarray:
+    def _image(self, seq: int, q: np.ndarray) -> np.ndarray:
         """BLANK with the frame's number in its first pixels: each new frame is a new image, as a
-        real camera's are (an image equal to the frame before is taken for a frozen sensor)."""
+        noisy camera's are (an image equal to the frame before is taken for a frozen sensor); with
+        pose_images, the joint positions instead."""
         image = self.BLANK.copy()
-        image[0, :8] = np.frombuffer(seq.to_bytes(8, "little"), np.uint8)
+        stamp = np.asarray(q, np.float64).tobytes() if self.config.pose_images else seq.to_bytes(8, "little")
+        image[0, :len(stamp)] = np.frombuffer(stamp, np.uint8)
         return image
 
     def read(self) -> Frame:
@@ -236,7 +240,7 @@ class FakeCamera(CameraDriver):
             self._last = PointsFrame(image=self._last.image, timestamp=captured, seq=self._seq,
                                      points=self._last.points)
         else:
-            self._last = PointsFrame(image=self._image(self._seq), timestamp=captured, seq=self._seq,
+            self._last = PointsFrame(image=self._image(self._seq, q), timestamp=captured, seq=self._seq,
                                      points=self._world.image_points(q))
         return self._last
 
