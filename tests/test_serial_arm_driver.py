@@ -14,7 +14,7 @@ from uvs_core.errors import DeviceError
 from uvs_plugins.serial_arm import driver as driver_module
 from uvs_plugins.serial_arm import messages as msg
 from uvs_plugins.serial_arm import protocol as proto
-from uvs_plugins.serial_arm.driver import SerialArm, float32_at_most, state_problem
+from uvs_plugins.serial_arm.driver import SerialArm, float32_at_most, hello_limits_problem, state_problem
 from uvs_plugins.serial_arm.link import CommandRejected
 
 INFO = msg.HelloInfo(1, 2, 0.25, np.array([-1.0, -2.0]), np.array([1.0, 2.0]), np.array([0.5, 2.0]))
@@ -25,6 +25,7 @@ class FakeLink:
     request type in `fail` raises the exception given for it."""
 
     made: list[FakeLink] = []
+    hello = msg.encode_hello_reply(INFO)  # the HELLO_REPLY payload
 
     def __init__(self, port, baudrate, timeout_s, retries):
         self.args = (port, baudrate, timeout_s, retries)
@@ -50,7 +51,7 @@ class FakeLink:
         if frame_type in self.fail:
             raise self.fail[frame_type]
         if frame_type == proto.HELLO:
-            payload = msg.encode_hello_reply(INFO)
+            payload = self.hello
         elif frame_type == proto.STOP:
             payload = msg.encode_ack(frame_type)
         else:
@@ -158,3 +159,53 @@ def test_float32_at_most_keeps_float32_values_and_rounds_the_others_down():
     assert result[0] == 0.5 and result[3] == 2.0 ** -30  # float32 already: unchanged
     assert np.all(result <= values) and np.all(result.astype(np.float32).astype(float) == result)
     assert result[1] == np.nextafter(np.float32(0.1), np.float32(0))  # float32(0.1) is above 0.1
+
+
+def test_before_connect_the_limits_are_a_device_error_and_no_state_is_known():
+    arm = SerialArm(SerialArm.Config(port="/dev/ttyFAKE"))
+    assert arm.last_report is None
+    with pytest.raises(DeviceError, match="velocity limits unknown before connect"):
+        _ = arm.velocity_limits
+    with pytest.raises(DeviceError, match="position limits unknown before connect"):
+        _ = arm.position_limits
+
+
+def hello_of(**changes) -> bytes:
+    fields = {**INFO.__dict__, **changes}
+    return msg.encode_hello_reply(msg.HelloInfo(**fields))
+
+
+@pytest.mark.parametrize("hello, options, says", [
+    (b"\x01\x02", {}, "serial arm on /dev/ttyFAKE: malformed HELLO_REPLY (HELLO_REPLY payload has 2 bytes, "
+                      "expected at least 4)"),
+    (hello_of(version=2), {}, "serial arm on /dev/ttyFAKE speaks protocol version 2; this driver speaks 1"),
+    (hello_of(), {"n_joints": 3}, "serial arm on /dev/ttyFAKE reports 2 joints, the config says n_joints=3"),
+    (hello_of(), {"joint_velocity_limit_rad_s": [1.0, 1.0, 1.0]},
+     "serial arm on /dev/ttyFAKE reports 2 joints, joint_velocity_limit_rad_s has 3 entries"),
+    (hello_of(v_max=np.array([0.5, 0.0])), {},
+     "serial arm on /dev/ttyFAKE: HELLO_REPLY v_max[1] = 0.0: not in (0, 100] rad/s; refusing to drive an arm "
+     "whose limits make no sense"),
+])
+def test_a_hello_reply_the_driver_cannot_use_fails_connect_saying_why_and_releases_the_port(
+        fake_link, monkeypatch, hello, options, says):
+    monkeypatch.setattr(FakeLink, "hello", hello)
+    arm = SerialArm(SerialArm.Config(port="/dev/ttyFAKE", **options))
+    with pytest.raises(DeviceError) as caught:
+        arm.connect()
+    assert str(caught.value) == says
+    assert FakeLink.made[-1].closed
+
+
+@pytest.mark.parametrize("q_min, q_max, v_max, problem", [
+    ([-1.0, -1000.0], [1.0, 1000.0], [0.5, 100.0], None),  # at the bounds: still an arm
+    ([-np.inf, 0.0], [np.inf, 1.0], [0.5, 1.0], None),  # a continuous joint
+    ([0.0, 0.0], [1.0, 0.0], [0.5, 1.0], "q_min[1] = 0.0, q_max[1] = 0.0: not a range"),
+    ([0.0, np.nan], [1.0, 1.0], [0.5, 1.0], "q_min[1] = nan, q_max[1] = 1.0: not a range"),
+    ([0.0, 0.0], [1.0, np.nan], [0.5, 1.0], "q_min[1] = 0.0, q_max[1] = nan: not a range"),
+    ([0.0, -1000.5], [1.0, 1.0], [0.5, 1.0], "q_min[1] = -1000.5, q_max[1] = 1.0: beyond +-1000 rad"),
+    ([0.0, 0.0], [1.0, 1.0], [0.5, 100.5], "v_max[1] = 100.5: not in (0, 100] rad/s"),
+    ([0.0, 0.0], [1.0, 1.0], [np.inf, 1.0], "v_max[0] = inf: not in (0, 100] rad/s"),
+])
+def test_hello_limit_bounds_at_their_edges(q_min, q_max, v_max, problem):
+    info = msg.HelloInfo(1, 2, 0.25, np.array(q_min), np.array(q_max), np.array(v_max))
+    assert hello_limits_problem(info) == problem

@@ -159,7 +159,7 @@ def test_a_reply_that_fails_its_crc_is_asked_again_at_once_not_after_the_timeout
 
 def test_a_late_reply_to_an_earlier_attempt_and_a_request_echo_are_dropped_as_stale():
     def answer(request, attempt):
-        echo = proto.encode_frame(proto.STOP, request.seq, b"")  # our own request type: not a reply
+        echo = proto.encode_frame(proto.HELLO, request.seq, b"")  # a request type, not a reply
         return ack(request, seq=request.seq - 1) + echo + ack(request)
 
     serial_link, port = linked(answer)

@@ -40,7 +40,7 @@ def hello_limits_problem(info: msg.HelloInfo) -> str | None:
     """What is wrong with the limits an arm reported, naming the field; None if they are sane."""
     for i in range(info.n_joints):
         low, high, speed = float(info.q_min[i]), float(info.q_max[i]), float(info.v_max[i])
-        if math.isnan(low) or math.isnan(high) or not low < high:
+        if not low < high:  # also when either is NaN
             return f"q_min[{i}] = {low}, q_max[{i}] = {high}: not a range"
         if any(math.isfinite(v) and abs(v) > MAX_ABS_POSITION_LIMIT_RAD for v in (low, high)):
             return f"q_min[{i}] = {low}, q_max[{i}] = {high}: beyond +-{MAX_ABS_POSITION_LIMIT_RAD:g} rad"
@@ -154,7 +154,7 @@ class SerialArm(ArmDriver):
         try:
             self.stop()
         except DeviceError as exc:
-            watchdog_s = self.device_info.watchdog_s if self.device_info is not None else float("nan")
+            watchdog_s = self._require_connected(self.device_info).watchdog_s  # set by a connect() that succeeded
             log.warning("%s; the arm's watchdog stops it after %.3f s without commands", exc, watchdog_s)
         finally:
             if self._link is not None:
