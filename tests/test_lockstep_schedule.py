@@ -50,6 +50,11 @@ class RecordingLoop:
         self.frames = 0
         self.timer = SimpleNamespace(section=lambda name: contextlib.nullcontext())
 
+    def record(self, *event) -> None:
+        if len(self.events) > 10_000:  # a schedule whose clock stalls would tick one stage forever
+            raise AssertionError(f"the schedule ran away: {self.events[-3:]}")
+        self.events.append(event)
+
     def prepare(self, clock):
         self.clock = clock
         clock.wait(0.5)  # probing before the servo loop
@@ -61,11 +66,11 @@ class RecordingLoop:
 
     def feature_tick(self, frame, joints_at):
         paired = joints_at(frame.timestamp)
-        self.events.append(("features", self.clock.now(), frame.n, float(paired.q[0])))
+        self.record("features", self.clock.now(), frame.n, float(paired.q[0]))
         return None if frame.n in self.repeated else f"s{frame.n}"
 
     def estimator_tick(self, sample):
-        self.events.append(("estimator", self.clock.now(), sample))
+        self.record("estimator", self.clock.now(), sample)
         return None if sample is None else f"J({sample})"
 
     def use_estimate(self, estimate):
@@ -73,17 +78,17 @@ class RecordingLoop:
 
     def control(self, sample, estimate, joints, now):
         assert now == self.clock.now() == joints.timestamp
-        self.events.append(("control", now, sample, estimate))
+        self.record("control", now, sample, estimate)
         return np.array([1.0]), "servo"
 
     def after_control(self, now, sample, joints, sent, reason):
-        self.events.append(("after", now, float(sent[0]), reason))
+        self.record("after", now, float(sent[0]), reason)
         if len([e for e in self.events if e[0] == "control"]) == self.reprobe_at:
             self.reprobe_requested = True
         self.finished = len([e for e in self.events if e[0] == "control"]) >= self.controls
 
     def reprobe(self, clock):
-        self.events.append(("reprobe", clock.now()))
+        self.record("reprobe", clock.now())
         clock.wait(1.0)
         self.reprobe_requested = False
 
