@@ -13,9 +13,10 @@ def installed_venv(tmp_path_factory):
     return create_installed_venv(tmp_path_factory.mktemp("installed"))
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def fake_host():
-    """A plugin host with the built-in stages and the test fakes of realtime_fakes (fake_arm, ...)."""
+    """A plugin host with the built-in stages and the test fakes of realtime_fakes (fake_arm, ...);
+    one for the session: it holds only the registered stage classes."""
     import realtime_fakes
 
     from uvs_core.host import PluginHost

@@ -1,0 +1,86 @@
+"""Each row of steps.jsonl says what happened at its control step, checked field by field against
+the fake world that the lockstep run drove: the time, the joints read, the command the arm took,
+the features and their error, the estimate used, the increments fed, the probes of the
+initialisation; and the summary's counts agree with the rows."""
+
+import json
+
+import numpy as np
+import pytest
+
+from uvs_core.errors import ExitCode
+from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.runner import run_pipeline
+from uvs_core.testing import kinematic_world
+
+CONTROL_PERIOD_S = 0.02  # kinematic_world.pipeline_text's schedule
+ESTIMATOR_PERIOD_S = 0.04
+
+
+@pytest.fixture(scope="module")
+def lockstep_run(fake_host, tmp_path_factory):
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path_factory.mktemp("record")),
+                                                        mode="lockstep"))
+    assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
+    return result, read_steps(result.run_dir), json.loads((result.run_dir / "goal.json").read_text()), \
+        kinematic_world.WORLDS[-1]
+
+
+def test_rows_are_numbered_and_timed_one_control_period_apart(lockstep_run):
+    result, rows, _, _ = lockstep_run
+    assert [row["step"] for row in rows] == list(range(1, len(rows) + 1)) and result.summary["steps"] == len(rows)
+    assert np.diff([row["t"] for row in rows]) == pytest.approx(CONTROL_PERIOD_S)
+    assert rows[-1]["t"] == pytest.approx(result.summary["start_time_s"] + result.summary["time_to_converge_s"])
+
+
+def test_each_row_holds_the_joints_then_and_the_command_the_arm_took(lockstep_run):
+    result, rows, _, world = lockstep_run
+    servo = [(sim, u) for _, sim, u in world.commands if sim >= rows[0]["t"] - 1e-12]
+    for row, (sim, u) in zip(rows, servo, strict=False):
+        assert sim == pytest.approx(row["t"]) and np.array_equal(row["u"], u)
+    assert np.all(servo[len(rows)][1] == 0)  # then the stop at convergence
+    for before, after in zip(rows, rows[1:], strict=False):  # q integrates the command sent
+        assert np.allclose(after["q"], np.asarray(before["q"]) + CONTROL_PERIOD_S * np.asarray(before["u"]))
+        assert np.array_equal(after["q_dot"], before["u"])  # the fake arm reports the velocity commanded
+    assert result.summary["peak_joint_velocity_rad_s"] == pytest.approx(max(np.abs(row["u"]).max() for row in rows))
+
+
+def test_each_row_holds_the_features_seen_then_and_their_error_to_the_goal(lockstep_run):
+    _, rows, goal, world = lockstep_run
+    for row in rows:
+        assert np.allclose(row["f"], world.image_points(np.asarray(row["q"])))
+        assert row["f_star"] == goal["f_star"] and row["valid"] == [True] * 4
+        assert row["error_px"] == pytest.approx(np.linalg.norm(np.subtract(row["f_star"], row["f"])))
+        assert row["feature_age_s"] == pytest.approx(0.0, abs=1e-9)  # lockstep: the frame of the same instant
+        assert row["zero_reason"] is None
+
+
+def test_each_row_holds_the_estimate_it_used_and_the_increments_fed_since_the_last(lockstep_run):
+    _, rows, goal, _ = lockstep_run
+    # At t0 the estimator has one sample, no increment: the first row uses J0 from the probes; then
+    # each estimator tick (every other step) feeds one increment and numbers a new estimate.
+    steps_per_update = round(ESTIMATOR_PERIOD_S / CONTROL_PERIOD_S)
+    assert rows[0]["J_hat"] == goal["J0"]
+    assert [row["J_hat_seq"] for row in rows] == [k // steps_per_update for k in range(len(rows))]
+    assert [len(row["increments"]) for row in rows] == [int(k > 0 and k % steps_per_update == 0)
+                                                       for k in range(len(rows))]
+    for row in rows:
+        J = np.asarray(row["J_hat"])
+        assert row["cond_J_hat"] == pytest.approx(np.linalg.cond(J))
+        assert np.asarray(row["J_std"]).shape == J.shape and np.all(np.asarray(row["J_std"]) > 0)
+        assert isinstance(row["estimator_info"], dict)
+    fed = [row["increments"] for row in rows]
+    chain = [increment for increments in fed for increment in increments]
+    for earlier, later in zip(chain, chain[1:], strict=False):
+        assert later["t0"] == earlier["t1"] and later["q0"] == earlier["q1"]  # one chain of samples
+    for row, increments in zip(rows, fed, strict=True):
+        for increment in increments:  # fed at this step: the sample of this step ends it
+            assert increment["t1"] == pytest.approx(row["t"]) and increment["f1"] == row["f"]
+
+
+def test_the_first_row_carries_the_probes_that_initialised_the_estimate(lockstep_run):
+    _, rows, goal, _ = lockstep_run
+    assert rows[0]["estimator_init"] == {"probes": goal["probes"]} and len(goal["probes"]) == 6
+    assert all("estimator_init" not in row for row in rows[1:])
+    for probe in goal["probes"]:
+        assert probe["t1"] > probe["t0"] and not probe["after_gap"]
