@@ -48,11 +48,17 @@ class RecordingLoop:
         self.finished = False
         self.reprobe_requested = False
         self.frames = 0
-        self.timer = SimpleNamespace(section=lambda name: contextlib.nullcontext())
+        self.timer = SimpleNamespace(section=self.section)
+        self.sections = 0
+
+    def section(self, name):
+        # A schedule whose clock stalls would loop forever, ticking one stage or none.
+        self.sections += 1
+        if self.sections > 10_000:
+            raise AssertionError(f"the schedule ran away: {self.events[-3:]}")
+        return contextlib.nullcontext()
 
     def record(self, *event) -> None:
-        if len(self.events) > 10_000:  # a schedule whose clock stalls would tick one stage forever
-            raise AssertionError(f"the schedule ran away: {self.events[-3:]}")
         self.events.append(event)
 
     def prepare(self, clock):
