@@ -28,6 +28,7 @@ class FailingController(Proportional):
         fail_at_step: int = 20
         failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
                              "freeze: command zero (a legitimate but useless command) for freeze_steps steps; "
+                             "drift: joint 1 at its full speed for freeze_steps steps; "
                              "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +)")
         freeze_steps: int = 100
 
@@ -38,9 +39,11 @@ class FailingController(Proportional):
     def command(self, inputs):
         self.calls += 1
         n = len(inputs.velocity_limits)
-        if self.config.failure == "freeze" and self.calls >= self.config.fail_at_step:
+        if self.config.failure in ("freeze", "drift") and self.calls >= self.config.fail_at_step:
             if self.calls < self.config.fail_at_step + self.config.freeze_steps:
-                return np.zeros(n)
+                u = np.zeros(n)
+                u[0] = inputs.velocity_limits[0] if self.config.failure == "drift" else 0.0
+                return u
         elif self.config.failure == "huge" and self.calls >= self.config.fail_at_step:
             u = np.full(n, 1e6)
             u[0] *= (-1) ** self.calls
