@@ -47,15 +47,26 @@ def test_a_stall_reprobes_and_the_estimator_starts_afresh_from_the_new_probes(fa
     assert all(later - earlier > window for earlier, later in zip(steps, steps[1:], strict=False))
 
 
-def test_a_stall_while_moving_brakes_within_the_acceleration_limit_to_rest_before_the_probes(fake_host, tmp_path):
+def test_a_stall_while_moving_brakes_within_the_acceleration_limit_to_rest_before_the_probes(fake_host, tmp_path,
+                                                                                                   monkeypatch):
     # joint 1 driven at full speed, away from the goal: the error grows, a stall; the brake
     # ramps the command down at a_max dt per step (a re-probe is no emergency stop)
+    stops = []
+    stop = kinematic_world.FakeArm.stop
+
+    def recorded_stop(arm):
+        stops.append(arm.sim_time)
+        stop(arm)
+
+    monkeypatch.setattr(kinematic_world.FakeArm, "stop", recorded_stop)
     result = run_pipeline(kinematic_world.fake_pipeline(
         fake_host, str(tmp_path), mode="lockstep", schedule=STALL,
         controller="type: failing_proportional, gain: 3.0, fail_at_step: 20, failure: drift, freeze_steps: 40"))
     rows, world = read_steps(result.run_dir), kinematic_world.WORLDS[-1]
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
-    stalled = rows[result.summary["reprobes"][0]["step"] - 1]
+    reprobe = result.summary["reprobes"][0]
+    stalled = rows[reprobe["step"] - 1]
+    assert reprobe["error_px"] == stalled["error_px"] != rows[reprobe["step"] - 2]["error_px"]
     assert stalled["u"][0] == 2.0
     sent = [u for _, sim, u in world.commands if sim >= stalled["t"] - 1e-9]
     assert np.array_equal(sent[0], stalled["u"])
@@ -64,6 +75,8 @@ def test_a_stall_while_moving_brakes_within_the_acceleration_limit_to_rest_befor
     assert braking == pytest.approx([2.0, 2.0 - step, 2.0 - 2 * step, 0.0])  # 2 -> 1.2 -> 0.4 -> 0
     first_probe = next(k for k, u in enumerate(sent) if k > 3 and np.any(u))
     assert all(not np.any(u) for u in sent[3:first_probe])  # at rest before the probes
+    braked_at = [sim for _, sim, u in world.commands if sim >= stalled["t"] - 1e-9][3]
+    assert any(braked_at <= t <= braked_at + 0.1 for t in stops)  # and the driver's stop() called once at rest
 
 
 def test_the_stall_test_needs_the_whole_window_and_respects_max_reprobes(fake_host, tmp_path):
