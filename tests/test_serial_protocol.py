@@ -191,3 +191,27 @@ def test_float32_round_trip_and_state_flags():
 def test_error_codes_are_described_and_unknown_ones_named_by_number():
     assert msg.describe_error(msg.WATCHDOG_TRIPPED) == msg.ERROR_DESCRIPTIONS[msg.WATCHDOG_TRIPPED]
     assert msg.describe_error(200) == "error code 200"
+
+
+@pytest.mark.parametrize("n", [1, proto.MAX_JOINTS])
+def test_hello_reply_fields_round_trip_over_their_whole_unsigned_range(n):
+    # version and joint count are unsigned bytes, the watchdog an unsigned 16-bit count of ms
+    info = msg.HelloInfo(200, n, 40.0, -np.arange(n) - 1.0, np.arange(n) + 1.0, np.full(n, 2.5))
+    payload = msg.encode_hello_reply(info)
+    assert payload[:4] == bytes([200, n]) + (40000).to_bytes(2, "little")
+    back = msg.decode_hello_reply(payload)
+    assert (back.version, back.n_joints, back.watchdog_s) == (200, n, 40.0)
+    assert back.q_min.tolist() == info.q_min.tolist() and back.v_max.tolist() == [2.5] * n
+    with pytest.raises(msg.MessageError, match=rf"^HELLO_REPLY payload has {len(payload) - 1} bytes, expected "
+                                               rf"{len(payload)}$"):
+        msg.decode_hello_reply(payload[:-1])
+    with pytest.raises(msg.MessageError, match="^HELLO_REPLY reports 0 joints, the protocol allows 1 to 16$"):
+        msg.decode_hello_reply(bytes([1, 0, 0, 0]))
+
+
+def test_state_header_fields_are_unsigned():
+    report = msg.StateReport(3_000_000_000, 0xFF, np.zeros(1), np.zeros(1))
+    payload = msg.encode_state(report)
+    assert payload[:5] == (3_000_000_000).to_bytes(4, "little") + b"\xff"
+    back = msg.decode_state(payload, 1)
+    assert (back.device_time_us, back.flags) == (3_000_000_000, 0xFF)
