@@ -215,3 +215,29 @@ def test_state_header_fields_are_unsigned():
     assert payload[:5] == (3_000_000_000).to_bytes(4, "little") + b"\xff"
     back = msg.decode_state(payload, 1)
     assert (back.device_time_us, back.flags) == (3_000_000_000, 0xFF)
+
+
+def test_unknown_frame_types_are_named_by_number():
+    assert proto.type_name(proto.STATE) == "STATE" and proto.type_name(0x07) == "type 0x07"
+
+
+def test_the_largest_payload_is_encoded_and_one_byte_more_refused():
+    frame = proto.encode_frame(proto.HELLO_REPLY, 1, bytes(proto.MAX_PAYLOAD))
+    assert proto.FrameParser().feed(frame) == [proto.Frame(proto.HELLO_REPLY, 1, bytes(proto.MAX_PAYLOAD))]
+
+
+def test_rejected_candidates_count_each_error_and_every_byte_skipped():
+    parser = proto.FrameParser()
+    # a header alone claiming too long a payload is refused at once, without waiting for more bytes
+    assert parser.feed(b"\xa5\x5a\xff\x02\x07") == [proto.FrameError("length", 0x02, 0x07)]
+    assert parser.feed(b"\xa5\x5a\xfe\x02\x08") == [proto.FrameError("length", 0x02, 0x08)]
+    assert parser.counters.length_errors == 2
+    # the search resumes one byte after each rejected start: the other 4 bytes of each header,
+    # holding no start of frame, are discarded and counted
+    assert parser.counters.bytes_discarded == 2 * 4
+    damaged = bytearray(EXAMPLES[4])
+    damaged[-1] ^= 0xFF
+    parser = proto.FrameParser()
+    out = parser.feed(bytes(damaged) + EXAMPLES[4])
+    assert out == [proto.FrameError("crc", proto.READ_STATE, 3), proto.Frame(proto.READ_STATE, 3, b"")]
+    assert parser.counters.bytes_discarded == len(damaged) - 1 and parser.counters.crc_errors == 1
