@@ -55,19 +55,20 @@ def main(patterns: list[str]) -> int:
     by_module: dict[str, list[tuple[str, str]]] = defaultdict(list)
     for name, status in sorted(results.items()):
         by_module[module_of(name)].append((name, status))
-    print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'equiv':>5s} {'survived':>8s} {'other':>5s} "
-          f"{'score':>6s}")
+    print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'timeout':>7s} {'equiv':>5s} "
+          f"{'survived':>8s} {'other':>5s} {'score':>6s}")
     open_survivors = []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
+        timeouts = sum(status == "timeout" for _, status in rows)  # counted in killed: the tests hung or crawled
         equiv = sum(name in equivalent and status not in KILLED | {"not checked"} for name, status in rows)
         survived = [name for name, status in rows if status == "survived" and name not in equivalent]
         checked = sum(status != "not checked" for _, status in rows)
         other = checked - killed - equiv - len(survived)  # no tests, suspicious, segfault, ...
         scored = checked - equiv  # the score is over the mutants run so far, equivalent ones left out
         score = f"{100 * killed / scored:.1f}%" if scored else "-"
-        print(f"{module:34s} {len(rows):7d} {checked:7d} {killed:6d} {equiv:5d} {len(survived):8d} {other:5d} "
-              f"{score:>6s}")
+        print(f"{module:34s} {len(rows):7d} {checked:7d} {killed:6d} {timeouts:7d} {equiv:5d} {len(survived):8d} "
+              f"{other:5d} {score:>6s}")
         open_survivors += survived
         open_survivors += [f"{name} ({status})" for name, status in rows
                            if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
