@@ -131,10 +131,10 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     one_joint = CommandGuard(np.array([1.0]), np.array([[-np.inf, np.inf]]), DT, 0.0, 10.0)  # 0.2 rad/s a period
     sent = [one_joint.limit([0.5], [0.0])[0] for _ in range(3)]
     assert sent == pytest.approx([0.2, 0.4, 0.5])  # ramped twice, then reached
-    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 2, "position": 0}
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 2, "position": 0, "hard_brake": 0}
     for _ in range(2):
         one_joint.limit([5.0], [0.0])  # over the 1 rad/s limit, and ramped
-    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0}
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0, "hard_brake": 0}
     # a trim counts however small it is, down to the floating-point dust of TOLERANCE (1e-12 rad/s)
     for trim in (1e-6, 1e-9):
         previous = one_joint.limit([0.5], [0.0])[0]
@@ -144,7 +144,7 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     near_a_limit = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT)  # no a_max: room / dt
     for _ in range(2):
         assert near_a_limit.limit([0.8], [0.99])[0] == pytest.approx(0.5)  # 0.01 rad left in 0.02 s
-    assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2}
+    assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2, "hard_brake": 0}
     # a command ramped down from a faster one, clipped by a position bound that moved in (the arm
     # went on): counted even when the clip is 1e-9 rad/s, though the request itself was not slowed
     braking = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT, 0.0, 10.0)
@@ -155,6 +155,11 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     before = braking.counts.position
     assert braking.limit([0.3], [1.0 - room])[0] == pytest.approx(v, abs=1e-13)  # 0.9 - 0.2, then 1e-9 less
     assert braking.counts.position == before + 1
+    assert braking.counts.hard_brake == 1  # by 1e-9 rad/s more than a_max dt
+    # the arm went on far beyond its commands (a starved realtime thread): 1e-4 rad from the limit
+    # the position bound wins over a_max, and the harder brake is counted apart
+    assert braking.limit([0.3], [1.0 - 1e-4])[0] == pytest.approx(10 * (np.sqrt(DT * DT + 2e-5) - DT))
+    assert braking.counts.hard_brake == 2
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -162,7 +167,8 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
     """What the arm received (the fake arm's log, not what the code meant to send) is the guarded
     command sequence: within the velocity limit, ramped at a_max per control period, and every
     joint stopped inside its range as it reached it. (In realtime the arm thread sends the
-    newest command, so the arm may skip one of the sequence: then over two periods.)"""
+    newest command, so the arm may skip one of the sequence; and where the arm went further than
+    commanded, the position bound wins: a joint may brake harder than a_max, never speed up.)"""
     host = PluginHost(discover="builtin", disabled=set())
     host.register(realtime_fakes, "realtime_fakes")
     pipeline = kinematic_world.fake_pipeline(
@@ -179,9 +185,15 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
     known = [np.any(np.all(np.abs(commanded - u) < 1e-12, axis=1)) or not np.any(u) for u in servo]
     # the arm received nothing but the guarded commands (and stops)
     assert all(known), [(i, servo[i]) for i, k in enumerate(known) if not k][:3]
-    steps = np.abs(np.diff(commanded, axis=0)).max(axis=1)
     ramping = np.abs(commanded[1:]).max(axis=1) > 0  # steps to exactly zero are stops, sent at once
-    assert steps[ramping].max() <= a_max * dt + 1e-9
+    before, after = commanded[:-1][ramping], commanded[1:][ramping]
+    over = np.abs(after - before) > a_max * dt + 1e-9
+    if mode == "lockstep":  # the arm follows its commands exactly: a_max always holds
+        assert not over.any()
+    else:  # a starved thread lets the arm go further: only braking (never speeding up) beyond a_max
+        braking = (np.abs(after) < np.abs(before)) & (after * before >= 0)
+        assert np.all(braking[over]), (before[over.any(axis=1)], after[over.any(axis=1)])
+        assert result.summary["commands_limited"]["hard_brake"] >= int(over.any(axis=1).sum())
     q = np.array([row["q"] for row in rows])
     assert q.max() <= np.pi - margin + 1e-6 and q.min() >= -np.pi + margin - 1e-6
     assert np.sum(q[-1, 1:] > np.pi - margin - 1e-3) >= 1  # joints driven to their limit are held there

@@ -40,6 +40,7 @@ class GuardCounts:
     velocity: int = 0
     acceleration: int = 0
     position: int = 0
+    hard_brake: int = 0  # a joint braked by more than a_max dt: the arm had gone further than commanded
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -97,6 +98,9 @@ class CommandGuard:
         # for its limit while the command turns) is enforced joint by joint; where the bounds
         # contradict (the arm did not follow earlier commands), the position bound wins.
         clipped = np.clip(np.clip(command, step_low, step_high), low, high)
+        if self.max_acceleration is not None:
+            self.counts.hard_brake += int(np.any(np.abs(clipped - self.previous)
+                                                 > self.max_acceleration * self.dt + TOLERANCE))
         self.counts.position += int(not np.array_equal(within_range, within_speed)
                                     or not np.allclose(clipped, command, rtol=0, atol=TOLERANCE))
         self.previous = clipped
