@@ -61,6 +61,9 @@ def test_crc_is_ccitt_false():
 
 def test_documented_examples_match_the_encoders_byte_for_byte():
     assert documented_frames() == EXAMPLES
+    # encoded inside the test too (EXAMPLES is built at import): a request with no payload
+    # is the bare header and CRC
+    assert [proto.encode_frame(proto.READ_STATE, 3), proto.encode_frame(proto.STOP, 4)] == documented_frames()[4:6]
 
 
 def test_documented_crc_values_are_those_of_the_frames():
