@@ -223,6 +223,16 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
     assert sent[0] == 0.0 and sent[1] > 0
 
 
+def test_no_command_goes_out_before_the_arm_has_given_the_guard_its_limits(tmp_path):
+    from uvs_core.runtime.session import RunSession
+
+    host = PluginHost(discover="builtin", disabled=set())
+    host.register(realtime_fakes, "realtime_fakes")
+    session = RunSession(kinematic_world.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep"))
+    with pytest.raises(RuntimeError, match="^the arm is not connected yet: the command guard needs its limits$"):
+        session.send_velocity(np.zeros(6))
+
+
 def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(tmp_path):
     """v hold + v^2 / (2 a_max) <= room, hold = dt in lockstep and COMMAND_HOLD_PERIODS dt in
     realtime (the arm thread holds a command that long when the controller is starved). Both
