@@ -98,6 +98,27 @@ def test_a_camera_that_cannot_connect_leaves_the_connected_arm_commanded_to_zero
     assert len(kinematic_world.WORLDS) == worlds + 1 and world.commands[-1][2].tolist() == ZERO
 
 
+def test_drivers_that_fail_to_close_are_logged_by_name_and_the_other_still_closes(fake_host, tmp_path, monkeypatch,
+                                                                               caplog):
+    def fail(self):
+        raise DeviceError("cable pulled")
+
+    monkeypatch.setattr(kinematic_world.FakeCamera, "_close", fail)
+    closed = []
+    monkeypatch.setattr(kinematic_world.FakeArm, "_close", lambda self: closed.append(self.name))
+    with RunSession(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")) as session:
+        camera_name = session.camera.name
+    assert f"closing {camera_name} failed: cable pulled" in caplog.messages
+    assert closed == [session.arm.name] and kinematic_world.WORLDS[-1].commands[-1][2].tolist() == ZERO
+
+
+def test_the_connected_arm_is_shared_with_the_stages_that_ask_for_it(fake_host, tmp_path):
+    """A simulated camera renders wherever the arm really is (hardware-in-the-loop): it finds the
+    arm in the session's resources."""
+    with RunSession(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")) as session:
+        assert session.resources.get("arm") is session.arm
+
+
 def test_each_stage_gets_the_seed_its_own_generator_and_the_truth_only_when_calibrated(fake_host, tmp_path,
                                                                                        monkeypatch):
     """What RunSession.start_run hands the stages, on the way in rather than out."""
