@@ -67,11 +67,13 @@ def test_a_dot_lost_at_rest_before_a_probe_is_waited_for_up_to_the_feature_loss_
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host, tmp_path, mode):
+def test_a_driver_whose_stop_raises_is_reported_and_the_run_still_ends(fake_host, tmp_path, mode, caplog):
     result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
                                                         arm="stop_raises: true", max_steps=40))
     assert result.exit_code in (ExitCode.NOT_CONVERGED, ExitCode.STAGE_FAILED)
     assert any("stop not acknowledged" in failure for failure in result.summary["stop_failures"]), result.summary
+    assert any(m.startswith("could not command the arm to stop: ") and "stop not acknowledged" in m
+               for m in caplog.messages), caplog.messages
     assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == ZERO  # zero was sent before the driver raised
 
 

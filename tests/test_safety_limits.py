@@ -162,6 +162,16 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     assert braking.counts.hard_brake == 2
 
 
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_where_the_arm_went_further_than_commanded_the_position_bound_wins_at_either_limit(side):
+    guard = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT, 0.0, 10.0)
+    for request in (0.2, 0.4, 0.6):
+        guard.limit([side * request], [0.0])
+    sent = guard.limit([side * 0.6], [side * (1.0 - 1e-4)])[0]  # 1e-4 rad from the limit it moves toward
+    assert sent == pytest.approx(side * 10 * (np.sqrt(DT * DT + 2e-5) - DT))  # not 0.4, the ramp's floor
+    assert guard.counts.hard_brake == 1
+
+
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within_every_limit(tmp_path, mode):
     """What the arm received (the fake arm's log, not what the code meant to send) is the guarded
