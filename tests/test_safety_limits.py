@@ -2,6 +2,8 @@
 every joint within its velocity limit, its acceleration limit and its position range (with the
 margin), on an arm that follows its commands exactly (q += u dt)."""
 
+import warnings
+
 import numpy as np
 import pytest
 import realtime_fakes
@@ -72,6 +74,21 @@ def test_a_joint_at_its_limit_is_not_driven_further_but_the_others_still_move():
     assert u[2] == 0.0 and u[0] == pytest.approx(0.1)
     away = guard.limit(np.array([0.1, 0, -1.0, 0, 0, 0]), q)
     assert away[2] == pytest.approx(-1.0)  # moving away from the limit is never held back
+    q[2] = LIMITS[2, 0] + MARGIN  # and at its lower limit
+    u = guard.limit(np.array([0.1, 0, -1.0, 0, 0, 0]), q)
+    assert u[2] == 0.0 and u[0] == pytest.approx(0.1)
+
+
+def test_the_guard_computes_without_floating_point_warnings():
+    """Zero components, a joint at its limit (0 / 0), joints without limits (inf) and a tiny
+    component (a huge fraction) are all expected: none may warn (warnings as errors here)."""
+    guard = CommandGuard(VMAX, LIMITS, DT, MARGIN, 40.0)
+    q = np.zeros(N)
+    q[2] = LIMITS[2, 1] - MARGIN
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for u in ([0.0] * N, [1e-310, 0, 1.0, -1.0, 0, 0], [0, 0, 0, 1.0, 0, 0], [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]):
+            assert np.all(np.isfinite(guard.limit(np.array(u), q)))
 
 
 def test_a_command_is_slowed_as_a_whole_near_a_limit_keeping_its_direction():
