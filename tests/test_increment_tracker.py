@@ -3,7 +3,7 @@ of new images, never across a lost sample, a gap in the chain or a repeated imag
 
 import numpy as np
 
-from uvs_core.records import Features, JacobianEstimate, JointState
+from uvs_core.records import Features, JacobianEstimate, JointState, as_vector
 from uvs_core.runtime.servo import FeatureSample, IncrementTracker
 
 
@@ -60,3 +60,9 @@ def test_estimates_are_numbered_by_the_increments_fed_and_a_sample_offered_twice
     assert tracker.offer(third).seq == 2  # type: ignore[union-attr]
     assert tracker.count == 2 and len(estimator.increments) == 2
     assert [i.t1 for i in tracker.take_fed()] == [1, 2] and tracker.take_fed() == []
+
+
+def test_vectors_from_a_stage_are_float64_whatever_numbers_they_came_as():
+    for value in ([1, 2], ["1", "2.5"], np.array([1, 2], dtype=np.int32)):
+        vector = as_vector(value, 2, "probe dq")
+        assert vector.dtype == np.float64 and vector.tolist() == [float(v) for v in value]

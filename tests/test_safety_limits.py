@@ -79,6 +79,24 @@ def test_a_joint_at_its_limit_is_not_driven_further_but_the_others_still_move():
     assert u[2] == 0.0 and u[0] == pytest.approx(0.1)
 
 
+def test_a_joint_whose_range_is_narrower_than_two_margins_is_held_at_its_middle():
+    # joint 1's range [1.0, 1.03] leaves nothing once shrunk by 0.02 on each side: its middle, 1.015
+    guard = CommandGuard(np.ones(3), np.array([[-1.0, 1.0], [1.0, 1.03], [-np.inf, np.inf]]), DT, MARGIN)
+    for q1, allowed in ((1.015, (0.0, 0.0)), (1.005, (0.0, 0.5)), (1.025, (-0.5, 0.0))):
+        for request in (-1.0, 1.0):
+            sent = guard.limit(np.array([0.0, request, 0.0]), np.array([0.0, q1, 0.0]))
+            assert sent[1] == pytest.approx(float(np.clip(request, *allowed))), (q1, request)
+    np.testing.assert_allclose(guard.lower, [-0.98, 1.015, -np.inf])
+    np.testing.assert_allclose(guard.upper, [0.98, 1.015, np.inf])
+
+
+def test_the_guard_keeps_its_limits_as_floats_given_integers():
+    guard = CommandGuard([1, 2], [[-1, 1], [0, 3]], DT)
+    limits = guard.limits()
+    assert limits["velocity_rad_s"].dtype == np.float64 and limits["position_rad"].dtype == np.float64
+    assert guard.previous.dtype == np.float64
+
+
 def test_the_guard_computes_without_floating_point_warnings():
     """Zero components, a joint at its limit (0 / 0), joints without limits (inf) and a tiny
     component (a huge fraction) are all expected: none may warn (warnings as errors here)."""
