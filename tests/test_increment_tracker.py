@@ -13,7 +13,7 @@ class RecordingEstimator:
 
     def update(self, increment):
         self.increments.append(increment)
-        return JacobianEstimate(np.zeros((2, 1)), increment.t1, len(self.increments))
+        return JacobianEstimate(np.zeros((2, 1)), increment.t1, 0)  # the tracker numbers estimates, not the plugin
 
 
 def sample(f, q, t, same_image=False, valid=True):

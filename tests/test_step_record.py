@@ -84,3 +84,42 @@ def test_the_first_row_carries_the_probes_that_initialised_the_estimate(lockstep
     assert all("estimator_init" not in row for row in rows[1:])
     for probe in goal["probes"]:
         assert probe["t1"] > probe["t0"] and not probe["after_gap"]
+
+
+# ----- the recorder on its own ---------------------------------------------------------------------
+
+def test_a_run_without_a_name_gets_a_timestamped_directory_and_a_second_one_beside_it(tmp_path):
+    import re
+
+    from uvs_core.config.model import RecordConfig
+    from uvs_core.runtime.record import make_run_dir
+
+    first = make_run_dir(RecordConfig(dir=str(tmp_path)), max_steps=10)
+    second = make_run_dir(RecordConfig(dir=str(tmp_path)), max_steps=10)
+    assert re.fullmatch(r"\d{8}-\d{6}", first.name), first.name
+    assert second != first and re.fullmatch(r"\d{8}-\d{6}(-2)?", second.name), second.name  # -2: the same second
+    assert (first / "steps.jsonl").exists() and (second / "steps.jsonl").exists()
+
+
+def test_numpy_values_become_plain_json_and_non_finite_numbers_null():
+    from uvs_core.runtime.record import to_jsonable
+
+    out = to_jsonable({"nan": np.float64("nan"), "inf": float("inf"), "x": np.float32(0.5), "n": np.int64(3),
+                       "ok": np.bool_(True), "no": np.bool_(False), "v": np.array([1.0, np.nan]), 7: (np.int8(1),)})
+    assert out == {"nan": None, "inf": None, "x": 0.5, "n": 3, "ok": True, "no": False, "v": [1.0, None], "7": [1]}
+    assert [type(out[k]) for k in ("x", "n", "ok")] == [float, int, bool]
+    json.dumps(out, allow_nan=False)  # strict JSON
+
+
+def test_each_step_is_on_disk_once_written_and_json_files_are_indented_for_people(tmp_path):
+    from uvs_core.runtime.record import RunRecorder
+
+    recorder = RunRecorder(tmp_path)
+    recorder.step({"step": 0, "u": np.zeros(2)})
+    assert read_steps(tmp_path) == [{"step": 0, "u": [0.0, 0.0]}]  # read while the recorder is still open
+    summary = recorder.write_json("summary.json", {"steps": 1, "end": {"reason": "done"}})
+    assert summary.read_text() == '{\n  "steps": 1,\n  "end": {\n    "reason": "done"\n  }\n}\n'
+    recorder.close()
+    recorder.close()  # twice is harmless
+    with pytest.raises(ValueError, match="closed file"):
+        recorder.step({"step": 1})  # closed: nothing more is written
