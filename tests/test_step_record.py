@@ -123,3 +123,39 @@ def test_each_step_is_on_disk_once_written_and_json_files_are_indented_for_peopl
     recorder.close()  # twice is harmless
     with pytest.raises(ValueError, match="closed file"):
         recorder.step({"step": 1})  # closed: nothing more is written
+
+
+def test_runs_of_the_same_name_are_numbered_from_2(tmp_path):
+    from uvs_core.config.model import RecordConfig
+    from uvs_core.runtime.record import make_run_dir
+
+    names = [make_run_dir(RecordConfig(dir=str(tmp_path), name="demo"), max_steps=10).name for _ in range(3)]
+    assert names == ["demo", "demo-2", "demo-3"]
+
+
+@pytest.mark.parametrize("video", [False, True])
+def test_the_room_a_run_needs_is_its_steps_and_frames_on_top_of_the_fixed_files(tmp_path, monkeypatch, video):
+    from uvs_core.config.model import RecordConfig
+    from uvs_core.errors import ConfigError
+    from uvs_core.runtime import record
+
+    needed = record.MIN_FREE_BYTES + 500 * (record.BYTES_PER_STEP + (record.BYTES_PER_VIDEO_FRAME if video else 0))
+    for free, fits in ((needed, True), (needed - 1, False)):
+        monkeypatch.setattr(record.shutil, "disk_usage", lambda path, free=free: type("Usage", (), {"free": free})())
+        config = RecordConfig(dir=str(tmp_path), name=f"r{free}", video=video)
+        if fits:
+            assert record.make_run_dir(config, max_steps=500).is_dir()
+        else:
+            with pytest.raises(ConfigError, match=f"may record {needed / 1e6:.0f} MB"):
+                record.make_run_dir(config, max_steps=500)
+            assert not (tmp_path / f"r{free}").exists()
+
+
+def test_a_run_directory_that_cannot_be_created_says_what_to_set(tmp_path):
+    from uvs_core.config.model import RecordConfig
+    from uvs_core.errors import ConfigError
+    from uvs_core.runtime.record import make_run_dir
+
+    (tmp_path / "a_file").write_text("not a folder")
+    with pytest.raises(ConfigError, match="cannot create the run directory .*; set record.dir to a writable folder$"):
+        make_run_dir(RecordConfig(dir=str(tmp_path / "a_file" / "runs")), max_steps=10)
