@@ -146,8 +146,9 @@ def test_the_room_a_run_needs_is_its_steps_and_frames_on_top_of_the_fixed_files(
         if fits:
             assert record.make_run_dir(config, max_steps=500).is_dir()
         else:
-            with pytest.raises(ConfigError, match=f"may record {needed / 1e6:.0f} MB"):
+            with pytest.raises(ConfigError, match=f"may record {needed / 1e6:.0f} MB") as caught:
                 record.make_run_dir(config, max_steps=500)
+            assert [problem.key for problem in caught.value.problems] == ["record.dir"]
             assert not (tmp_path / f"r{free}").exists()
 
 
