@@ -139,18 +139,19 @@ def test_the_room_a_run_needs_is_its_steps_and_frames_on_top_of_the_fixed_files(
     from uvs_core.errors import ConfigError
     from uvs_core.runtime import record
 
-    needed = record.MIN_FREE_BYTES + 500 * (record.BYTES_PER_STEP + (record.BYTES_PER_VIDEO_FRAME if video else 0))
+    steps = 375 if video else 500  # with video 45.5 MB: a half that rounds up
+    needed = record.MIN_FREE_BYTES + steps * (record.BYTES_PER_STEP + (record.BYTES_PER_VIDEO_FRAME if video else 0))
     for free, fits in ((needed, True), (needed - 1, False), (23_500_000, False)):  # 23.5: rounds to 24
         monkeypatch.setattr(record.shutil, "disk_usage", lambda path, free=free: type("Usage", (), {"free": free})())
         config = RecordConfig(dir=str(tmp_path), name=f"r{free}", video=video)
         if fits:
-            assert record.make_run_dir(config, max_steps=500).is_dir()
+            assert record.make_run_dir(config, max_steps=steps).is_dir()
         else:
             with pytest.raises(ConfigError) as caught:
-                record.make_run_dir(config, max_steps=500)
+                record.make_run_dir(config, max_steps=steps)
             assert [problem.key for problem in caught.value.problems] == ["record.dir"]
             assert caught.value.problems[0].message == (
-                f"{free / 1e6:.0f} MB free on the disk of {tmp_path}, and a run of task.max_steps=500 steps may "
+                f"{free / 1e6:.0f} MB free on the disk of {tmp_path}, and a run of task.max_steps={steps} steps may "
                 f"record {needed / 1e6:.0f} MB: free some space or set record.dir to another disk")
             assert not (tmp_path / f"r{free}").exists()
 
