@@ -176,6 +176,8 @@ def test_a_silent_arm_times_out_each_attempt_waiting_on_the_port_not_spinning():
     # Each wait is a read of one byte (the port's own timeout); a loop that polled without
     # waiting would ask the port thousands of times in the 60 ms.
     assert set(port.reads) == {1} and port.polls <= 2 * (TIMEOUT_S / READ_WAIT_S + 3)
+    # past each deadline one last look, without waiting: one poll more than reads per attempt
+    assert port.polls == len(port.reads) + 2
 
 
 def test_retries_given_to_one_request_override_the_links():
