@@ -111,3 +111,28 @@ def test_probes_that_cannot_initialise_the_estimator_keep_the_estimate_and_the_r
     assert fed_after and fed_after[0]["t0"] > rows[reprobe["step"] - 1]["t"]
     summary = json.loads((result.run_dir / "summary.json").read_text())
     assert summary["reprobes"] == result.summary["reprobes"]
+
+
+def stall_test(window_s: float, ratio: float):
+    """ServoLoop._stalled on its own: only the state it reads."""
+    from types import SimpleNamespace
+
+    from uvs_core.runtime.loop import ServoLoop
+
+    schedule = SimpleNamespace(stall_window_s=window_s, control_period_s=0.02, reprobe_on_stall=True,
+                               max_reprobes=3, stall_ratio=ratio)
+    state = SimpleNamespace(config=SimpleNamespace(schedule=schedule), error_history=[], reprobes=[],
+                            session=SimpleNamespace(estimator=SimpleNamespace(probe_moves=lambda n: [np.eye(n)[0]]),
+                                                    arm=SimpleNamespace(n_joints=6)))
+    return lambda error: ServoLoop._stalled(state, error)  # type: ignore[arg-type]
+
+
+def test_a_window_shorter_than_a_control_period_compares_with_the_step_before():
+    stalled = stall_test(window_s=0.001, ratio=0.95)
+    assert [stalled(e) for e in (10.0, 10.0, 5.0)] == [False, True, False]
+
+
+def test_an_error_that_fell_by_exactly_the_stall_ratio_is_not_a_stall():
+    stalled = stall_test(window_s=0.04, ratio=0.5)  # 2 periods
+    assert [stalled(e) for e in (10.0, 8.0, 5.0, 4.0, 2.5)] == [False, False, False, False, False]
+    assert stalled(1.5) is False and stalled(2.0) is True  # 1.5 < 0.5 * 4.0; 2.0 > 0.5 * 2.5

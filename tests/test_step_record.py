@@ -17,10 +17,11 @@ CONTROL_PERIOD_S = 0.02  # kinematic_world.pipeline_text's schedule
 ESTIMATOR_PERIOD_S = 0.04
 
 
-@pytest.fixture(scope="module")
-def lockstep_run(fake_host, tmp_path_factory):
-    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path_factory.mktemp("record")),
-                                                        mode="lockstep"))
+@pytest.fixture
+def lockstep_run(fake_host, tmp_path):
+    # A run per test (under a second): mutmut counts the code a fixture runs as called by the test
+    # that set it up, so a run shared by the module would be checked by its first test only.
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "record"), mode="lockstep"))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     return result, read_steps(result.run_dir), json.loads((result.run_dir / "goal.json").read_text()), \
         kinematic_world.WORLDS[-1]
