@@ -147,3 +147,47 @@ def test_a_stop_signal_during_a_run_is_a_run_aborted_with_its_exit_status_and_ha
             time.sleep(1.0)  # the handler runs at the next bytecode; this is not reached
     assert caught.value.exit_code == code
     assert signal.getsignal(signum) is before
+
+
+def test_a_stop_signal_inside_deferred_waits_for_the_end_of_the_block():
+    with pytest.raises(RunAborted, match="^stopped by SIGINT$"):
+        with TerminationSignals():
+            done = []
+            with TerminationSignals.deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)  # the handler has run by now, and not raised
+                done.append("the rest of the block")
+            assert done == ["the rest of the block"]
+            time.sleep(1.0)  # not reached: raised as the block ended
+
+
+def test_a_signal_deferred_in_a_block_that_raised_is_not_raised_later():
+    with TerminationSignals():
+        with pytest.raises(ValueError):
+            with TerminationSignals.deferred():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)
+                raise ValueError("the block's own error, which stops the run anyway")
+        with TerminationSignals.deferred():
+            pass  # nothing pending from the block before
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_signal_while_a_step_is_written_leaves_it_written_and_counted(fake_host, tmp_path, monkeypatch, mode):
+    """Raised right after the write, inside RunRecorder.step, the signal would leave 20 rows on
+    disk and a summary counting 19 (seen in CI under load)."""
+    from uvs_core.runtime.record import RunRecorder, read_steps
+
+    write_step = RunRecorder.step
+
+    def step_then_signal(self, row):
+        write_step(self, row)
+        if self.rows == 20:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # the handler runs here, inside the recorder
+
+    monkeypatch.setattr(RunRecorder, "step", step_then_signal)
+    result = run_pipeline(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), name="run", mode=mode,
+                                                        **NEVER_DONE))
+    assert result.exit_code == ExitCode.INTERRUPTED and result.summary["end_reason"] == "stopped by SIGINT"
+    assert result.summary["steps"] == len(read_steps(result.run_dir)) >= 20

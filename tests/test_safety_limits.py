@@ -166,10 +166,12 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     one_joint = CommandGuard(np.array([1.0]), np.array([[-np.inf, np.inf]]), DT, 0.0, 10.0)  # 0.2 rad/s a period
     sent = [one_joint.limit([0.5], [0.0])[0] for _ in range(3)]
     assert sent == pytest.approx([0.2, 0.4, 0.5])  # ramped twice, then reached
-    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 2, "position": 0, "hard_brake": 0}
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 2, "position": 0,
+                                        "hard_brake": 0}
     for _ in range(2):
         one_joint.limit([5.0], [0.0])  # over the 1 rad/s limit, and ramped
-    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0, "hard_brake": 0}
+    assert one_joint.counts.as_dict() == {"not_finite": 0, "velocity": 2, "acceleration": 4, "position": 0,
+                                        "hard_brake": 0}
     # a trim counts however small it is, down to the floating-point dust of TOLERANCE (1e-12 rad/s)
     for trim in (1e-6, 1e-9):
         previous = one_joint.limit([0.5], [0.0])[0]
@@ -179,7 +181,8 @@ def test_the_guard_counts_every_command_it_changed_by_reason():
     near_a_limit = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT)  # no a_max: room / dt
     for _ in range(2):
         assert near_a_limit.limit([0.8], [0.99])[0] == pytest.approx(0.5)  # 0.01 rad left in 0.02 s
-    assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2, "hard_brake": 0}
+    assert near_a_limit.counts.as_dict() == {"not_finite": 0, "velocity": 0, "acceleration": 0, "position": 2,
+                                           "hard_brake": 0}
     # a command ramped down from a faster one, clipped by a position bound that moved in (the arm
     # went on): counted even when the clip is 1e-9 rad/s, though the request itself was not slowed
     braking = CommandGuard(np.array([1.0]), np.array([[-1.0, 1.0]]), DT, 0.0, 10.0)

@@ -20,7 +20,7 @@ from .outlier_gate import OutlierGate
 from .progress import Progress
 from .record import RunRecorder
 from .servo import Commander, FeatureSample, IncrementTracker
-from .session import RunSession
+from .session import RunSession, TerminationSignals
 from .task import Goal, execute_probes, go_to_start, teach_goal
 from .timing import SectionTimer
 from .truth import truth_row
@@ -231,8 +231,9 @@ class ServoLoop:
             with self.timer.section("truth"):
                 row["truth"] = truth_row(truth.ground_truth(), goal.truth)
                 row["truth"]["J_hat_error"] = relative_error(estimate.J, row["truth"]["J"])
-        self.recorder.step(row)
-        self.steps = row["step"]  # counted once recorded: a signal while the row is built leaves the count = the record
+        with TerminationSignals.deferred():  # a stop signal now would leave a row written but not counted
+            self.recorder.step(row)
+            self.steps = row["step"]
         self.last_row = row
         self.progress.update(self.steps, now, error, row.get("truth", {}).get("error_px"), reason)
         self._check_workspace(row)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import signal
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -109,7 +110,24 @@ def stop_safely(arm: ArmDriver, failures: list[str]) -> None:
 
 class TerminationSignals:
     """Turn SIGTERM (and SIGINT) into RunAborted in the main thread while a run is active, so the
-    same cleanup path runs as for any error."""
+    same cleanup path runs as for any error. Inside `deferred()` a signal waits for the block's
+    end, so that a step is written to the record and counted, or neither."""
+
+    # Signal handlers belong to the process, so the deferral does too.
+    _deferring = False
+    _pending: int | None = None
+
+    @classmethod
+    @contextmanager
+    def deferred(cls):
+        cls._deferring = True
+        try:
+            yield
+        finally:
+            cls._deferring = False
+            signum, cls._pending = cls._pending, None
+        if signum is not None:  # only when the block ended normally: an error in it stops the run already
+            raise stop_by(signum)
 
     def __enter__(self):
         self._previous = {}
@@ -121,8 +139,16 @@ class TerminationSignals:
         return self
 
     def _handle(self, signum, frame):
-        raise RunAborted(f"stopped by {signal.Signals(signum).name}", exit_code=STOP_SIGNALS[signum])
+        if TerminationSignals._deferring:
+            TerminationSignals._pending = signum
+            return
+        raise stop_by(signum)
 
     def __exit__(self, *exc_info):
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
+
+
+def stop_by(signum: int) -> RunAborted:
+    stopped_by = signal.Signals(signum)
+    return RunAborted(f"stopped by {stopped_by.name}", exit_code=STOP_SIGNALS[stopped_by])
