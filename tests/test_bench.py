@@ -165,3 +165,15 @@ def test_safety_metrics_measure_each_excess_against_the_runs_own_limits():
     crashed = safety_metrics({**summary, "exit_code": 4}, rows)
     assert not crashed["ended_clean"]
     assert not safety_metrics({**summary, "stop_failures": ["serial timeout"]}, rows)["ended_clean"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (("bench", "report"), "error: uvs bench report: give the results file, e.g. uvs bench report "
+                          "bench-out/wide.jsonl"),
+    (("bench", "suite.yaml", "out.jsonl"), "error: uvs bench: unexpected argument out.jsonl; did you mean "
+                                           "`uvs bench report out.jsonl`?"),
+    (("bench", "suite.yaml", "--jobs", "0"), "error: --jobs must be at least 1, got 0"),
+])
+def test_a_mistake_on_the_bench_command_line_says_what_to_type_and_exits_2(tmp_path, args, message):
+    result = uvs(*args, cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr.strip() == message, result.stderr
