@@ -2,7 +2,8 @@
 # Mutation testing of the safety-critical modules with mutmut (README, "Mutation testing").
 #   bash scripts/mutation.sh                      # every module in [tool.mutmut] only_mutate
 #   bash scripts/mutation.sh 'uvs_core.runtime.safety.*' 'uvs_plugins.proportional.*'   # some
-# Runs at the lowest CPU priority with one worker, so it only takes idle CPU. Results are kept
+#   MUTATION_WORKERS=2 bash scripts/mutation.sh   # two mutants at a time (a machine left to it)
+# Runs at the lowest CPU priority with one worker by default, so it only takes idle CPU. Results are kept
 # in mutants/ (a rerun retests only what changed); the summary is printed at the end and
 # `.venv/bin/mutmut show NAME` prints one mutant's diff.
 set -euo pipefail
@@ -16,5 +17,5 @@ if [ ! -e uvs_plugins ]; then
   trap 'rm -f uvs_plugins' EXIT
 fi
 
-nice -n 19 .venv/bin/mutmut run --max-children 1 "$@"
+nice -n 19 .venv/bin/mutmut run --max-children "${MUTATION_WORKERS:-1}" "$@"
 .venv/bin/python scripts/mutation_summary.py "$@"
