@@ -197,3 +197,16 @@ def test_a_law_on_the_goal_jacobian_gets_the_one_probed_at_the_goal(fake_host, t
     goal = json.loads((result.run_dir / "goal.json").read_text())
     assert len(goal["goal_probes"]) == 6 and np.array(goal["goal_jacobian"]).shape == (8, 6)
     assert result.summary["goal_probe_time_s"] > 0
+
+
+def test_the_run_time_limit_ends_the_run_at_the_first_step_past_it(fake_host, tmp_path):
+    """Counted from the start pose: probing the goal Jacobian first (1.44 s here) is not in it."""
+    result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, tolerance_px=1e-9,
+                                   controller="type: proportional, gain: 3.0, jacobian: goal",
+                                   extra="safety: {max_run_time_s: 3.0}\n"))
+    assert result.exit_code == ExitCode.NOT_CONVERGED and not result.summary["converged"]
+    rows, start = read_steps(result.run_dir), result.summary["start_time_s"]
+    assert start > 1.0 and len(rows) > 20
+    assert rows[-1]["t"] - start > 3.0 >= rows[-2]["t"] - start  # since the first exploratory move
+    assert result.summary["end_reason"] == ("run time limit: 3.0 s since the start pose (safety.max_run_time_s), "
+                                            f"error {rows[-1]['error_px']:.3f} px")
