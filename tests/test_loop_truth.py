@@ -182,6 +182,7 @@ def test_the_excitation_dithers_the_commands_from_its_own_seeded_stream(fake_hos
     def first_commands(name, extra=""):
         result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, name=name, max_steps=5, extra=extra))
         assert result.exit_code == ExitCode.NOT_CONVERGED, result.summary["end_reason"]
+        assert result.summary["steps"] == 5 and result.summary["end_reason"].startswith("not converged after 5 steps")
         return np.array([row["u"] for row in read_steps(result.run_dir)])
 
     plain = first_commands("plain")
