@@ -153,8 +153,11 @@ def first_servo_frame(host, tmp_path, monkeypatch) -> int:
 def test_features_lost_for_longer_than_a_short_timeout_stop_the_run_at_the_second_lost_step(fake_host, tmp_path,
                                                                                             monkeypatch):
     first = first_servo_frame(fake_host, tmp_path, monkeypatch)
+    shown = []
+    monkeypatch.setattr(Progress, "update", lambda self, *args: shown.append(args[-1]))
     result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, features=f"lose_frames: [{first}, 100000]",
                                    schedule="feature_loss_timeout_s: 0.001"))
+    assert shown == ["features lost: dot 3 glitched"] * 2  # the progress line says why the arm is held
     assert result.exit_code == ExitCode.ABORTED
     assert result.summary["end_reason"] == ("stopped at step 2: features lost: dot 3 glitched, for longer than "
                                             "schedule.feature_loss_timeout_s (0.001 s)")
@@ -170,6 +173,7 @@ def test_a_step_without_features_yet_is_recorded_unmeasured_with_its_reason(fake
         loop = ServoLoop(session, config.config, recorder, Progress(False))
         clock = SimulatedTime(session.arm)
         loop.prepare(clock)
+        session.controller.error_norm = lambda f, f_star: 0.0  # a norm that would give a number even for NaN f
         loop.after_control(clock.now(), None, session.arm.read_state(), np.zeros(6), "no features yet")
     recorder.close()
     [row] = read_steps(recorder.run_dir)
@@ -211,3 +215,20 @@ def test_the_run_time_limit_ends_the_run_at_the_first_step_past_it(fake_host, tm
     assert rows[-1]["t"] - start > 3.0 >= rows[-2]["t"] - start  # since the first exploratory move
     assert result.summary["end_reason"] == ("run time limit: 3.0 s since the start pose (safety.max_run_time_s), "
                                             f"error {rows[-1]['error_px']:.3f} px")
+
+
+def test_a_step_held_on_stale_features_still_records_their_error(fake_host, tmp_path):
+    """Stale or lost features hold the arm, but what was seen is still measured (NaN only for a
+    lost dot's own coordinates)."""
+    result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, camera="freeze_after_frames: 60"))
+    stale = [row for row in read_steps(result.run_dir) if row["zero_reason"] and "stale" in row["zero_reason"]]
+    assert stale and all(isinstance(row["error_px"], float) and row["error_px"] > 0 for row in stale)
+
+
+@pytest.mark.parametrize("estimator, has_std", [("type: broyden", False), (kinematic_world.ESTIMATOR, True)])
+def test_J_std_is_recorded_only_for_an_estimator_with_a_covariance(fake_host, tmp_path, estimator, has_std):
+    result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, estimator=estimator, max_steps=3))
+    assert result.exit_code == ExitCode.NOT_CONVERGED, result.summary["end_reason"]
+    assert len(read_steps(result.run_dir)) == 3
+    for row in read_steps(result.run_dir):
+        assert (np.array(row["J_std"]).shape == (8, 6)) if has_std else row["J_std"] is None
