@@ -3,6 +3,7 @@ each step scored against the truth, the goal's truth in goal.json, the workspace
 judge's counting (hold_steps, the feature-loss timeout). The SAPIEN tests cover the same paths
 on the real simulator, slower."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -172,7 +173,14 @@ def test_a_step_without_features_yet_is_recorded_unmeasured_with_its_reason(fake
     with RunSession(config) as session:
         loop = ServoLoop(session, config.config, recorder, Progress(False))
         clock = SimulatedTime(session.arm)
+        initialize = session.estimator.initialize
+        session.estimator.initialize = lambda *args: dataclasses.replace(initialize(*args), seq=7)
         loop.prepare(clock)
+        assert loop.estimate is not None and loop.estimate.seq == 0  # the loop numbers estimates from 0, whatever
+        commander = loop.commander  # the plugin's numbers; and the commander gets the arm's and the schedule's values
+        assert commander is not None and np.array_equal(commander.position_limits, session.arm.position_limits)
+        assert commander.dt == 0.02 and commander.max_feature_age_s == config.config.schedule.max_feature_age_s
+        assert commander.compensate_latency is config.config.schedule.latency_compensation is True
         session.controller.error_norm = lambda f, f_star: 0.0  # a norm that would give a number even for NaN f
         loop.after_control(clock.now(), None, session.arm.read_state(), np.zeros(6), "no features yet")
     recorder.close()
