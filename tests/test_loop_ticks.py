@@ -52,6 +52,10 @@ def test_every_measured_frame_reaches_the_observer_and_the_video_and_is_timed(fa
     video = list(read_video(result.run_dir))
     assert [(index, t) for index, t, _ in video] == [(k, frame.timestamp) for k, frame in enumerate(observer.frames)]
     assert video[0][2].shape == (480, 640, 3)
+    import cv2
+    capture = cv2.VideoCapture(str(result.run_dir / "camera.avi"))
+    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(50.0)  # 1 / schedule.feature_period_s
+    capture.release()
 
 
 def test_a_frame_handed_out_again_is_counted_not_measured_and_the_arm_stops(fake_host, tmp_path):

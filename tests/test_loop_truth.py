@@ -209,7 +209,9 @@ def test_a_law_on_the_goal_jacobian_gets_the_one_probed_at_the_goal(fake_host, t
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     goal = json.loads((result.run_dir / "goal.json").read_text())
     assert len(goal["goal_probes"]) == 6 and np.array(goal["goal_jacobian"]).shape == (8, 6)
-    assert result.summary["goal_probe_time_s"] > 0
+    assert goal["goal_probe_time_s"] == result.summary["goal_probe_time_s"] > 0
+    assert result.summary["schedule_timing"] is None  # a realtime report only
+    assert not (result.run_dir / "camera.avi").exists()  # record.video is off
 
 
 def test_the_run_time_limit_ends_the_run_at_the_first_step_past_it(fake_host, tmp_path):
@@ -240,3 +242,9 @@ def test_J_std_is_recorded_only_for_an_estimator_with_a_covariance(fake_host, tm
     assert len(read_steps(result.run_dir)) == 3
     for row in read_steps(result.run_dir):
         assert (np.array(row["J_std"]).shape == (8, 6)) if has_std else row["J_std"] is None
+
+
+def test_a_run_that_fails_before_the_start_pose_has_no_start_time(fake_host, tmp_path):
+    result = run_pipeline(pipeline(fake_host, tmp_path, truth=False, features="lose_after_frames: 0"))
+    assert result.exit_code == ExitCode.ABORTED and "goal image" in result.summary["end_reason"]
+    assert result.summary["start_time_s"] is None and result.summary["time_to_converge_s"] is None
