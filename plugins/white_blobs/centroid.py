@@ -27,8 +27,6 @@ BlobStatus = Literal["ok", "border", "shape"]
 # is too noisy; the image's median grey level is used instead.
 MIN_RING_PIXELS = 8
 
-_DILATE_KERNEL = np.ones((3, 3), np.uint8)
-
 
 @dataclass(frozen=True)
 class Blob:
@@ -91,8 +89,11 @@ def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     margin = config.window_margin_px
     rows = [labelling.stats[k].tolist() for labelling, k in components]
     boxes = [measuring_window(row, margin, width, height) for row in rows]
+    groups = size_groups([(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes])
+    if len(groups) == 1:  # the usual case: the dots alone, in their order
+        return measure_group(grey, components, rows, boxes, config, image_background)
     measured: dict[int, Blob] = {}
-    for members in size_groups([(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes]):
+    for members in groups:
         group = measure_group(grey, [components[i] for i in members], [rows[i] for i in members],
                               [boxes[i] for i in members], config, image_background)
         measured.update(zip(members, group, strict=False))
@@ -140,8 +141,9 @@ def measure_group(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     # Dilating by margin - 1 takes in the anti-aliased edge pixels below the threshold and
     # leaves at least a one-pixel ring of pure background at the window's edge. (On the stack
     # turned on its side: OpenCV's filters cost per row.)
-    support = cv2.dilate(np.ascontiguousarray(own.view(np.uint8).reshape(count * h, w).T), _DILATE_KERNEL,
-                         iterations=pad).T.reshape(count, h, w).view(bool)
+    # (pad passes of a 3x3 square are one pass of a (2 pad + 1) square.)
+    support = cv2.dilate(np.ascontiguousarray(own.view(np.uint8).reshape(count * h, w).T),
+                         square_kernel(2 * pad + 1)).T.reshape(count, h, w).view(bool)
     unclaimed = labels == 0
     ring = unclaimed > support  # unclaimed and not support
     backgrounds = ring_medians(pixels, ring, image_background)
@@ -174,30 +176,52 @@ def ring_medians(pixels: np.ndarray, ring: np.ndarray, image_background: float) 
     pixels : (K, h, w) uint8; ring : (K, h, w) bool
     """
     count, h, w = pixels.shape
+    # The ring pixels of all windows in one sort, each keyed by its window, then its grey level.
+    keys = (window_keys(count, h, w) + pixels)[ring]
+    keys.sort(kind="stable")  # (a radix sort for 16-bit keys)
+    ends = np.searchsorted(keys, window_key_ends(count)).tolist()
+    starts = [0] + ends[:-1]
+    counts = [end - start for start, end in zip(starts, ends, strict=True)]
+    # The two middle keys of each ring (the same one for an odd count).
+    middles = [i for start, n in zip(starts, counts, strict=True) if n >= MIN_RING_PIXELS
+               for i in (start + n // 2, start + (n - 1) // 2)]
+    levels = iter((keys[middles] & 255).tolist())
     medians = []
-    # One histogram of (window, grey level) pairs over the rings for up to 256 windows (the
-    # window index is a uint8 channel, as the grey levels).
-    for first in range(0, count, 256):
-        chunk = min(count - first, 256)
-        histograms = cv2.calcHist([window_index(chunk, h, w), pixels[first:first + chunk].reshape(chunk * h, w)],
-                                  [0, 1], ring[first:first + chunk].view(np.uint8).reshape(chunk * h, w),
-                                  [chunk, 256], [0, chunk, 0, 256])
-        cumulative = np.cumsum(histograms, axis=1)  # (chunk, 256): ring pixels at or below each level
-        counts = cumulative[:, -1].tolist()
-        ranks = np.array([(n // 2, (n - 1) // 2) for n in counts], np.float32)
-        # The value of rank r is the number of levels with at most r pixels at or below them.
-        values = (cumulative[:, None, :] <= ranks[:, :, None]).sum(axis=2).tolist()
-        medians += [image_background if n < MIN_RING_PIXELS else float(upper) if n % 2 == 1 else 0.5 * (lower + upper)
-                    for n, (upper, lower) in zip(counts, values, strict=True)]
+    for n in counts:
+        if n < MIN_RING_PIXELS:
+            medians.append(image_background)
+        else:
+            upper, lower = next(levels), next(levels)
+            medians.append(float(upper) if n % 2 == 1 else 0.5 * (lower + upper))
     return medians
 
 
 @lru_cache(maxsize=64)
-def window_index(count: int, h: int, w: int) -> np.ndarray:
-    """The index of its window (0..255) for every pixel of a (count, h, w) stack viewed as (count h, w)."""
-    index = np.repeat(np.arange(count, dtype=np.uint8), h * w).reshape(count * h, w)
-    index.flags.writeable = False
-    return index
+def window_keys(count: int, h: int, w: int) -> np.ndarray:
+    """256 times its window's index for every pixel of a (count, h, w) stack: added to a grey
+    level, a key that sorts by window first (16-bit for up to 256 windows)."""
+    keys = np.repeat(np.arange(count, dtype=key_type(count)) * 256, h * w).reshape(count, h, w)
+    keys.flags.writeable = False
+    return keys
+
+
+@lru_cache(maxsize=64)
+def window_key_ends(count: int) -> np.ndarray:
+    """The first key past each of `count` windows' keys (see window_keys)."""
+    ends = np.arange(1, count + 1, dtype=np.uint32) * 256  # (256 itself does not fit 16 bits)
+    ends.flags.writeable = False
+    return ends
+
+
+def key_type(count: int) -> type:
+    return np.uint16 if count <= 256 else np.uint32
+
+
+@lru_cache(maxsize=8)
+def square_kernel(side: int) -> np.ndarray:
+    kernel = np.ones((side, side), np.uint8)
+    kernel.flags.writeable = False
+    return kernel
 
 
 @lru_cache(maxsize=64)
@@ -213,19 +237,16 @@ def moment_basis(h: int, w: int) -> np.ndarray:
 def elongation(moments: list[list[float]]) -> list[float]:
     """sqrt(largest / smallest principal second moment) of binary masks from their raw moments
     (m00, m10, m01, m20, m02, m11), one list per mask."""
-    halves, differences, twice_b = [], [], []
+    aspects = []
     for m00, m10, m01, m20, m02, m11 in moments:
         mean_x, mean_y = m10 / m00, m01 / m00
         # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
         a = m20 / m00 - mean_x * mean_x + 1.0 / 12.0
         c = m02 / m00 - mean_y * mean_y + 1.0 / 12.0
         b = m11 / m00 - mean_x * mean_y
-        halves.append((a + c) / 2.0)
-        differences.append(a - c)
-        twice_b.append(2.0 * b)
-    # numpy's hypot, not math.hypot: they differ in the last bit now and then.
-    spreads = (np.hypot(differences, twice_b) / 2.0).tolist()
-    return [math.sqrt((half + spread) / (half - spread)) for half, spread in zip(halves, spreads, strict=True)]
+        half, spread = (a + c) / 2.0, math.hypot(a - c, 2.0 * b) / 2.0
+        aspects.append(math.sqrt((half + spread) / (half - spread)))
+    return aspects
 
 
 def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,

@@ -66,6 +66,7 @@ class WhiteBlobs(FeatureExtractor):
         self._labeller = Labeller(self.config)
         self._seq = 0
         self._report: FrameReport | None = None
+        self._last_frame: tuple[Detection, Labelling, bool, str] | None = None  # made a report when asked
         self._levels: tuple[int, float] | None = None  # threshold and image median of the last full search
 
     @property
@@ -80,7 +81,7 @@ class WhiteBlobs(FeatureExtractor):
             self._levels = (detection.threshold, detection.background)
             labelling = self._labeller.propose(detection, frame.timestamp)
         self._labeller.accept(labelling, frame.timestamp)
-        self._report = frame_report(detection, labelling, self._labeller.tracking, search)
+        self._report, self._last_frame = None, (detection, labelling, self._labeller.tracking, search)
         self._seq += 1
         return Features(f=feature_vector(labelling), valid=labelling.valid.copy(), timestamp=frame.timestamp,
                         seq=self._seq, frame_seq=frame.seq,
@@ -110,6 +111,8 @@ class WhiteBlobs(FeatureExtractor):
 
     def diagnostics(self) -> FrameReport | None:
         """What the last extract() saw (None before the first frame)."""
+        if self._report is None and self._last_frame is not None:
+            self._report = frame_report(*self._last_frame)
         return self._report
 
 

@@ -4,8 +4,6 @@ frame-to-frame tracking, and back to the same numbers when a hidden dot reappear
 
 from __future__ import annotations
 
-import math
-import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,18 +44,16 @@ def associate(previous: dict[int, Point], positions: list[Point], max_jump: floa
     positions : (u, v) of the blobs of this frame
     Returns label -> index into positions, only for pairs closer than max_jump.
     """
-    # Plain Python: a handful of pairs costs less than the numpy calls to set them up.
-    pairs = []
-    for row, (label, guess) in enumerate(previous.items()):
-        u0, v0 = guess
-        for col, (u, v) in enumerate(positions):
-            du, dv = u0 - u, v0 - v
-            pairs.append((math.sqrt(du * du + dv * dv), row, col, label))
-    pairs.sort()
+    # Plain Python: a handful of pairs costs less than the numpy calls to set them up. Squared
+    # distances: the same order as the distances, without a square root per pair.
+    pairs = sorted([((u0 - u) * (u0 - u) + (v0 - v) * (v0 - v), row, col, label)
+                    for row, (label, (u0, v0)) in enumerate(previous.items())
+                    for col, (u, v) in enumerate(positions)])
+    limit = max_jump * max_jump
     matches: dict[int, int] = {}
     used: set[int] = set()
-    for distance, _, col, label in pairs:
-        if distance > max_jump:
+    for squared, _, col, label in pairs:
+        if squared > limit:
             break
         if label not in matches and col not in used:
             matches[label] = col
@@ -257,7 +253,7 @@ class Labeller:
         if len(self._whole) != self.count:
             return current
         ratios = [blob.mass / max(self._whole[label].mass, 1e-12) for label, blob in current.items()]
-        typical = statistics.median(ratios)  # np.median costs ~40x more on 4 numbers; the same value
+        typical = median(ratios)
         if all(abs(ratio / max(typical, 1e-12) - 1.0) <= REFERENCE_MASS_CHANGE for ratio in ratios):
             return current
         return self._whole
@@ -338,7 +334,7 @@ class Labeller:
     def _check_against_cue_rules(self, result: Labelling) -> None:
         """Tracking must keep the large blob as dot 1 and, with all N in view, the dots in
         counter-clockwise order; if not, the association went wrong."""
-        valid = [k for k in range(self.count) if result.valid[k]]
+        valid = [k for k, is_valid in enumerate(result.valid.tolist()) if is_valid]
         problem = None
         blobs = {k: blob for k in valid if (blob := result.blobs[k]) is not None}  # a valid label has its blob
         if 0 in blobs:
@@ -354,6 +350,13 @@ class Labeller:
             result.inconsistent = True
             result.reasons = [f"tracking inconsistent: {problem}; labels dropped until "
                               f"all {self.count} dots are visible with an unambiguous size cue"]
+
+
+def median(values: list[float]) -> float:
+    """The median of a few numbers (as statistics.median, at a fraction of its cost; np.median
+    costs ~40x more on 4 numbers)."""
+    ordered, middle = sorted(values), len(values) // 2
+    return ordered[middle] if len(values) % 2 else (ordered[middle - 1] + ordered[middle]) / 2
 
 
 def scene_summary(detection: Detection, count: int) -> str:

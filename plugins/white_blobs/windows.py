@@ -93,9 +93,12 @@ def label_regions(grey: np.ndarray, regions: list[Region],
     """For each region (not overlapping another): its window, a labelling of the pixels above
     `threshold` holding all the window's components, and their indices in that labelling, in
     raster order of their first pixels (within a window, as labelling it would number them)."""
-    x0, y0 = min(w[0] for w, _ in regions), min(w[1] for w, _ in regions)
-    x1, y1 = max(w[2] for w, _ in regions), max(w[3] for w, _ in regions)
-    if (x1 - x0) * (y1 - y0) <= UNION_AREA_RATIO * sum((w[2] - w[0]) * (w[3] - w[1]) for w, _ in regions):
+    (x0, y0, x1, y1), _ = regions[0]
+    area = 0
+    for (a0, b0, a1, b1), _ in regions:
+        x0, y0, x1, y1 = min(x0, a0), min(y0, b0), max(x1, a1), max(y1, b1)
+        area += (a1 - a0) * (b1 - b0)
+    if (x1 - x0) * (y1 - y0) <= UNION_AREA_RATIO * area:
         # Usually the box holds nothing bright but the dots: one fill each labels them all.
         _, mask = cv2.threshold(grey[y0:y1, x0:x1], threshold, 255, cv2.THRESH_BINARY)
         components = ComponentLabels.of_seeded_region(mask, (x0, y0), [seed for _, seeds in regions for seed in seeds])
