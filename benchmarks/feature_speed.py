@@ -7,9 +7,11 @@ the true projections of the dot centres.
 Poses: the paper's desired and start poses plus random starts (seeds 0..poses-3), most of them
 tilted. At each pose the arm steps `frames` times a small way toward the desired pose (the dots
 move ~0.5-2 px a frame, as while servoing); the first frame of each pose acquires the dots (a full
-search in both extractors, not timed), the others are tracking frames. The two extractors run one
-after the other on each frame, so machine load falls on both alike; the ratio is the number to
-compare across machines.
+search in both extractors, not timed), the others are tracking frames. Timed two ways, each the
+fastest of --repeats passes: "interleaved", the two extractors one after the other on each frame,
+so machine load falls on both alike but each finds the caches cold from the other (the
+conservative number); "alone", each extractor in a pass of its own, as in a run. The ratio is the
+number to compare across machines.
 """
 
 from __future__ import annotations
@@ -66,29 +68,34 @@ def render_sequences(starts: list[np.ndarray], frames: int,
     return sequences
 
 
-def run(sequences, frame_period_s: float = 1 / 30) -> dict:
+def run(sequences, interleaved: bool, frame_period_s: float = 1 / 30) -> dict:
+    """Time both extractors over all frames: one after the other on every frame (`interleaved`:
+    each finds the caches as the other left them), or each in a pass of its own (as in a run,
+    where only one extractor works on the frames)."""
     extractors = {"windows": WhiteBlobs(WhiteBlobs.Config(track_in_windows=True)),
                   "full": WhiteBlobs(WhiteBlobs.Config(track_in_windows=False))}
     seconds = {name: [] for name in extractors}
     errors = {name: [] for name in extractors}
     searches = []
-    seq = 0
-    for sequence in sequences:
-        for extractor in extractors.values():
-            extractor.reset()
-        for k, (image, truth) in enumerate(sequence):
-            frame = Frame(image, seq * frame_period_s, seq)
-            seq += 1
-            for name, extractor in extractors.items():
-                start = time.perf_counter()
-                features = extractor.extract(frame)
-                elapsed = time.perf_counter() - start
-                assert features.all_valid, (name, features.lost_reason)
-                errors[name].append(np.linalg.norm(features.points - truth, axis=1))
-                if k > 0:  # tracking frames only; the first acquires
-                    seconds[name].append(elapsed)
-            if k > 0:
-                searches.append(extractors["windows"].diagnostics().search)
+    passes = [list(extractors.items())] if interleaved else [[item] for item in extractors.items()]
+    for group in passes:
+        seq = 0
+        for sequence in sequences:
+            for _, extractor in group:
+                extractor.reset()
+            for k, (image, truth) in enumerate(sequence):
+                frame = Frame(image, seq * frame_period_s, seq)
+                seq += 1
+                for name, extractor in group:
+                    start = time.perf_counter()
+                    features = extractor.extract(frame)
+                    elapsed = time.perf_counter() - start
+                    assert features.all_valid, (name, features.lost_reason)
+                    errors[name].append(np.linalg.norm(features.points - truth, axis=1))
+                    if k > 0:  # tracking frames only; the first acquires
+                        seconds[name].append(elapsed)
+                        if name == "windows":
+                            searches.append(extractor.diagnostics().search)
     result = {}
     for name in extractors:
         times, error = np.array(seconds[name]) * 1e3, np.concatenate(errors[name])
@@ -96,6 +103,7 @@ def run(sequences, frame_period_s: float = 1 / 30) -> dict:
                         "mean_px": float(error.mean()), "max_px": float(error.max())}
     result["windowed_share"] = searches.count("windows") / len(searches)
     result["tracking_frames"] = len(searches)
+    result["full_over_windows_median"] = result["full"]["median_ms"] / result["windows"]["median_ms"]
     return result
 
 
@@ -107,19 +115,23 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="passes over the frames; the fastest is reported")
     args = parser.parse_args()
     sequences = render_sequences(start_joints(args.poses), args.frames, args.supersample)
-    passes = [run(sequences) for _ in range(args.repeats)]
-    best = min(passes, key=lambda r: r["windows"]["median_ms"] + r["full"]["median_ms"])
-    w, f = best["windows"], best["full"]
-    print(f"{args.poses} poses x {args.frames - 1} tracking frames ({best['tracking_frames']}), 4 dots, 640x480, "
-          f"supersample {args.supersample}; {best['windowed_share']:.0%} of tracking frames served by the windows\n")
-    print("| search | ms/frame median | mean | error mean px | max px |")
-    print("|---|---|---|---|---|")
-    for name, r in (("windows", w), ("full frame", f)):
-        print(f"| {name} | {r['median_ms']:.3f} | {r['mean_ms']:.3f} | {r['mean_px']:.4f} | {r['max_px']:.4f} |")
-    print(f"\nfull / windows: {f['median_ms'] / w['median_ms']:.1f}x (median), "
-          f"{f['mean_ms'] / w['mean_ms']:.1f}x (mean)")
-    write_results("feature_speed", {**best, "full_over_windows_median": f["median_ms"] / w["median_ms"]})
-
+    results = {}
+    for mode, interleaved in (("interleaved", True), ("alone", False)):
+        passes = [run(sequences, interleaved) for _ in range(args.repeats)]
+        results[mode] = min(passes, key=lambda r: r["windows"]["median_ms"] + r["full"]["median_ms"])
+    print(f"{args.poses} poses x {args.frames - 1} tracking frames ({results['alone']['tracking_frames']}), 4 dots, "
+          f"640x480, supersample {args.supersample}; {results['alone']['windowed_share']:.0%} of tracking frames "
+          f"served by the windows\n")
+    print("| search | timed | ms/frame median | mean | error mean px | max px |")
+    print("|---|---|---|---|---|---|")
+    for mode, result in results.items():
+        for name, r in (("windows", result["windows"]), ("full frame", result["full"])):
+            print(f"| {name} | {mode} | {r['median_ms']:.3f} | {r['mean_ms']:.3f} | {r['mean_px']:.4f} | "
+                  f"{r['max_px']:.4f} |")
+    for mode, result in results.items():
+        print(f"\n{mode}: full / windows {result['full_over_windows_median']:.1f}x (median)", end="")
+    print()
+    write_results("feature_speed", results)
 
 if __name__ == "__main__":
     main()
