@@ -6,9 +6,7 @@ commander's zero commands with their reasons."""
 import numpy as np
 import pytest
 
-from uvs_core.config.load import validate_pipeline
 from uvs_core.config.model import ExcitationConfig
-from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import ExitCode
 from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime.excitation import Excitation
@@ -20,11 +18,10 @@ from uvs_core.testing import kinematic_world
 from uvs_plugins.proportional import Proportional
 
 
-def pipeline(host, tmp_path, extra: str = "", video: bool = False, **parts):
-    text = kinematic_world.pipeline_text(str(tmp_path), mode="lockstep", **parts)
-    if video:
-        text = text.replace("progress: false}", "progress: false, video: true}")
-    return validate_pipeline(parse_yaml(text + extra, "fake.yaml"), host)
+def pipeline(host, tmp_path, video: bool = False, **parts):
+    """The kinematic world's pipeline in lockstep, recording a video if asked."""
+    return kinematic_world.fake_pipeline(host, tmp_path, mode="lockstep", record="video: true" if video else "",
+                                         **parts)
 
 
 class FrameCollector:

@@ -10,8 +10,6 @@ import numpy as np
 import pytest
 
 from uvs_core import hookimpl
-from uvs_core.config.load import validate_pipeline
-from uvs_core.config.yaml_positions import parse_yaml
 from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.jacobian import relative_error
@@ -68,13 +66,10 @@ def truth_host():
     return host
 
 
-def pipeline(host, tmp_path, extra="", task="", start=kinematic_world.Q_START, truth=True, **parts):
-    text = kinematic_world.pipeline_text(str(tmp_path), mode="lockstep", **parts)
-    text = text.replace("  max_steps:", task + "  max_steps:").replace(
-        f"joints: {kinematic_world.Q_START.tolist()}", f"joints: {np.asarray(start).tolist()}")
-    if truth:
-        text = text.replace("type: fake_arm", "type: truth_arm")
-    return validate_pipeline(parse_yaml(text + extra, "fake.yaml"), host)
+def pipeline(host, tmp_path, truth=True, **parts):
+    """The kinematic world's pipeline in lockstep, on the truth arm unless `truth` is False."""
+    return kinematic_world.fake_pipeline(host, tmp_path, mode="lockstep",
+                                         arm_type="truth_arm" if truth else "fake_arm", **parts)
 
 
 def test_each_step_is_scored_against_the_truth_and_the_progress_line_shows_both_errors(
@@ -128,7 +123,7 @@ def test_a_camera_leaving_the_workspace_stops_the_run_at_that_step_saying_where_
 
 
 def test_a_run_that_starts_at_the_goal_converges_after_exactly_hold_steps_steps(fake_host, tmp_path):
-    result = run_pipeline(pipeline(fake_host, tmp_path, task="  hold_steps: 4\n", start=Q_GOAL, truth=False,
+    result = run_pipeline(pipeline(fake_host, tmp_path, task="hold_steps: 4", start=Q_GOAL, truth=False,
                                    tolerance_px=1.0))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     rows = read_steps(result.run_dir)

@@ -304,22 +304,27 @@ ESTIMATOR = "type: kalman, measurement_noise_px: 0.1, state_noise: 1.0, init: ex
 def pipeline_text(record_dir, name: str = "run", camera: str = "", features: str = "",
                   controller: str = "type: proportional, gain: 3.0", schedule: str = "",
                   tolerance_px: float = 0.1, max_steps: int = 1500, mode: str = "realtime", arm: str = "",
-                  estimator: str = ESTIMATOR) -> str:
+                  estimator: str = ESTIMATOR, arm_type: str = "fake_arm", start=Q_START, task: str = "",
+                  record: str = "", extra: str = "") -> str:
+    """The kinematic world's pipeline as YAML. The str parts are flow-mapping entries added to their
+    block (`arm: "joint_limits: ..."`), but `task` (lines added to the task block, `"hold_steps: 4"`)
+    and `extra` (YAML appended: whole top-level blocks)."""
+    task_lines = "".join(f"  {line}\n" for line in task.splitlines())
     return f"""
-arm: {{type: fake_arm{', ' + arm if arm else ''}}}
+arm: {{type: {arm_type}{', ' + arm if arm else ''}}}
 camera: {{type: fake_camera{', ' + camera if camera else ''}}}
 features: {{type: fake_dots{', ' + features if features else ''}}}
 estimator: {{{estimator}}}
 controller: {{{controller}}}
 task:
   desired: {{from_joints: {Q_GOAL.tolist()}}}
-  start: {{joints: {Q_START.tolist()}}}
+  start: {{joints: {np.asarray(start).tolist()}}}
   tolerance_px: {tolerance_px}
   max_steps: {max_steps}
-schedule: {{mode: {mode}, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
+{task_lines}schedule: {{mode: {mode}, control_period_s: 0.02, estimator_period_s: 0.04, feature_period_s: 0.02,
            probe_duration_s: 0.1{', ' + schedule if schedule else ''}}}
-record: {{dir: {record_dir}, name: {name}, plots: false, progress: false}}
-"""
+record: {{dir: {record_dir}, name: {name}, plots: false, progress: false{', ' + record if record else ''}}}
+""" + extra
 
 
 def fake_pipeline(host, record_dir, **parts):
