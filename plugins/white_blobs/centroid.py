@@ -176,6 +176,8 @@ def ring_medians(pixels: np.ndarray, ring: np.ndarray, image_background: float) 
     pixels : (K, h, w) uint8; ring : (K, h, w) bool
     """
     count, h, w = pixels.shape
+    if count == 0:
+        return []
     # The ring pixels of all windows in one sort, each keyed by its window, then its grey level.
     keys = (window_keys(count, h, w) + pixels)[ring]
     keys.sort(kind="stable")  # (a radix sort for 16-bit keys)
@@ -208,7 +210,7 @@ def window_keys(count: int, h: int, w: int) -> np.ndarray:
 @lru_cache(maxsize=64)
 def window_key_ends(count: int) -> np.ndarray:
     """The first key past each of `count` windows' keys (see window_keys)."""
-    ends = np.arange(1, count + 1, dtype=np.uint32) * 256  # (256 itself does not fit 16 bits)
+    ends = np.arange(1, count + 1, dtype=np.uint32) * 256  # (65536, the end of window 256, needs 32 bits)
     ends.flags.writeable = False
     return ends
 
@@ -237,16 +239,19 @@ def moment_basis(h: int, w: int) -> np.ndarray:
 def elongation(moments: list[list[float]]) -> list[float]:
     """sqrt(largest / smallest principal second moment) of binary masks from their raw moments
     (m00, m10, m01, m20, m02, m11), one list per mask."""
-    aspects = []
+    halves, differences, twice_b = [], [], []
     for m00, m10, m01, m20, m02, m11 in moments:
         mean_x, mean_y = m10 / m00, m01 / m00
         # + 1/12: a pixel is a unit square, not a point, so a one-pixel-wide line is not infinitely thin.
         a = m20 / m00 - mean_x * mean_x + 1.0 / 12.0
         c = m02 / m00 - mean_y * mean_y + 1.0 / 12.0
         b = m11 / m00 - mean_x * mean_y
-        half, spread = (a + c) / 2.0, math.hypot(a - c, 2.0 * b) / 2.0
-        aspects.append(math.sqrt((half + spread) / (half - spread)))
-    return aspects
+        halves.append((a + c) / 2.0)
+        differences.append(a - c)
+        twice_b.append(2.0 * b)
+    # numpy's hypot, not math.hypot: they differ in the last bit now and then.
+    spreads = (np.hypot(differences, twice_b) / 2.0).tolist()
+    return [math.sqrt((half + spread) / (half - spread)) for half, spread in zip(halves, spreads, strict=True)]
 
 
 def classify(x: int, y: int, w: int, h: int, width: int, height: int, fill_ratio: float, aspect: float,

@@ -37,8 +37,8 @@ class Labelling:
 
 
 def associate(previous: dict[int, Point], positions: list[Point], max_jump: float) -> dict[int, int]:
-    """Greedy nearest-neighbour matching of labels to blobs, closest pairs first (ties: the
-    earlier label, then the earlier blob).
+    """Greedy nearest-neighbour matching of labels to blobs, closest pairs first (by squared
+    distance; ties: the earlier label, then the earlier blob).
 
     previous : label -> where it is expected (u, v)
     positions : (u, v) of the blobs of this frame
