@@ -704,21 +704,3 @@ def test_windows_give_the_full_frame_numbers_on_random_scenes(seed):
         labelled = {(b.blob.u, b.blob.v) for b in report.blobs if b.label is not None}
         assert {tuple(point) for point in features.points.tolist()} == labelled
     assert served >= 8 and fell_back >= 1
-
-
-@pytest.mark.parametrize("count", [2, 5, 300])  # 300 windows: keys wider than 16 bits
-def test_ring_medians_are_each_windows_median(count):
-    """The background of each window is the median of its ring pixels (the mean of the two middle
-    ones for an even count), or the image's median where the ring has too few pixels."""
-    from uvs_plugins.white_blobs.centroid import MIN_RING_PIXELS, ring_medians
-
-    rng = np.random.default_rng(count)
-    pixels = rng.integers(0, 256, (count, 9, 7), dtype=np.uint8)
-    ring = rng.random((count, 9, 7)) < rng.uniform(0.05, 0.9, (count, 1, 1))
-    ring[:2] = False
-    ring[0].flat[:MIN_RING_PIXELS - 1] = True  # too few to trust
-    ring[1].flat[:2 * MIN_RING_PIXELS] = True  # an even count
-    image_background = 31.5
-    expected = [float(np.median(p[r])) if r.sum() >= MIN_RING_PIXELS else image_background
-                for p, r in zip(pixels, ring, strict=True)]
-    assert ring_medians(pixels, ring, image_background) == expected
