@@ -7,7 +7,8 @@
 # python3-dev).
 set -euo pipefail
 if ! command -v apt-get >/dev/null; then
-  echo "install-system.sh: apt-get not found; install a Vulkan driver (Mesa lavapipe >= 24.3 or a GPU driver) yourself" >&2
+  echo "install-system.sh: apt-get not found; install a Vulkan driver (Mesa lavapipe >= 24.3 or a GPU driver)," \
+    "a C compiler and Python's headers yourself" >&2
   exit 0
 fi
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"

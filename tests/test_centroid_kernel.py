@@ -4,6 +4,9 @@ median background, the weighted centroid and mass, the elongation of the blob's 
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import cv2
 import numpy as np
 import pytest
@@ -61,7 +64,7 @@ def test_the_kernel_measures_what_the_numpy_statement_says(seed):
     rng = np.random.default_rng(seed)
     for _ in range(150):
         grey, labels, label, window = random_case(rng)
-        pad, image_background = int(rng.integers(0, 4)), float(rng.integers(0, 60)) / 2
+        pad, image_background = int(rng.choice([0, 1, 2, 3, 31])), float(rng.integers(0, 60)) / 2
         if rng.random() < 0.3:  # a labelling of a region of the image, as the tracking windows make
             ox, oy = window[0] - int(rng.integers(0, window[0] + 1)), window[1] - int(rng.integers(0, window[1] + 1))
             labels = labels[oy:, ox:]
@@ -69,6 +72,8 @@ def test_the_kernel_measures_what_the_numpy_statement_says(seed):
             ox = oy = 0
         if rng.random() < 0.5:
             labels = labels.astype(np.uint8)
+        elif rng.random() < 0.5:  # int32 labels past 255 (only the low byte would be wrong)
+            labels, label = np.where(labels > 0, labels + 255, 0).astype(np.int32), label + 255
         expected = reference(grey, labels, (ox, oy), label, window, pad, image_background)
         got = measure_window(grey, labels, (ox, oy), label, window, pad, image_background, MIN_RING_PIXELS)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9, err_msg=f"window {window} pad {pad}")
@@ -86,6 +91,33 @@ def test_strided_views_are_read_as_they_are():
     assert measure_window(flipped, labels, (0, 0), label, window, 2, 10.0, MIN_RING_PIXELS) == strided
 
 
+def test_windows_wider_than_a_32_bit_chunk_are_summed_whole():
+    """Rows are summed in chunks of 1024 columns (32-bit sums): a window of 2,500 columns crosses two
+    chunk boundaries, with the blob and another one on both sides of them."""
+    rng = np.random.default_rng(3)
+    grey = rng.integers(0, 40, (7, 2600), dtype=np.uint8)
+    labels = np.zeros(grey.shape, np.int32)
+    labels[2:5, 40:2480] = 700
+    labels[1, 1000:1100] = 3
+    grey[labels > 0] = rng.integers(150, 256, np.count_nonzero(labels), dtype=np.uint8)
+    window = (37, 0, 2483, 7)
+    np.testing.assert_allclose(measure_window(grey, labels, (0, 0), 700, window, 2, 20.0, MIN_RING_PIXELS),
+                               reference(grey, labels, (0, 0), 700, window, 2, 20.0), rtol=1e-12, atol=1e-9)
+
+
+def test_reversed_and_fortran_ordered_arrays_are_read_as_their_values():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        grey, labels, label, window = random_case(rng)
+        h, w = grey.shape
+        x0, y0, x1, y1 = window
+        flipped = (w - x1, h - y1, w - x0, h - y0)  # the same window in the arrays turned by 180 degrees
+        reversed_grey, reversed_labels = grey[::-1, ::-1], labels[::-1, ::-1]
+        got = measure_window(reversed_grey, np.asfortranarray(reversed_labels), (0, 0), label, flipped, 2, 8.0, 8)
+        assert got == measure_window(np.ascontiguousarray(reversed_grey), np.ascontiguousarray(reversed_labels),
+                                     (0, 0), label, flipped, 2, 8.0, 8)
+
+
 def test_a_small_ring_falls_back_on_the_image_background_and_no_mass_gives_nan():
     grey = np.full((5, 5), 40, np.uint8)
     labels = np.zeros((5, 5), np.int32)
@@ -101,11 +133,27 @@ def test_a_small_ring_falls_back_on_the_image_background_and_no_mass_gives_nan()
     (lambda g, lab: measure_window(g[None], lab, (0, 0), 1, (0, 0, 4, 4), 1, 0.0, 8), "grey must be"),
     (lambda g, lab: measure_window(g, lab.astype(np.int64), (0, 0), 1, (0, 0, 4, 4), 1, 0.0, 8), "labels must be"),
     (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 9, 4), 1, 0.0, 8), "outside"),
-    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (2, 2, 2, 4), 1, 0.0, 8), "empty"),
+    (lambda g, lab: measure_window(g, lab, (-2147483000, 0), 1, (0, 0, 4, 4), 1, 0.0, 8), "outside"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (2, 2, 2, 4), 1, 0.0, 8), "is empty"),
     (lambda g, lab: measure_window(g, lab[1:, 1:], (1, 1), 1, (0, 0, 4, 4), 1, 0.0, 8), "outside"),
-    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 4, 4), 1, 0.3, 8), "whole or half grey level"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 4, 4), 1, 0.3, 8), "whole or half grey level.*0.3"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 4, 4), 1, float("nan"), 8), "whole or half grey level"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 4, 4), -1, 0.0, 8), "pad"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 0, (0, 0, 4, 4), 1, 0.0, 8), "label"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 1, (0, 0, 4, 4), 1, 0.0, 0), "min_ring_pixels"),
+    (lambda g, lab: measure_window(g, lab, (0, 0), 2, (0, 0, 4, 4), 1, 0.0, 8), "no pixel of label 2"),
 ])
-def test_bad_arrays_and_windows_are_refused_with_what_is_wrong(call, message):
+def test_bad_arrays_windows_and_numbers_are_refused_with_what_is_wrong(call, message):
     grey, labels = np.zeros((6, 6), np.uint8), np.zeros((6, 6), np.int32)
+    labels[1:3, 1:3] = 1
     with pytest.raises(ValueError, match=message):
         call(grey, labels)
+
+
+def test_an_unbuilt_kernel_is_reported_with_how_to_build_it():
+    blocked = ("import sys; sys.modules['uvs_plugins.white_blobs._centroid'] = None; "  # as if never compiled
+               "import uvs_plugins.white_blobs")
+    result = subprocess.run([sys.executable, "-c", blocked], capture_output=True, text=True)
+    assert result.returncode != 0
+    assert "the compiled blob measurement) is not built" in result.stderr
+    assert "scripts/install-system.sh" in result.stderr

@@ -10,6 +10,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 typedef struct {
@@ -22,14 +23,15 @@ static int get_image(PyObject *object, const char *name, int allow_int32, Image2
         return -1;
     }
     const char *format = image->view.format ? image->view.format : "B";
-    if (format[0] == '=' || format[0] == '<' || format[0] == '@') {
+    /* native, or a byte order that is the host's */
+    if (format[0] == '=' || format[0] == '@' || format[0] == (PY_LITTLE_ENDIAN ? '<' : '>')) {
         format++;
     }
     image->is_int32 = allow_int32 && image->view.itemsize == 4 && (format[0] == 'i' || format[0] == 'l');
     int is_uint8 = image->view.itemsize == 1 && format[0] == 'B';
     if (image->view.ndim != 2 || !(is_uint8 || image->is_int32)) {
         PyErr_Format(PyExc_ValueError, "measure_window: %s must be a 2-D %s array (got %d-D, format '%s')", name,
-                     allow_int32 ? "uint8 or int32" : "uint8", image->view.ndim, image->view.format);
+                     allow_int32 ? "uint8 or int32" : "uint8", image->view.ndim, format);
         PyBuffer_Release(&image->view);
         return -1;
     }
@@ -48,17 +50,17 @@ typedef struct {
     unsigned char *reach;    /* one row: 1 within pad along the row of the blob */
 } Window;
 
-/* The window (x0, y0) + (width, height) of the grey image and of the labels (origin: the image
- * pixel of labels[0, 0]) into contiguous rows. */
-static void read_window(Window *w, const Image2D *grey, const Image2D *labels, int origin_x, int origin_y,
-                        int x0, int y0, int label) {
+/* The window (x0, y0) + (width, height) of the grey image, at (label_x0, label_y0) in the labels,
+ * into contiguous rows. */
+static void read_window(Window *w, const Image2D *grey, const Image2D *labels, Py_ssize_t x0, Py_ssize_t y0,
+                        Py_ssize_t label_x0, Py_ssize_t label_y0, int label) {
     Py_ssize_t width = w->width, own_width = width + 2 * w->pad;
     memset(w->own, 0, own_width * w->height);
     for (Py_ssize_t i = 0; i < w->height; i++) {
         const char *grey_at = (const char *)grey->view.buf + (y0 + i) * grey->view.strides[0]
                               + x0 * grey->view.strides[1];
-        const char *label_at = (const char *)labels->view.buf + (y0 - origin_y + i) * labels->view.strides[0]
-                               + (x0 - origin_x) * labels->view.strides[1];
+        const char *label_at = (const char *)labels->view.buf + (label_y0 + i) * labels->view.strides[0]
+                               + label_x0 * labels->view.strides[1];
         Py_ssize_t grey_step = grey->view.strides[1], label_step = labels->view.strides[1];
         unsigned char *grey_row = w->grey + i * width, *own = w->own + i * own_width + w->pad;
         unsigned char *claimed = w->claimed + i * width;
@@ -68,8 +70,12 @@ static void read_window(Window *w, const Image2D *grey, const Image2D *labels, i
             for (Py_ssize_t j = 0; j < width; j++) grey_row[j] = *(const unsigned char *)(grey_at + j * grey_step);
         }
         for (Py_ssize_t j = 0; j < width; j++) {
-            int value = labels->is_int32 ? *(const int *)(label_at + j * label_step)
-                                         : *(const unsigned char *)(label_at + j * label_step);
+            int32_t value;  /* (memcpy: a buffer need not be aligned) */
+            if (labels->is_int32) {
+                memcpy(&value, label_at + j * label_step, sizeof value);
+            } else {
+                value = *(const unsigned char *)(label_at + j * label_step);
+            }
             own[j] = value == label;
             claimed[j] = value != 0;
         }
@@ -96,7 +102,7 @@ static double elongation(const Window *w) {
         }
         n += row_n; sx += row_sx; sxx += row_sxx; sy += row_n * i; syy += row_n * i * i; sxy += row_sx * i;
     }
-    if (n == 0) return Py_NAN;
+    if (n == 0) return -1.0;  /* no pixel of the blob: the caller refuses the window */
     double mean_x = (double)sx / n, mean_y = (double)sy / n;
     double a = (double)sxx / n - mean_x * mean_x + 1.0 / 12.0;
     double c = (double)syy / n - mean_y * mean_y + 1.0 / 12.0;
@@ -137,7 +143,7 @@ static double ring_background(const Window *w, double fallback, int min_ring_pix
     }
     for (int level = 0; level < 256; level++)
         histogram[level] = histograms[0][level] + histograms[1][level] + histograms[2][level] + histograms[3][level];
-    if (count < min_ring_pixels) return fallback;
+    if (count == 0 || count < min_ring_pixels) return fallback;
     Py_ssize_t lower_rank = (count - 1) / 2, upper_rank = count / 2, seen = 0;
     int lower = -1, upper = -1;
     for (int level = 0; level < 256 && upper < 0; level++) {
@@ -187,19 +193,35 @@ static PyObject *measure_window(PyObject *self, PyObject *args) {
     }
     PyObject *result = NULL;
     unsigned char *buffer = NULL;
-    Py_ssize_t width = x1 - x0, height = y1 - y0;
-    if (width <= 0 || height <= 0 || pad < 0 || x0 < 0 || y0 < 0 || x1 > grey.view.shape[1] || y1 > grey.view.shape[0]
-        || x0 < origin_x || y0 < origin_y || x1 - origin_x > labels.view.shape[1] || y1 - origin_y > labels.view.shape[0]) {
-        PyErr_Format(PyExc_ValueError, "measure_window: window (%d, %d, %d, %d) is empty or outside the grey image "
+    /* (in Py_ssize_t: an int origin far off would wrap the differences) */
+    Py_ssize_t width = (Py_ssize_t)x1 - x0, height = (Py_ssize_t)y1 - y0;
+    Py_ssize_t label_x0 = (Py_ssize_t)x0 - origin_x, label_y0 = (Py_ssize_t)y0 - origin_y;
+    if (width <= 0 || height <= 0) {
+        PyErr_Format(PyExc_ValueError, "measure_window: window (%d, %d, %d, %d) is empty", x0, y0, x1, y1);
+        goto done;
+    }
+    if (x0 < 0 || y0 < 0 || x1 > grey.view.shape[1] || y1 > grey.view.shape[0] || label_x0 < 0 || label_y0 < 0
+        || label_x0 + width > labels.view.shape[1] || label_y0 + height > labels.view.shape[0]) {
+        PyErr_Format(PyExc_ValueError, "measure_window: window (%d, %d, %d, %d) is outside the grey image "
                      "(%zd x %zd) or the labels (%zd x %zd at (%d, %d))", x0, y0, x1, y1, grey.view.shape[1],
                      grey.view.shape[0], labels.view.shape[1], labels.view.shape[0], origin_x, origin_y);
         goto done;
     }
-    if (2.0 * image_background != floor(2.0 * image_background) || fabs(image_background) > 255) {
-        PyErr_Format(PyExc_ValueError, "measure_window: image_background must be a whole or half grey level, got %g",
-                     image_background);
+    if (label <= 0 || pad < 0 || min_ring_pixels < 1) {
+        PyErr_Format(PyExc_ValueError, "measure_window: label (%d) and min_ring_pixels (%d) must be at least 1, "
+                     "pad (%d) at least 0", label, min_ring_pixels, pad);
         goto done;
     }
+    if (!(2.0 * image_background == floor(2.0 * image_background) && fabs(image_background) <= 255)) {
+        PyObject *value = PyFloat_FromDouble(image_background);
+        if (value != NULL) {
+            PyErr_Format(PyExc_ValueError, "measure_window: image_background must be a whole or half grey level "
+                         "in [-255, 255], got %R", value);
+            Py_DECREF(value);
+        }
+        goto done;
+    }
+    if (pad > width + height) pad = (int)(width + height);  /* (a wider reach covers no more of the window) */
     Py_ssize_t size = width * height, own_size = (width + 2 * pad) * height;
     buffer = PyMem_Malloc(3 * size + own_size + width);
     if (buffer == NULL) {
@@ -208,7 +230,13 @@ static PyObject *measure_window(PyObject *self, PyObject *args) {
     }
     Window window = {width, height, pad, buffer, buffer + size, buffer + size + own_size,
                      buffer + 2 * size + own_size, buffer + 3 * size + own_size};
-    read_window(&window, &grey, &labels, origin_x, origin_y, x0, y0, label);
+    read_window(&window, &grey, &labels, x0, y0, label_x0, label_y0, label);
+    double aspect = elongation(&window);
+    if (aspect < 0) {
+        PyErr_Format(PyExc_ValueError, "measure_window: no pixel of label %d in window (%d, %d, %d, %d)", label,
+                     x0, y0, x1, y1);
+        goto done;
+    }
     dilate(&window);
     double background = ring_background(&window, image_background, min_ring_pixels);
     long long sums[3];
@@ -217,7 +245,7 @@ static PyObject *measure_window(PyObject *self, PyObject *args) {
     /* A zero mass needs a fixed threshold below the image's median; such a blob's centroid is NaN. */
     double u = mass > 0 ? x0 + 0.5 + (sums[1] / 2.0) / mass : nan;
     double v = mass > 0 ? y0 + 0.5 + (sums[2] / 2.0) / mass : nan;
-    result = Py_BuildValue("(ddddd)", u, v, mass, background, elongation(&window));
+    result = Py_BuildValue("(ddddd)", u, v, mass, background, aspect);
 done:
     PyMem_Free(buffer);
     PyBuffer_Release(&grey.view);

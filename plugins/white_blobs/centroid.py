@@ -15,8 +15,14 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from ._centroid import measure_window
 from .config import WhiteBlobsConfig
+
+try:
+    from ._centroid import measure_window
+except ImportError as error:  # a source tree never installed, or installed without a compiler
+    raise ImportError("uvs_plugins.white_blobs._centroid (the compiled blob measurement) is not built: install "
+                      "uvs from source with a C compiler and Python's headers (scripts/install-system.sh installs "
+                      "them; then `pip install -e .` or scripts/install.sh)") from error
 
 if TYPE_CHECKING:
     from .components import ComponentLabels
@@ -34,7 +40,7 @@ class Blob:
 
     u, v : intensity-weighted centroid, px (pixel-centre convention)
     area_px : foreground (above-threshold) pixel count
-    mass : sum of background-subtracted intensity over the blob's window, grey levels x px;
+    mass : sum of background-subtracted intensity over the blob and its edge (see measure_blobs), grey levels x px;
         proportional to the area for equally bright dots, and smooth under sub-pixel motion
     fill_ratio : area_px / bounding-box area (pi/4 for a disc)
     aspect : sqrt(largest / smallest principal second moment) of the foreground (1 for a disc)
@@ -92,7 +98,9 @@ def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", in
     - centroid and mass: the moments of max(grey - background, 0) over the support, less other
       components' pixels;
     - aspect: the elongation of the component's pixels, each a unit square.
-    The same numbers whether a labelling covers the whole image or a tracking window.
+    The same numbers whether a labelling covers the whole image or a tracking window. A blob with
+    no mass (a fixed threshold below the background) has a NaN centroid. `image_background` is a
+    whole or half grey level (an image's median is); anything else raises ValueError.
     """
     height, width = grey.shape
     margin = config.window_margin_px
@@ -104,7 +112,6 @@ def measure_blobs(grey: np.ndarray, components: list[tuple["ComponentLabels", in
                                                         margin - 1, image_background, MIN_RING_PIXELS)
         fill_ratio = area / float(w * h)
         status, note = classify(x, y, w, h, width, height, fill_ratio, aspect, config)
-        # A zero mass needs a fixed threshold below the image's median; such a blob's centroid is NaN.
         blobs.append(Blob(u, v, area, mass, fill_ratio, aspect, background, (x, y, w, h), status, note))
     return blobs
 
