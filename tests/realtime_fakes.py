@@ -29,8 +29,10 @@ class FailingController(Proportional):
         failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
                              "freeze: command zero (a legitimate but useless command) for freeze_steps steps; "
                              "drift: joint 1 at its full speed for freeze_steps steps; "
-                             "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +)")
+                             "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +); "
+                             "stall: the law's command, after sleeping stall_s once (a controller starved of CPU)")
         freeze_steps: int = 100
+        stall_s: float = 0.2
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -44,6 +46,9 @@ class FailingController(Proportional):
                 u = np.zeros(n)
                 u[0] = inputs.velocity_limits[0] if self.config.failure == "drift" else 0.0
                 return u
+        elif self.config.failure == "stall":
+            if self.calls == self.config.fail_at_step:
+                time.sleep(self.config.stall_s)
         elif self.config.failure == "huge" and self.calls >= self.config.fail_at_step:
             u = np.full(n, 1e6)
             u[0] *= (-1) ** self.calls

@@ -55,6 +55,7 @@ def test_frames_late_at_rest_are_waited_for_on_the_clock():
     from types import SimpleNamespace
 
     from uvs_core.records import Features, Frame, JointState
+    from uvs_core.runtime.sampler import LastImage
     from uvs_core.runtime.task import grab_at_rest
 
     class Clock:
@@ -68,10 +69,11 @@ def test_frames_late_at_rest_are_waited_for_on_the_clock():
 
     clock, image = Clock(), np.zeros((4, 4), np.uint8)
     session = SimpleNamespace(
-        last_image=None,
         arm=SimpleNamespace(read_state=lambda: JointState(np.zeros(6), np.zeros(6), clock.t, 0)),
-        camera=SimpleNamespace(name="late", read=lambda: Frame(image, clock.t - 0.1, 0)),
-        features=SimpleNamespace(extract=lambda frame: Features(np.zeros(8), np.ones(4, bool), frame.timestamp, 0)))
-    features, joints, size = grab_at_rest(session, clock, 0.02)
+        camera=SimpleNamespace(name="late", read=lambda: Frame(image, clock.t - 0.1, 0)))
+    sampler = SimpleNamespace(
+        rest_image=LastImage(),
+        measure_at_rest=lambda frame: Features(np.zeros(8), np.ones(4, bool), frame.timestamp, 0))
+    features, joints, size = grab_at_rest(session, sampler, clock, 0.02)
     assert features.timestamp >= 1.0 and clock.t == pytest.approx(1.1) and size == (4, 4)
 

@@ -159,22 +159,3 @@ def test_the_dither_is_added_after_the_controller_and_kept_within_the_velocity_l
     u, reason = commander.command(captured([0.0, 0.0]), estimate, captured([0.0, 0.0]).joints, now=1.0)
     assert reason is None
     np.testing.assert_allclose(np.abs(u), expected, rtol=1e-9)
-
-
-def test_a_schedule_can_give_the_loop_its_own_arm_stop_and_timing_report(fake_host, tmp_path):
-    # what the realtime schedule sets: the arm port's stop for finish(), its timing for the summary
-    from types import SimpleNamespace
-
-    from uvs_core.runtime.loop import ServoLoop
-
-    stops = []
-    session = SimpleNamespace(stop_arm=lambda: stops.append("session"))
-    loop = ServoLoop(session, pipeline(fake_host, tmp_path).config, SimpleNamespace(run_dir=tmp_path), progress=None)
-    loop.finish(True, "converged")
-    assert stops == ["session"] and (loop.finished, loop.converged, loop.end_reason) == (True, True, "converged")
-    loop.stop_arm_with(lambda: stops.append("port"))
-    loop.finish(False, "not converged")
-    assert stops == ["session", "port"] and not loop.converged
-    report = {"threads": {}}
-    loop.keep_schedule_timing(report)
-    assert loop.schedule_timing is report

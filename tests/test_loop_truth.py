@@ -14,10 +14,10 @@ from uvs_core.errors import ExitCode
 from uvs_core.host import PluginHost
 from uvs_core.jacobian import relative_error
 from uvs_core.records import GroundTruth
-from uvs_core.runtime.loop import ServoLoop
 from uvs_core.runtime.progress import Progress
 from uvs_core.runtime.record import RunRecorder, make_run_dir, read_steps
 from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.servo_run import ServoRun
 from uvs_core.runtime.session import RunSession
 from uvs_core.runtime.timebase import SimulatedTime
 from uvs_core.testing import kinematic_world
@@ -134,14 +134,14 @@ def test_a_run_that_starts_at_the_goal_converges_after_exactly_hold_steps_steps(
 def first_servo_frame(host, tmp_path, monkeypatch) -> int:
     """The extractor's frame count at the first servo step (after the goal's and the probes')."""
     seen = []
-    after_control = ServoLoop.after_control
+    end_step = ServoRun.end_step
 
     def noting_the_frame(self, *args):
         seen.append(self.session.features.frames)
-        after_control(self, *args)
+        return end_step(self, *args)
 
     with monkeypatch.context() as patch:
-        patch.setattr(ServoLoop, "after_control", noting_the_frame)
+        patch.setattr(ServoRun, "end_step", noting_the_frame)
         run_pipeline(pipeline(host, tmp_path / "count", truth=False, max_steps=1))
     return seen[0]
 
@@ -162,27 +162,28 @@ def test_features_lost_for_longer_than_a_short_timeout_stop_the_run_at_the_secon
 
 def test_a_step_without_features_yet_is_recorded_unmeasured_with_its_reason(fake_host, tmp_path):
     """The realtime controller's first ticks can come before any features (its sample is None);
-    driven here by hand on a prepared lockstep loop."""
+    driven here by hand on a prepared lockstep run."""
     config = pipeline(fake_host, tmp_path, truth=False)
     recorder = RunRecorder(make_run_dir(config.config.record, config.config.task.max_steps))
     with RunSession(config) as session:
-        loop = ServoLoop(session, config.config, recorder, Progress(False))
+        run = ServoRun(session, config.config, recorder, Progress(False))
         clock = SimulatedTime(session.arm)
         initialize = session.estimator.initialize
-        session.estimator.initialize = lambda *args: dataclasses.replace(initialize(*args), seq=7)
-        loop.prepare(clock)
-        assert loop.estimate is not None and loop.estimate.seq == 0  # the loop numbers estimates from 0, whatever
-        commander = loop.commander  # the plugin's numbers; and the commander gets the arm's and the schedule's values
+        session.estimator.initialize = lambda *args: dataclasses.replace(initialize(*args), seq=7, timestamp=-1.0)
+        estimate = run.prepare(clock)
+        # the core numbers estimates from 0 and stamps them, whatever the plugin says
+        assert estimate.seq == 0 and estimate.timestamp > 0
+        commander = run._commander  # the commander gets the arm's and the schedule's values
         assert commander is not None and np.array_equal(commander.position_limits, session.arm.position_limits)
         assert commander.dt == 0.02 and commander.max_feature_age_s == config.config.schedule.max_feature_age_s
         assert commander.compensate_latency is config.config.schedule.latency_compensation is True
         session.controller.error_norm = lambda f, f_star: 0.0  # a norm that would give a number even for NaN f
-        loop.after_control(clock.now(), None, session.arm.read_state(), np.zeros(6), "no features yet")
+        verdict = run.end_step(clock.now(), None, session.arm.read_state(), np.zeros(6), "no features yet", estimate)
     recorder.close()
     [row] = read_steps(recorder.run_dir)
     assert row["f"] == [None] * 8 and row["error_px"] is None  # NaN, as strict JSON writes it
     assert row["valid"] is None and row["feature_age_s"] is None and row["zero_reason"] == "no features yet"
-    assert loop.steps == 1 and not loop.finished
+    assert run.stats().steps == 1 and verdict.kind == "continue"
 
 
 def test_the_excitation_dithers_the_commands_from_its_own_seeded_stream(fake_host, tmp_path):

@@ -10,7 +10,7 @@ import realtime_fakes
 from realtime_fakes import FAILURE_TIMES
 
 from uvs_core.records import JointState
-from uvs_core.runtime import loop as servo_loop
+from uvs_core.runtime import sampler as servo_sampler
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import FeatureSample
@@ -79,7 +79,7 @@ def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_
             # publishing builds a frozen copy through __init__ again: keep the first, made on arrival
             pairs.setdefault(features.frame_seq, (joints.q.copy(), WORLDS[-1].q.copy()))
 
-    monkeypatch.setattr(servo_loop, "FeatureSample", RecordingSample)  # the feature tick builds the samples
+    monkeypatch.setattr(servo_sampler, "FeatureSample", RecordingSample)  # the feature tick builds the samples
     result, rows, world = _run(host, tmp_path, camera="latency_s: 0.06", schedule="max_feature_age_s: 0.3")
     assert result.exit_code == 0, result.summary["end_reason"]
     moving = [(world.captures[seq], paired, at_delivery) for seq, (paired, at_delivery) in pairs.items()
@@ -156,7 +156,7 @@ def test_a_camera_that_raises_fails_the_run_naming_the_thread(host, tmp_path, mo
 
 
 def test_a_stall_pauses_the_threads_reprobes_and_resumes(host, tmp_path):
-    """Stall recovery (ServoLoop.reprobe_requested): the controller commands zero for 2 s, the
+    """Stall recovery (a re-probe verdict): the controller commands zero for 2 s, the
     error stops falling, the threads are joined, the probes run again, servoing resumes."""
     result, rows, world = _run(host, tmp_path,
                                controller="type: failing_proportional, gain: 3.0, fail_at_step: 20, failure: freeze",
@@ -196,3 +196,21 @@ def test_latency_compensation_moves_the_features_on_by_the_joint_motion_since_ca
         assert reason is None
     np.testing.assert_allclose(seen[0], [10.0, 20.0])  # the paper's law: the features as seen
     np.testing.assert_allclose(seen[1], [10.0 + 100 * 0.05, 20.0 - 50 * 0.1])
+
+
+def test_after_a_watchdog_zero_the_next_command_ramps_from_rest(host, tmp_path):
+    """A controller silent past the hold time while the arm moves gets the arm stopped by the arm
+    thread's watchdog; when it resumes, its first command must start from rest within the
+    acceleration limit (the guard is told of the watchdog's zero), not jump back to the speed it
+    last commanded."""
+    a_max, period = 4.0, CONTROL_PERIOD_S
+    result, _, world = _run(host, tmp_path, max_steps=120, extra=f"safety: {{max_acceleration_rad_s2: {a_max}}}\n",
+                            controller="type: failing_proportional, gain: 3.0, fail_at_step: 8, failure: stall, "
+                                       "stall_s: 0.2")
+    assert result.summary["schedule_timing"]["watchdog_stops"] >= 1
+    sent = [u for _, _, u in world.commands]
+    pairs = list(zip(sent, sent[1:], strict=False))
+    assert any(np.any(after) and not np.any(before) for before, after in pairs), "the run never resumed from a stop"
+    step = a_max * period
+    jumps = [float(np.max(np.abs(after - before))) for before, after in pairs if np.any(after)]
+    assert max(jumps) <= step + 1e-9, f"a command changed by {max(jumps):.3f} rad/s in one period (limit {step})"

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from uvs_core.runtime.periodic import PeriodicTicker, ThreadStats, next_slot, sleep_until
+from uvs_core.runtime.realtime.periodic import PeriodicTicker, ThreadStats, next_slot, sleep_until
 
 
 def test_ticks_follow_the_grid_and_count_overruns_as_misses():

@@ -1,4 +1,4 @@
-"""Stall recovery in lockstep (ServoLoop.reprobe): when the error stops falling the arm brakes within
+"""Stall recovery in lockstep (ServoRun.reprobe): when the error stops falling the arm brakes within
 its acceleration limit, comes to rest, the exploratory moves run again and the estimator starts
 afresh from them; when those probes cannot initialise it, the old estimate is kept and the run goes
 on. Checked on what the fake arm received and what the record says."""
@@ -114,17 +114,15 @@ def test_probes_that_cannot_initialise_the_estimator_keep_the_estimate_and_the_r
 
 
 def stall_test(window_s: float, ratio: float):
-    """ServoLoop._stalled on its own: only the state it reads."""
+    """The judge's stall test on its own: errors in a row with no tolerance reached."""
     from types import SimpleNamespace
 
-    from uvs_core.runtime.loop import ServoLoop
+    from uvs_core.runtime.verdict import Judge
 
     schedule = SimpleNamespace(stall_window_s=window_s, control_period_s=0.02, reprobe_on_stall=True,
                                max_reprobes=3, stall_ratio=ratio)
-    state = SimpleNamespace(config=SimpleNamespace(schedule=schedule), error_history=[], reprobes=[],
-                            session=SimpleNamespace(estimator=SimpleNamespace(probe_moves=lambda n: [np.eye(n)[0]]),
-                                                    arm=SimpleNamespace(n_joints=6)))
-    return lambda error: ServoLoop._stalled(state, error)  # type: ignore[arg-type]
+    judge = Judge(SimpleNamespace(task=None, schedule=schedule, safety=None), 0.0, can_probe=True)  # type: ignore
+    return judge._stalled
 
 
 def test_a_window_shorter_than_a_control_period_compares_with_the_step_before():

@@ -255,7 +255,7 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
 
 
 def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_position(tmp_path):
-    """RunSession.send_velocity (probes, teaching, the goal Jacobian's moves): a joint at its
+    """ArmCommands.send_at_present (probes, teaching, the goal Jacobian's moves): a joint at its
     limit, as the arm reports it now, is not driven further; the others still move."""
     from uvs_core.runtime.session import RunSession
 
@@ -265,7 +265,7 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
     margin = 0.02  # the pipeline's default safety.position_margin_rad
     with RunSession(pipeline) as session:
         session.arm.place(np.array([np.pi - margin, 0, 0, 0, 0, 0]))  # joint 0 at its upper limit
-        sent = session.send_velocity(np.array([1.0, 0.1, 0, 0, 0, 0]))
+        sent = session.commands.send_at_present(np.array([1.0, 0.1, 0, 0, 0, 0]))
         received = kinematic_world.WORLDS[-1].commands[-1][2]
     np.testing.assert_array_equal(received, sent)
     assert sent[0] == 0.0 and sent[1] > 0
@@ -277,8 +277,8 @@ def test_no_command_goes_out_before_the_arm_has_given_the_guard_its_limits(tmp_p
     host = PluginHost(discover="builtin", disabled=set())
     host.register(realtime_fakes, "realtime_fakes")
     session = RunSession(kinematic_world.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep"))
-    with pytest.raises(RuntimeError, match="^the arm is not connected yet: the command guard needs its limits$"):
-        session.send_velocity(np.zeros(6))
+    with pytest.raises(RuntimeError, match="^the arm is not connected yet: the command path needs its limits$"):
+        session.commands.send_at_present(np.zeros(6))
 
 
 def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(tmp_path):
@@ -294,6 +294,6 @@ def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_
         pipeline = kinematic_world.fake_pipeline(host, str(tmp_path / mode), mode=mode)
         with RunSession(pipeline) as session:
             session.arm.place(np.array([np.pi - margin - room, 0, 0, 0, 0, 0]))
-            sent = session.send_velocity(np.array([1.0, 0, 0, 0, 0, 0]))
+            sent = session.commands.send_at_present(np.array([1.0, 0, 0, 0, 0, 0]))
         expected = a_max * (np.sqrt(hold**2 + 2 * room / a_max) - hold)  # below the 0.8 rad/s ramp step
         assert sent[0] == pytest.approx(expected, rel=1e-9), mode

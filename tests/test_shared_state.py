@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from uvs_core.records import Features, JointState
+from uvs_core.runtime.realtime.shared_state import Signal, frozen
 from uvs_core.runtime.servo import FeatureSample
-from uvs_core.runtime.shared_state import Signal, frozen
 
 
 def test_publish_gives_increasing_seq_and_keeps_timestamp():

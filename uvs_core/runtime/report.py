@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .realtime_metrics import format_timing
+from .realtime.metrics import format_timing
 from .runner import RunResult
 
 

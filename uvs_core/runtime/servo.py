@@ -35,7 +35,8 @@ class IncrementTracker:
     new image pairs with the last one that was new.
 
     The estimates it returns have seq = the number of increments taken since the estimator was
-    initialised (what the record and `uvs replay` pair estimates by). Every increment fed waits
+    initialised (what the record and `uvs replay` pair estimates by) and the timestamp of the
+    increment's later sample, whatever the plugin filled in. Every increment fed waits
     in `fed` until the recorder takes it (safe across threads: deque append/popleft are atomic).
     """
 
@@ -66,7 +67,7 @@ class IncrementTracker:
         estimate = self.estimator.update(increment)
         self.count += 1
         self.fed.append(increment)
-        return dataclasses.replace(estimate, seq=self.count)
+        return dataclasses.replace(estimate, seq=self.count, timestamp=increment.t1)
 
     def break_chain(self) -> None:
         """The arm moved without samples (exploratory moves that did not replace the estimate):

@@ -7,8 +7,6 @@ import logging
 import signal
 from contextlib import contextmanager
 
-import numpy as np
-
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
@@ -16,6 +14,7 @@ from ..errors import STOP_SIGNALS, RunAborted
 from ..faults.camera import with_camera_faults
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator, as_kind
+from .commands import ArmCommands, stop_safely
 from .safety import COMMAND_HOLD_PERIODS, CommandGuard
 
 log = logging.getLogger("uvs")
@@ -34,9 +33,8 @@ class RunSession:
         self.estimator = as_kind(stages["estimator"], JacobianEstimator)
         self.controller = as_kind(stages["controller"], Controller)
         self.resources = Resources()
-        self.last_image: np.ndarray | None = None  # the image runtime.task measured last (a frozen camera repeats it)
-        self.stop_failures: list[str] = []
-        self.guard: CommandGuard | None = None  # set once the arm is connected (it needs the arm's limits)
+        self.stop_failures: list[str] = []  # stops on exit paths that the driver failed
+        self._commands: ArmCommands | None = None
 
     @property
     def truth(self) -> GroundTruthSource | None:
@@ -55,8 +53,9 @@ class RunSession:
             self.arm.connect(self.resources)  # first: a simulated arm creates the shared world
             safety, schedule = self.pipeline.config.safety, self.pipeline.config.schedule
             hold_s = schedule.control_period_s * (COMMAND_HOLD_PERIODS if schedule.mode == "realtime" else 1)
-            self.guard = CommandGuard(self.arm.velocity_limits, self.arm.position_limits, schedule.control_period_s,
-                                      safety.position_margin_rad, safety.max_acceleration_rad_s2, hold_s)
+            guard = CommandGuard(self.arm.velocity_limits, self.arm.position_limits, schedule.control_period_s,
+                                 safety.position_margin_rad, safety.max_acceleration_rad_s2, hold_s)
+            self._commands = ArmCommands(self.arm, guard, self.stop_failures)
             # A simulated camera may render wherever the arm really is (hardware-in-the-loop).
             self.resources.get_or_create("arm", lambda: self.arm)
             self.camera.connect(self.resources)
@@ -66,7 +65,10 @@ class RunSession:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        self.stop_arm()
+        if self._commands is not None:
+            self._commands.halt()
+        else:
+            stop_safely(self.arm, self.stop_failures)
         for driver in (self.camera, self.arm):
             try:
                 driver.close()
@@ -74,38 +76,12 @@ class RunSession:
                 log.error("closing %s failed: %s", driver.name, exc)
         self.resources.close()
 
-    def _guard(self) -> CommandGuard:
-        if self.guard is None:
-            raise RuntimeError("the arm is not connected yet: the command guard needs its limits")
-        return self.guard
-
-    def send_velocity(self, u: np.ndarray) -> np.ndarray:
-        """Command u through the guard (safety.py) at the arm's present joint positions; return
-        what the driver sent. The way every command but the control tick's reaches the arm."""
-        return self.arm.send_velocity(self._guard().limit(u, self.arm.read_state().q))
-
-    def stop(self) -> None:
-        """Command zero velocity at once (raises if the driver fails: for use while running)."""
-        self.arm.stop()
-        self._guard().stopped()
-
-    def stop_arm(self) -> None:
-        """Command zero velocity on an exit path: never raises (failures go to stop_failures)."""
-        stop_safely(self.arm, self.stop_failures)
-        if self.guard is not None:
-            self.guard.stopped()
-
-
-def stop_safely(arm: ArmDriver, failures: list[str]) -> None:
-    """Command zero velocity; never raises (it runs on error paths): a failure is logged and
-    appended to `failures`."""
-    if not arm.is_connected:
-        return
-    try:
-        arm.stop()
-    except Exception as exc:
-        failures.append(str(exc))
-        log.error("could not command the arm to stop: %s", exc)
+    @property
+    def commands(self) -> ArmCommands:
+        """The one command path to the arm (commands.py); there once the arm is connected."""
+        if self._commands is None:
+            raise RuntimeError("the arm is not connected yet: the command path needs its limits")
+        return self._commands
 
 
 class TerminationSignals:

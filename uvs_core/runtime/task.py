@@ -11,6 +11,7 @@ from ..capabilities import Placeable
 from ..config.model import ScheduleConfig, TaskConfig
 from ..errors import ConfigError, RunAborted
 from ..records import Features, GroundTruth, Increment, JointState
+from .sampler import FeatureSampler
 from .session import RunSession
 
 log = logging.getLogger("uvs")
@@ -37,7 +38,7 @@ def _placeable(session: RunSession, key: str) -> Placeable:
     return session.arm
 
 
-def grab_at_rest(session: RunSession, clock, period_s: float,
+def grab_at_rest(session: RunSession, sampler: FeatureSampler, clock, period_s: float,
                  moved_within_s: float = 0.0) -> tuple[Features, JointState, tuple[int, int]]:
     """The features of the next frame for an arm at rest (with the joint state read after it and
     the image size (w, h)): skips frames captured before now (a camera with
@@ -52,28 +53,22 @@ def grab_at_rest(session: RunSession, clock, period_s: float,
     started = clock.now()
     for _ in range(MAX_STALE_FRAMES):
         frame = session.camera.read()
-        frozen = clock.now() - started < moved_within_s and _repeats_last_image(session, frame)
+        frozen = clock.now() - started < moved_within_s and sampler.rest_image.repeated_by(frame)
         if frame.timestamp >= since and not frozen:
-            return _measure(session, frame)
+            return _measure(session, sampler, frame)
         clock.wait(period_s)
     raise RunAborted(f"camera {session.camera.name!r}: {MAX_STALE_FRAMES} frames in a row were captured before "
                      f"the arm came to rest (frame timestamps and joint-state timestamps on different clocks?)")
 
 
-def _repeats_last_image(session: RunSession, frame) -> bool:
-    """Whether the frame's pixels are those of the last frame measured, bit for bit."""
-    return session.last_image is not None and np.array_equal(frame.image, session.last_image)
-
-
-def _measure(session: RunSession, frame) -> tuple[Features, JointState, tuple[int, int]]:
+def _measure(session: RunSession, sampler: FeatureSampler, frame) -> tuple[Features, JointState, tuple[int, int]]:
     """The frame's features, the joint state read now, and the image size (w, h)."""
     state = session.arm.read_state()
     height, width = frame.image.shape[:2]
-    session.last_image = frame.image.copy()  # a copy: a camera may fill the same buffer each frame
-    return session.features.extract(frame), state, (width, height)
+    return sampler.measure_at_rest(frame), state, (width, height)
 
 
-def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleConfig) -> Goal:
+def teach_goal(session: RunSession, sampler: FeatureSampler, task: TaskConfig, clock, schedule: ScheduleConfig) -> Goal:
     """f* from task.desired; with `from_joints`, also J* probed there when the controller uses it
     (teach-by-showing puts the arm at the goal anyway)."""
     m = 2 * session.features.n_points
@@ -92,22 +87,23 @@ def teach_goal(session: RunSession, task: TaskConfig, clock, schedule: ScheduleC
     assert task.desired.from_joints is not None, "DesiredFeatures validates that one of the two is given"
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
     session.features.reset()
-    features, _, _ = grab_at_rest(session, clock, schedule.feature_period_s)
+    features, _, _ = grab_at_rest(session, sampler, clock, schedule.feature_period_s)
     if not features.all_valid:
         raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
     truth = session.truth.ground_truth() if session.truth else None
     goal = Goal(features.f.copy(), truth)
     if wants_jacobian:
-        goal = _probe_goal_jacobian(session, clock, schedule, task, goal)
+        goal = _probe_goal_jacobian(session, sampler, clock, schedule, task, goal)
     session.features.reset()
     return goal
 
 
-def _probe_goal_jacobian(session: RunSession, clock, schedule: ScheduleConfig, task: TaskConfig, goal: Goal) -> Goal:
+def _probe_goal_jacobian(session: RunSession, sampler: FeatureSampler, clock, schedule: ScheduleConfig,
+                         task: TaskConfig, goal: Goal) -> Goal:
     from ..jacobian import least_squares_jacobian
     n = session.arm.n_joints
     started = clock.now()
-    probes = execute_probes(session, clock, list(task.goal_probe_step_rad * np.eye(n)), schedule)
+    probes = execute_probes(session, sampler, clock, list(task.goal_probe_step_rad * np.eye(n)), schedule)
     try:
         J_star = least_squares_jacobian(goal.f_star.size, n, probes, "goal Jacobian")
     except ValueError as exc:
@@ -135,23 +131,24 @@ def _border_distance(features: Features, size: tuple[int, int]) -> float:
     return float(min(points.min(), (width - points[:, 0]).min(), (height - points[:, 1]).min()))
 
 
-def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule: ScheduleConfig) -> list[Increment]:
+def execute_probes(session: RunSession, sampler: FeatureSampler, clock, moves: list[np.ndarray],
+                   schedule: ScheduleConfig) -> list[Increment]:
     """Move by each dq in turn and back, measuring the Increment from rest to rest. A move is cut short, safely, as soon
     as a point is lost or comes within schedule.probe_margin_px of the border (closer than it
     started); a move that cannot start at all is tried in the opposite direction."""
     probes = []
     for index, dq in enumerate(moves):
         step = np.asarray(dq, float)
-        probe = _probe(session, clock, step, schedule, index)
+        probe = _probe(session, sampler, clock, step, schedule, index)
         if probe is None:
             step = -step
-            probe = _probe(session, clock, step, schedule, index)
+            probe = _probe(session, sampler, clock, step, schedule, index)
         for _ in range(PROBE_ATTEMPTS - 1):
             if probe is None or not np.array_equal(probe.f1, probe.f0):
                 break
             log.warning("exploratory move %d: the image after the move was the image before it (a frozen "
                         "camera?); moving again", index + 1)
-            probe = _probe(session, clock, step, schedule, index)  # the direction that could move
+            probe = _probe(session, sampler, clock, step, schedule, index)  # the direction that could move
         if probe is not None:
             probes.append(probe)
     return probes
@@ -162,12 +159,12 @@ def execute_probes(session: RunSession, clock, moves: list[np.ndarray], schedule
 PROBE_ATTEMPTS = 3
 
 
-def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfig):
+def _grab_all_points_at_rest(session: RunSession, sampler: FeatureSampler, clock, schedule: ScheduleConfig):
     """grab_at_rest, again each frame period while a point is missing (the extractor reset), for
     up to schedule.feature_loss_timeout_s on the run's clock: a dot hidden for a moment (a hand, a
     glitch) while the arm stands still before a probe is waited for, as it is while servoing."""
     started = clock.now()
-    grabbed = grab_at_rest(session, clock, schedule.feature_period_s, schedule.feature_loss_timeout_s)
+    grabbed = grab_at_rest(session, sampler, clock, schedule.feature_period_s, schedule.feature_loss_timeout_s)
     if not grabbed[0].all_valid:
         log.warning("at rest before an exploratory move: %s; waiting up to %g s", grabbed[0].lost_reason,
                     schedule.feature_loss_timeout_s)
@@ -176,22 +173,22 @@ def _grab_all_points_at_rest(session: RunSession, clock, schedule: ScheduleConfi
         # predicts them from motion that has stopped (the labels come from the cue either way).
         session.features.reset()
         clock.wait(schedule.feature_period_s)
-        grabbed = grab_at_rest(session, clock, schedule.feature_period_s)
+        grabbed = grab_at_rest(session, sampler, clock, schedule.feature_period_s)
     return grabbed
 
 
-def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig, index: int):
+def _probe(session: RunSession, sampler: FeatureSampler, clock, dq: np.ndarray, schedule: ScheduleConfig, index: int):
     """One exploratory move and back; the Increment measured, or None if no step could be taken."""
     period = schedule.control_period_s
     chunks = max(1, round(schedule.probe_duration_s / period))
-    start, q0, size = _grab_all_points_at_rest(session, clock, schedule)
+    start, q0, size = _grab_all_points_at_rest(session, sampler, clock, schedule)
     if not start.all_valid:
         raise RunAborted(f"before exploratory move {index + 1}: {start.lost_reason} (waited "
                          f"schedule.feature_loss_timeout_s, {schedule.feature_loss_timeout_s} s, at rest)")
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
     duration = chunks * period
     velocity = dq / duration
-    session.send_velocity(velocity)
+    session.commands.send_at_present(velocity)
     # Timed on the clock rather than by counting waits: in realtime every grab takes a frame's
     # time (a render, a camera frame) while the arm keeps moving.
     started = clock.now()
@@ -204,22 +201,22 @@ def _probe(session: RunSession, clock, dq: np.ndarray, schedule: ScheduleConfig,
     while clock.now() - started < duration - 1e-9:
         clock.wait(min(period, duration - (clock.now() - started)))
         frame = session.camera.read()
-        frozen = _repeats_last_image(session, frame)
-        features, state, _ = _measure(session, frame)
+        frozen = sampler.rest_image.repeated_by(frame)
+        features, state, _ = _measure(session, sampler, frame)
         if not features.all_valid or _border_distance(features, size) < margin:
             break
         end, q1 = features, state
-    session.stop()
+    session.commands.stop()
     moved_s = clock.now() - started
     clock.wait(period)  # let the arm come to rest before the way back
     if q1 is not q0:  # measure the end at rest, where a frame and the joint state read after it agree
         wait_for_new_image_s = schedule.feature_loss_timeout_s if frozen else 0.0
-        rest, q_rest, _ = grab_at_rest(session, clock, schedule.feature_period_s, wait_for_new_image_s)
+        rest, q_rest, _ = grab_at_rest(session, sampler, clock, schedule.feature_period_s, wait_for_new_image_s)
         if rest.all_valid:
             end, q1 = rest, q_rest
-    session.send_velocity(-velocity)
+    session.commands.send_at_present(-velocity)
     clock.wait(moved_s)  # back for as long as it went
-    session.stop()
+    session.commands.stop()
     clock.wait(period)
     if q1 is q0:
         return None

@@ -1,5 +1,5 @@
 """Time as the lockstep schedule sees it: the simulator's clock, advanced by waiting (the realtime
-schedule's clocks are in realtime_clock.py)."""
+schedule's clocks are in realtime/clock.py)."""
 
 from __future__ import annotations
 

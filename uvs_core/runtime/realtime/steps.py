@@ -1,7 +1,8 @@
-"""Control steps, from the controller thread to the main thread, which records them.
+"""Control steps, from the controller thread to the main thread, which records and judges them.
 
-The main thread records because after_control is slow (ground truth, JSON) and may raise
-RunAborted, and because signals are delivered there.
+The main thread records because recording is slow (ground truth, JSON) and because signals are
+delivered there. The verdict that ends the run (or asks for a re-probe) is kept here; steps the
+controller computed after it are not recorded.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import RunAborted
-from ..records import JacobianEstimate, JointState
-from .loop import ServoLoop
-from .realtime_metrics import RealtimeMetrics
-from .servo import FeatureSample
+from ...errors import RunAborted
+from ...records import JacobianEstimate, JointState
+from ..servo import FeatureSample
+from ..servo_run import ServoRun
+from ..verdict import CONTINUE, Verdict
+from .metrics import RealtimeMetrics
 
 POLL_S = 0.05
 
@@ -35,8 +37,9 @@ class ControlStep:
 
 
 class ControlSteps:
-    def __init__(self, loop: ServoLoop, metrics: RealtimeMetrics):
-        self.loop, self.metrics = loop, metrics
+    def __init__(self, run: ServoRun, metrics: RealtimeMetrics):
+        self.run, self.metrics = run, metrics
+        self.verdict: Verdict = CONTINUE  # the last verdict that was not CONTINUE
         self._queue: queue.Queue[ControlStep] = queue.Queue()
 
     def put(self, step: ControlStep) -> None:
@@ -44,18 +47,19 @@ class ControlSteps:
 
     def record_until(self, stop: threading.Event) -> None:
         """Record each step as it comes; set `stop` once the run is over or asks for a re-probe."""
+        self.verdict = CONTINUE
         while not stop.is_set():
             try:
                 step = self._queue.get(timeout=POLL_S)
             except queue.Empty:
                 continue
             self._record(step)
-            if self.loop.finished or self.loop.reprobe_requested:
+            if self.verdict is not CONTINUE:
                 stop.set()
 
     def drain(self, last_sent_seq: int, unsent_reason: str) -> None:
         """After the joins: the steps computed but not yet recorded. A command that never reached
-        the arm (seq above `last_sent_seq`: the port was halted, or the arm thread stopped
+        the arm (seq above `last_sent_seq`: the run was halted, or the arm thread stopped
         first) is recorded as the zero it was in effect, with `unsent_reason`."""
         while True:
             try:
@@ -70,8 +74,11 @@ class ControlSteps:
                 return  # already stopping; the reason that stopped the run is the one reported
 
     def _record(self, step: ControlStep) -> None:
-        if self.loop.finished:
+        if self.verdict.ends_run:
             self.metrics.steps_after_stop_decision += 1  # computed before the stop decision reached the controller
             return
-        self.loop.use_estimate(step.estimate)  # the one the controller used
-        self.loop.after_control(step.now, step.sample, step.joints, step.u, step.reason)
+        verdict = self.run.end_step(step.now, step.sample, step.joints, step.u, step.reason, step.estimate)
+        if verdict.ends_run:
+            self.run.end(verdict)
+        if verdict is not CONTINUE:
+            self.verdict = verdict

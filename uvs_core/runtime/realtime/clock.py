@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 
-from ..errors import DeviceError
+from ...errors import DeviceError
 
 
 class MonotonicClock:

@@ -1,7 +1,7 @@
 """The bodies of the realtime threads. Each reads the signals it needs and publishes its own
 (shared_state.py), and runs until its ticker's stop event is set.
 
-    arm_worker         sends each new command, samples the joint state (a few per control period)
+    arm_worker         forwards each new command, samples the joint state (a few per control period)
     features_worker    frame -> features, paired with the joint state at the frame's capture time
     estimator_worker   the Increment between the latest feature samples -> J_hat
     controller_worker  Algorithm 2: read the latest features and J_hat, compute u, publish it
@@ -13,37 +13,40 @@ import time
 
 import numpy as np
 
-from ..errors import DeviceError
-from ..records import JointState, VelocityCommand
-from ..stages import CameraDriver
-from .arm_port import ArmPort
-from .joint_history import JointHistory
-from .loop import ServoLoop
+from ...errors import DeviceError
+from ...records import JointState
+from ...stages import CameraDriver
+from ..commands import ArmCommands
+from ..joint_history import JointHistory
+from ..servo_run import ServoRun
+from .metrics import RealtimeMetrics
 from .periodic import PeriodicTicker
-from .realtime_metrics import RealtimeMetrics
-from .realtime_steps import ControlStep, ControlSteps
 from .shared_state import SharedState, Signal
+from .steps import ControlStep, ControlSteps
 from .thread_priority import raise_thread_priority
 
 
-def arm_worker(port: ArmPort, state: SharedState, ticker: PeriodicTicker, hold_s: float,
-               metrics: RealtimeMetrics, priority: int | None) -> None:
-    """Send each new command as soon as it is published; sample the joint state once per tick."""
+def arm_worker(commands: ArmCommands, history: JointHistory, state: SharedState, ticker: PeriodicTicker,
+               hold_s: float, metrics: RealtimeMetrics, priority: int | None) -> None:
+    """Forward each new command as soon as it is published; sample the joint state once per tick."""
     if priority is not None:
         raise_thread_priority(ticker.stats, priority)
-    relay = CommandRelay(port, state, hold_s, metrics)
+    relay = CommandRelay(commands, state, hold_s, metrics)
     for started in ticker.ticks(while_waiting=relay.forward_until):
-        joints = port.read_state()
+        joints = commands.read_state()
+        history.add(joints)
         state.joints.publish(joints, joints.timestamp)
         ticker.done(started)
 
 
 class CommandRelay:
-    """Between the arm's joint samples: the controller's commands to the driver, and a stop
-    when the controller falls silent for `hold_s` (wall seconds) while the arm moves."""
+    """Between the arm's joint samples: the controller's commands to the arm, and a stop when
+    the controller falls silent for `hold_s` (wall seconds) while the arm moves. The stop goes
+    through the command path like any command, so the controller's next command is ramped from
+    rest, not from the speed before the silence."""
 
-    def __init__(self, port: ArmPort, state: SharedState, hold_s: float, metrics: RealtimeMetrics):
-        self.port, self.state, self.hold_s, self.metrics = port, state, hold_s, metrics
+    def __init__(self, commands: ArmCommands, state: SharedState, hold_s: float, metrics: RealtimeMetrics):
+        self.commands, self.state, self.hold_s, self.metrics = commands, state, hold_s, metrics
         self.seen = state.command.latest_seq()  # commands from before a re-probe are not sent again
         self.moving_since: float | None = None  # when the last non-zero command was sent
 
@@ -52,21 +55,24 @@ class CommandRelay:
         if command is not None:
             self.metrics.commands_superseded += command.seq - self.seen - 1  # published while a driver call ran
             self.seen = command.seq
-            if self.port.send_velocity(command.value.u) is not None:
+            sent = self.commands.forward(command.value)
+            if sent is not None:
                 self.metrics.command_latency.append(time.perf_counter() - command.published_at)
                 self.state.sent.publish(command.seq, command.timestamp)
-                self.moving_since = time.perf_counter() if np.any(command.value.u) else None
+                self.moving_since = time.perf_counter() if np.any(sent) else None
         elif self.moving_since is not None and time.perf_counter() - self.moving_since > self.hold_s:
-            self.port.send_velocity(np.zeros(self.port.arm.n_joints))  # a late controller: hold still
+            silent_ms = (time.perf_counter() - self.moving_since) * 1000.0
+            self.commands.forward(self.commands.safety_zero(f"watchdog: no command for {silent_ms:.0f} ms"))
             self.metrics.watchdog_stops += 1
             self.moving_since = None
 
 
-def features_worker(loop: ServoLoop, camera: CameraDriver, pairing: JointPairing, state: SharedState,
+def features_worker(run: ServoRun, camera: CameraDriver, pairing: JointPairing, state: SharedState,
                     ticker: PeriodicTicker, clock, metrics: RealtimeMetrics) -> None:
     for started in ticker:
-        frame = loop.read_frame(camera)
-        sample = loop.feature_tick(frame, pairing.joints_at)
+        frame = run.read_frame(camera)
+        estimate = state.estimate.latest()  # the outlier gate predicts with the latest estimate
+        sample = run.sampler.sample(frame, pairing.joints_at, estimate.value if estimate is not None else None)
         if sample is None:
             ticker.done(started, worked=False)
             continue
@@ -94,7 +100,7 @@ class JointPairing:
         return paired.state
 
 
-def estimator_worker(loop: ServoLoop, state: SharedState, ticker: PeriodicTicker) -> None:
+def estimator_worker(run: ServoRun, state: SharedState, ticker: PeriodicTicker) -> None:
     seen = state.features.latest_seq()  # no increment across a re-probe
     for started in ticker:
         latest = state.features.latest()
@@ -102,29 +108,28 @@ def estimator_worker(loop: ServoLoop, state: SharedState, ticker: PeriodicTicker
             ticker.done(started, worked=False)
             continue
         seen = latest.seq
-        estimate = loop.estimator_tick(latest.value)
+        estimate = run.feed.offer(latest.value)
         if estimate is not None:
             state.estimate.publish(estimate, estimate.timestamp)
         ticker.done(started)
 
 
-def controller_worker(loop: ServoLoop, state: SharedState, ticker: PeriodicTicker, clock, steps: ControlSteps,
+def controller_worker(run: ServoRun, state: SharedState, ticker: PeriodicTicker, clock, steps: ControlSteps,
                       metrics: RealtimeMetrics, priority: int | None) -> None:
-    """Algorithm 2: t0 = now; latest features and J_hat; u; send; wait T_c - elapsed."""
+    """Algorithm 2: t0 = now; latest features and J_hat; u within the limits; publish it for the
+    arm thread; wait T_c - elapsed."""
     if priority is not None:
         raise_thread_priority(ticker.stats, priority)
-    seq = state.command.latest_seq()
     for started in ticker:
         now = clock.now()
         features, estimate, joints = state.features.latest(), state.estimate.latest(), state.joints.latest()
         # the run starts this thread once a joint state and an estimate were published
         assert estimate is not None and joints is not None
         sample = features.value if features is not None else None
-        with loop.timer.section("controller"):
-            u, reason = loop.control(sample, estimate.value, joints.value, now)
-        seq += 1  # the only publisher of commands: the record's seq equals the signal's
-        command = state.command.publish(VelocityCommand(u, now, seq, reason), now)
-        steps.put(ControlStep(now, sample, joints.value, u, reason, estimate.value, command.seq))
+        with run.timer.section("controller"):
+            command = run.command(sample, estimate.value, joints.value, now)
+        published = state.command.publish(command, now)
+        steps.put(ControlStep(now, sample, joints.value, command.u, command.reason, estimate.value, published.seq))
         if sample is not None:
             metrics.feature_use.append(now - sample.features.timestamp)
         ticker.done(started)

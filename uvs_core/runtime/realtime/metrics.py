@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from array import array
 
-from .arm_port import ArmPort
+from ..commands import ArmCommands
 from .periodic import ThreadStats, percentiles
 
 THREAD_ORDER = ("controller", "estimator", "features", "arm")
@@ -41,7 +41,7 @@ class RealtimeMetrics:
         for stats in self.threads.values():
             stats.pause()
 
-    def report(self, port: ArmPort, failed_thread: str | None, not_joined: list[str]) -> dict:
+    def report(self, commands: ArmCommands, failed_thread: str | None, not_joined: list[str]) -> dict:
         return {
             "schedule": "realtime",
             "rate_factor": self.rate_factor,
@@ -53,12 +53,12 @@ class RealtimeMetrics:
             "joint_pairing": dict(self.joint_pairing),
             "watchdog_stops": self.watchdog_stops,
             "commands_superseded": self.commands_superseded,
-            "commands_dropped_after_halt": port.dropped_after_halt,
-            "commands_clamped_by_driver": port.driver_clamped,
+            "commands_dropped_after_halt": commands.counts.dropped_after_halt,
+            "commands_clamped_by_driver": commands.counts.driver_clamped,
             "steps_after_stop_decision": self.steps_after_stop_decision,
             "failed_thread": failed_thread,
             "threads_not_joined": list(not_joined),
-            "halt_failures": list(port.halt_failures),
+            "halt_failures": list(commands.halt_failures),
         }
 
 

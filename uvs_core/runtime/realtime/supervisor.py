@@ -12,7 +12,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from ..errors import DeviceError, ExitCode, RunAborted
+from ...errors import DeviceError, ExitCode, RunAborted
 from .shared_state import Signal
 
 log = logging.getLogger("uvs")

@@ -1,0 +1,154 @@
+"""The one command path: every velocity command, stop and halt reaches the arm driver here.
+
+ArmCommands owns the three things that must agree on what the arm was last told:
+  - the CommandGuard (safety.py), which limits each command against the one before it;
+  - the driver calls, under one lock (drivers need not be thread-safe: serial_arm is not);
+  - the stop latch: once `halt()` has commanded zero, later commands are dropped, so a thread
+    still computing when the run ended cannot start the arm again.
+
+A command is limited, then forwarded (`send` does both at once, for one thread). The realtime
+schedule limits in the controller thread and forwards in the arm thread; every zero sent
+outside the guard's ramp (a stop for safety, the arm thread's watchdog, a stop) starts a new
+epoch, and a command limited in an older epoch is limited again, from rest, before it is sent:
+the guard always ramps from what the arm was really told last.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..records import JointState
+from ..stages import ArmDriver
+from .safety import CommandGuard
+
+log = logging.getLogger("uvs")
+
+
+@dataclass(frozen=True)
+class GuardedCommand:
+    """A command within the safety limits, ready to forward.
+
+    u : (n,) rad/s, what the guard allowed
+    requested : (n,) rad/s, what was asked for (zero for a stop), to limit again after a stop
+    q : (n,) rad, the joint positions it was limited at
+    epoch : the epoch of ArmCommands it was limited in
+    reason : why it is a zero for safety (None for a command of the law)
+    """
+
+    u: np.ndarray
+    requested: np.ndarray
+    q: np.ndarray
+    epoch: int
+    reason: str | None = None
+
+
+@dataclass
+class CommandCounts:
+    """What the command path did besides forwarding commands, for the summary."""
+
+    safety_zeros: int = 0  # zeros for safety (features lost or stale, a bad command, a watchdog)
+    relimited_after_stop: int = 0  # commands limited before a stop, limited again from rest
+    dropped_after_halt: int = 0
+    driver_clamped: int = 0  # commands the driver changed (the guard should have kept them within its limits)
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class ArmCommands:
+    def __init__(self, arm: ArmDriver, guard: CommandGuard, halt_failures: list[str] | None = None):
+        self.arm, self.guard = arm, guard
+        self.counts = CommandCounts()
+        self.halt_failures = halt_failures if halt_failures is not None else []
+        self._lock = threading.RLock()
+        self._epoch = 0
+        self._halted = False
+
+    # ----- limiting ---------------------------------------------------------------------------------
+    def limit(self, u, q: np.ndarray) -> GuardedCommand:
+        """`u` (n,) rad/s limited by the guard at joint positions `q` (n,) rad."""
+        with self._lock:
+            return GuardedCommand(self.guard.limit(u, q), np.asarray(u, float), q, self._epoch)
+
+    def safety_zero(self, reason: str) -> GuardedCommand:
+        """A zero for safety: not ramped (moving on along a command computed from features that
+        can no longer be trusted is the greater risk; the arm's own drive decelerates)."""
+        with self._lock:
+            self._rest()
+            self.counts.safety_zeros += 1
+            zero = np.zeros_like(self.guard.previous)
+            return GuardedCommand(zero, zero, zero, self._epoch, reason)
+
+    # ----- reaching the driver ----------------------------------------------------------------------
+    def forward(self, command: GuardedCommand) -> np.ndarray | None:
+        """Send `command`; return what the driver sent, or None when dropped after a halt."""
+        with self._lock:
+            if self._halted:
+                self.counts.dropped_after_halt += 1
+                return None
+            u = command.u
+            if command.epoch != self._epoch:  # the arm was stopped after this was limited
+                u = self.guard.limit(command.requested, command.q)
+                self.counts.relimited_after_stop += 1
+            sent = self.arm.send_velocity(u)
+        if not np.array_equal(sent, u):
+            self.counts.driver_clamped += 1
+        return sent
+
+    def send(self, u, q: np.ndarray) -> np.ndarray | None:
+        """Limit and forward in one call (one thread: lockstep, the probes)."""
+        with self._lock:
+            return self.forward(self.limit(u, q))
+
+    def send_at_present(self, u) -> np.ndarray | None:
+        """`send` at the joint positions read now."""
+        with self._lock:
+            return self.send(u, self.arm.read_state().q)
+
+    def read_state(self) -> JointState:
+        with self._lock:
+            return self.arm.read_state()
+
+    # ----- stopping ---------------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Command zero velocity at once (raises if the driver fails: for use while running)."""
+        with self._lock:
+            self.arm.stop()
+            self._rest()
+
+    def halt(self) -> None:
+        """Command zero velocity and refuse any further command. Never raises: it runs on exit
+        paths; a failure is logged and kept in halt_failures."""
+        with self._lock:
+            self._halted = True
+            self._rest()
+            stop_safely(self.arm, self.halt_failures)
+
+    @property
+    def halted(self) -> bool:
+        return self._halted
+
+    @property
+    def at_rest(self) -> bool:
+        """Whether the arm was last told zero velocity."""
+        return not np.any(self.guard.previous)
+
+    def _rest(self) -> None:
+        self.guard.stopped()
+        self._epoch += 1
+
+
+def stop_safely(arm: ArmDriver, failures: list[str]) -> None:
+    """Command zero velocity; never raises (it runs on error paths): a failure is logged and
+    appended to `failures`."""
+    if not arm.is_connected:
+        return
+    try:
+        arm.stop()
+    except Exception as exc:
+        failures.append(str(exc))
+        log.error("could not command the arm to stop: %s", exc)

@@ -1,0 +1,118 @@
+"""After each recorded control step, the judge's verdict: go on, converged, failed (with the reason
+and the exit status), or re-probe. Schedules act on the verdict; the judge only decides.
+
+In order, for a step at time `now` with error `error` px (NaN when unmeasured) and `zero_reason`
+(why the command was a zero for safety, or None):
+  1. the camera left safety.workspace (simulation, from the step's ground truth): failed, exit 3;
+  2. safety.max_run_time_s passed since the start pose: failed, exit 1;
+  3. a zero for safety for longer than schedule.feature_loss_timeout_s: failed, exit 3;
+  4. the error below task.tolerance_px for task.hold_steps steps in a row: converged;
+  5. task.max_steps steps: failed, exit 1;
+  6. the error not down by schedule.stall_ratio over schedule.stall_window_s (stall recovery on,
+     re-probes left, an estimator that probes): re-probe.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config.model import PipelineConfig
+from ..errors import ExitCode
+
+
+@dataclass(frozen=True)
+class Verdict:
+    kind: str  # "continue", "converged", "failed" or "reprobe"
+    reason: str = ""
+    exit_code: int = ExitCode.OK
+
+    @property
+    def ends_run(self) -> bool:
+        return self.kind in ("converged", "failed")
+
+    @property
+    def converged(self) -> bool:
+        return self.kind == "converged"
+
+    @property
+    def reprobe(self) -> bool:
+        return self.kind == "reprobe"
+
+    @classmethod
+    def failed(cls, reason: str, exit_code: int) -> "Verdict":
+        return cls("failed", reason, exit_code)
+
+
+CONTINUE = Verdict("continue")
+REPROBE = Verdict("reprobe")
+
+
+class Judge:
+    def __init__(self, config: PipelineConfig, t_start: float, can_probe: bool):
+        self.task, self.schedule, self.safety = config.task, config.schedule, config.safety
+        self.t_start = t_start  # clock time of the first exploratory move at the start pose
+        self.can_probe = can_probe  # the estimator has exploratory moves to re-run
+        self.reprobes: list[dict] = []  # when stall recovery re-probed: step and error (and why it was skipped)
+        self._below_tolerance = 0
+        self._zero_since: float | None = None
+        self._errors: list[float] = []  # since the start or the last re-probe, for the stall test
+        self._step = 0
+
+    def judge(self, step: int, now: float, error: float, zero_reason: str | None,
+              truth: dict | None = None) -> Verdict:
+        self._step = step
+        left = self._left_workspace(step, truth)
+        if left is not None:
+            return Verdict.failed(left, ExitCode.ABORTED)
+        limit_s = self.safety.max_run_time_s
+        if limit_s is not None and now - self.t_start > limit_s:
+            return Verdict.failed(f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
+                                  f"error {error:.3f} px", ExitCode.NOT_CONVERGED)
+        if zero_reason is not None:
+            self._zero_since = now if self._zero_since is None else self._zero_since
+            timeout = self.schedule.feature_loss_timeout_s
+            if now - self._zero_since > timeout and step > 1:
+                return Verdict.failed(f"stopped at step {step}: {zero_reason}, for longer than "
+                                      f"schedule.feature_loss_timeout_s ({timeout} s)", ExitCode.ABORTED)
+            return CONTINUE
+        self._zero_since = None
+        task = self.task
+        self._below_tolerance = self._below_tolerance + 1 if error < task.tolerance_px else 0
+        if self._below_tolerance >= task.hold_steps:
+            return Verdict("converged", f"||f* - f|| = {error:.4f} px < {task.tolerance_px} px for "
+                                        f"{task.hold_steps} steps")
+        if step >= task.max_steps:
+            return Verdict.failed(f"not converged after {task.max_steps} steps (error {error:.3f} px)",
+                                  ExitCode.NOT_CONVERGED)
+        if self._below_tolerance == 0 and self._stalled(error):
+            return REPROBE
+        return CONTINUE
+
+    def _left_workspace(self, step: int, truth: dict | None) -> str | None:
+        workspace = self.safety.workspace
+        if workspace is None or truth is None:
+            return None
+        position = np.asarray(truth["cam2world"])[:3, 3]
+        if np.any(position < workspace.min_xyz) or np.any(position > workspace.max_xyz):
+            return (f"stopped at step {step}: the camera at {np.round(position, 3).tolist()} m left "
+                    f"safety.workspace (min {list(workspace.min_xyz)}, max {list(workspace.max_xyz)})")
+        return None
+
+    def _stalled(self, error: float) -> bool:
+        schedule = self.schedule
+        window = max(1, round(schedule.stall_window_s / schedule.control_period_s))
+        self._errors.append(error)
+        return (schedule.reprobe_on_stall and len(self.reprobes) < schedule.max_reprobes
+                and len(self._errors) > window and error > schedule.stall_ratio * self._errors[-window - 1]
+                and self.can_probe)
+
+    def reprobe_started(self) -> None:
+        """A re-probe begins: note it, and judge the stall afresh after it."""
+        self.reprobes.append({"step": self._step, "error_px": self._errors[-1]})
+        self._errors.clear()
+
+    def reprobe_skipped(self, why: str) -> None:
+        """The re-probe could not excite every joint: the estimate was kept."""
+        self.reprobes[-1]["skipped"] = why
