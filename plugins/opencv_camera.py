@@ -51,48 +51,49 @@ def import_cv2():
     return cv2
 
 
-class OpenCVCamera(CameraDriver):
+class OpenCVCameraConfig(StageConfig):
+    source: int | str = Field(default=0, description=(
+        "Device index (0 = first camera; a string of digits counts as an index), a video file path, "
+        "or a stream URL (rtsp://, http://, ...). Files are replayed one frame per read(), none skipped."))
+    width: int | None = Field(default=None, gt=0, description=(
+        "Image width to request, px; connecting fails if the frames come out another size (the "
+        "desired features are pixel coordinates at one resolution). None: the device's default."))
+    height: int | None = Field(default=None, gt=0, description="Image height to request, px; see width.")
+    fps: float | None = Field(default=None, gt=0, description=(
+        "Frame rate to request from a live device. Dropped frames are counted against the rate "
+        "the device then reports (this value when it reports none). None: the device's default."))
+    exposure: float | None = Field(default=None, description=(
+        "Manual exposure in the backend's units (V4L2: 100 us steps; DirectShow: log2 seconds); "
+        "None keeps auto exposure. Live devices only."))
+    backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(default=
+        None, description="VideoCapture backend to force; None lets OpenCV choose.")
+    read_timeout_s: float = Field(default=1.0, gt=0, description=(
+        "read() raises DeviceError when no new frame arrives within this, s (a stall). It also bounds "
+        "connect's wait for the first frame. Make it longer than a reconnection if reconnecting should "
+        "be invisible to the caller."))
+    reconnect_attempts: int = Field(default=3, ge=0, description=(
+        "After a live source fails (a read returns nothing), reopen it up to this many times before "
+        "giving up with a DeviceError; 0: fail at once. Files are not reopened."))
+    reconnect_delay_s: float = Field(default=0.5, ge=0, description="Wait before each reconnection attempt, s.")
+    loop: bool = Field(default=False, description=(
+        "Video files: rewind at the end instead of raising DeviceError('... end of video file ...')."))
+    grey: bool = Field(default=True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
+
+    @field_validator("source")
+    @classmethod
+    def _digits_are_an_index(cls, value):
+        # `--set camera.source=1` and a quoted "1" in YAML both mean camera 1, not a file named 1
+        return int(value) if isinstance(value, str) and value.strip().isdigit() else value
+
+
+class OpenCVCamera(CameraDriver[OpenCVCameraConfig]):
     """A camera (device index), video file or stream URL read with cv2.VideoCapture in a grabber
     thread: monotonic capture timestamps, dropped-frame and stall detection, reconnection.
     Frames are grey uint8 (H, W) by default, BGR uint8 (H, W, 3) with grey: false."""
 
     name = "opencv_camera"
 
-    class Config(StageConfig):
-        source: int | str = Field(default=0, description=(
-            "Device index (0 = first camera; a string of digits counts as an index), a video file path, "
-            "or a stream URL (rtsp://, http://, ...). Files are replayed one frame per read(), none skipped."))
-        width: int | None = Field(default=None, gt=0, description=(
-            "Image width to request, px; connecting fails if the frames come out another size (the "
-            "desired features are pixel coordinates at one resolution). None: the device's default."))
-        height: int | None = Field(default=None, gt=0, description="Image height to request, px; see width.")
-        fps: float | None = Field(default=None, gt=0, description=(
-            "Frame rate to request from a live device. Dropped frames are counted against the rate "
-            "the device then reports (this value when it reports none). None: the device's default."))
-        exposure: float | None = Field(default=None, description=(
-            "Manual exposure in the backend's units (V4L2: 100 us steps; DirectShow: log2 seconds); "
-            "None keeps auto exposure. Live devices only."))
-        backend: Literal["any", "v4l2", "dshow", "msmf", "avfoundation", "gstreamer", "ffmpeg"] | None = Field(default=
-            None, description="VideoCapture backend to force; None lets OpenCV choose.")
-        read_timeout_s: float = Field(default=1.0, gt=0, description=(
-            "read() raises DeviceError when no new frame arrives within this, s (a stall). It also bounds "
-            "connect's wait for the first frame. Make it longer than a reconnection if reconnecting should "
-            "be invisible to the caller."))
-        reconnect_attempts: int = Field(default=3, ge=0, description=(
-            "After a live source fails (a read returns nothing), reopen it up to this many times before "
-            "giving up with a DeviceError; 0: fail at once. Files are not reopened."))
-        reconnect_delay_s: float = Field(default=0.5, ge=0, description="Wait before each reconnection attempt, s.")
-        loop: bool = Field(default=False, description=(
-            "Video files: rewind at the end instead of raising DeviceError('... end of video file ...')."))
-        grey: bool = Field(default=True, description="Convert frames to grey uint8 (H, W); false keeps BGR (H, W, 3).")
-
-        @field_validator("source")
-        @classmethod
-        def _digits_are_an_index(cls, value):
-            # `--set camera.source=1` and a quoted "1" in YAML both mean camera 1, not a file named 1
-            return int(value) if isinstance(value, str) and value.strip().isdigit() else value
-
-    def __init__(self, config: Config | None = None):
+    def __init__(self, config: OpenCVCameraConfig | None = None):
         super().__init__(config)
         source = self.config.source
         self.device = f"camera {source}" if isinstance(source, int) else f"camera {str(source)!r}"
@@ -141,7 +142,8 @@ class OpenCVCamera(CameraDriver):
         if not capture.isOpened():
             capture.release()
             hint = ""
-            if self.is_file and "%" not in self.config.source and not Path(self.config.source).exists():
+            source = self.config.source
+            if self.is_file and isinstance(source, str) and "%" not in source and not Path(source).exists():
                 hint = " (no such file)"
             elif isinstance(self.config.source, int):
                 hint = " (is it plugged in, and not in use by another program?)"

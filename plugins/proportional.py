@@ -23,7 +23,7 @@ Units: gains 1/s, slope 1/(s px), singular values and mu px/rad, u rad/s.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -99,7 +99,10 @@ def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float, damping: Damping | No
     return Vt[keep].T @ ((U[:, keep].T @ e) / factors)
 
 
-class Proportional(Controller[ProportionalConfig]):
+ProportionalT = TypeVar("ProportionalT", bound=ProportionalConfig)  # generic: Proportional[MoreOptions] extends it
+
+
+class Proportional(Controller[ProportionalT]):
     """u = gain * pinv(J) * (f* - f), then a direction-preserving clamp; J the estimate, the goal
     Jacobian or their mean; optional adaptive gain and damped least squares."""
 

@@ -13,24 +13,25 @@ from pydantic import Field
 from uvs_core import hookimpl
 from uvs_core.testing import kinematic_world
 from uvs_plugins.estimators.kalman import KalmanConfig, KalmanJacobian
-from uvs_plugins.proportional import Proportional
+from uvs_plugins.proportional import Proportional, ProportionalConfig
 
 FAILURE_TIMES: list[float] = []  # time.monotonic() of each injected controller failure
 FAILURE_JOINT_TIMES: list[float] = []  # timestamp of the joint state the failing call was given
 
 
-class FailingController(Proportional):
+class FailingControllerConfig(ProportionalConfig):
+    fail_at_step: int = 20
+    failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
+                         "freeze: command zero (a legitimate but useless command) for freeze_steps steps; "
+                         "drift: joint 1 at its full speed for freeze_steps steps; "
+                         "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +)")
+    freeze_steps: int = 100
+
+
+class FailingController(Proportional[FailingControllerConfig]):
     """The proportional law, until it raises (or returns NaN) at step `fail_at_step`."""
 
     name = "failing_proportional"
-
-    class Config(Proportional.Config):
-        fail_at_step: int = 20
-        failure: str = Field("raise", description="raise: RuntimeError; nan: a non-finite command; "
-                             "freeze: command zero (a legitimate but useless command) for freeze_steps steps; "
-                             "drift: joint 1 at its full speed for freeze_steps steps; "
-                             "huge: +-1e6 rad/s (joint 1 flipping sign every step, the others always +)")
-        freeze_steps: int = 100
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -57,13 +58,14 @@ class FailingController(Proportional):
         return super().command(inputs)
 
 
-class FailingKalman(KalmanJacobian):
+class FailingKalmanConfig(KalmanConfig):
+    fail_at_update: int = 10
+
+
+class FailingKalman(KalmanJacobian[FailingKalmanConfig]):
     """The paper's filter, raising at its `fail_at_update`-th update (a bug in an estimator)."""
 
     name = "failing_kalman"
-
-    class Config(KalmanConfig):
-        fail_at_update: int = 10
 
     def __init__(self, config=None):
         super().__init__(config)

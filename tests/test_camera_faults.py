@@ -32,14 +32,15 @@ DOTS = np.array([[50.0, 40.0], [50.0, 80.0], [110.0, 80.0], [110.0, 40.0]])  # (
 RADII = np.array([7.5, 5.0, 5.0, 5.0])
 
 
-class DotsCamera(CameraDriver):
+class DotsCameraConfig(StageConfig):
+    drift_px_s: float = 0.0
+
+
+class DotsCamera(CameraDriver[DotsCameraConfig]):
     """Four dots drifting right by `drift_px_s`; frame k is captured at k * PERIOD_S. Keeps every
     frame it gave, so a test can tell which capture a delivered image came from."""
 
     name = "dots_camera"
-
-    class Config(StageConfig):
-        drift_px_s: float = 0.0
 
     def _connect(self, resources) -> None:
         self.frames: list[Frame] = []

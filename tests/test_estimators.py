@@ -364,17 +364,18 @@ def test_an_update_that_overflows_is_undone_state_and_all(name):
     increment (its covariance too, not only J)."""
     J_true = np.random.default_rng(4).normal(scale=200.0, size=(M, N))
     estimator, twin = probed(name, {}, J_true), probed(name, {}, J_true)
-    real = estimator._correct
+    real = estimator.correct
 
     def corrupting(increment):
-        real(increment)
+        changed = real(increment)
         estimator.J[0, 0] = np.nan
+        return changed
 
-    estimator._correct = corrupting
+    estimator.correct = corrupting
     dq = np.full(N, 0.01)
     with pytest.raises(FloatingPointError, match="non-finite"):
         estimator.update(step(dq, J_true @ dq + 5.0))
-    del estimator._correct
+    del estimator.correct
     other = np.array([0.01, -0.02, 0.005, 0.01, 0.0, -0.01])
     a, b = estimator.update(step(other, J_true @ other)), twin.update(step(other, J_true @ other))
     np.testing.assert_array_equal(a.J, b.J)

@@ -131,7 +131,10 @@ class Increment:
 class JacobianEstimate:
     """Estimated joint-image Jacobian J_hat, shape (m, n), px/rad: df ~= J_hat dq.
 
-    seq : set by the schedule: the number of increments taken since the estimate was initialised
+    timestamp, seq : an estimator need not fill them: the core stamps both on every estimate it
+        passes on (timestamp: the capture time t1 of the increment it came from, at
+        initialisation the latest probe's t1; seq: the number of increments taken since the
+        estimate was initialised)
     updates : increments that changed the estimate (the others were skipped, e.g. too small)
     covariance : optional, shape (m, n, n), (px/rad)^2: the covariance of each row of J_hat
         (rows taken as uncorrelated, as in every built-in filter); None for estimators without one
@@ -140,8 +143,8 @@ class JacobianEstimate:
     """
 
     J: np.ndarray
-    timestamp: float
-    seq: int
+    timestamp: float = 0.0
+    seq: int = 0
     updates: int = 0
     covariance: np.ndarray | None = None
     info: dict = field(default_factory=dict)

@@ -1,14 +1,17 @@
 """The five stage interfaces. Plugins subclass one of them, set a unique `name`, and give a
-pydantic `Config` (a StageConfig: extra keys forbidden) holding their options, either as the
-generic parameter, which also types `self.config` in an editor:
+pydantic `Config` (a StageConfig: extra keys forbidden) holding their options as the generic
+parameter, which also types `self.config` in an editor:
 
-    class MyEstimatorConfig(StageConfig):
+    class MyControllerConfig(StageConfig):
         gain: float = Field(default=0.5, description="...")
 
-    class MyEstimator(JacobianEstimator[MyEstimatorConfig]):
-        name = "my_estimator"          # Config is MyEstimatorConfig
+    class MyController(Controller[MyControllerConfig]):
+        name = "my_controller"          # MyController.Config is MyControllerConfig
 
-or nested as `class Config(StageConfig)` inside the stage class.
+That is the one way: a `Config` written in the class body is refused with the line to write
+instead. A stage without options leaves the parameter out (its Config is StageConfig); a stage
+meant to be extended with more options stays generic in a TypeVar bound to its own Config
+(`class Proportional(Controller[ProportionalT])`), so that `Proportional[MoreOptions]` works.
 
 A stage never calls another stage: the schedules in uvs_core.runtime move the values of
 uvs_core.records between them.
@@ -56,7 +59,8 @@ class Needs:
 class Stage(ABC, Generic[ConfigT]):
     """Common part of all stages.
 
-    Subclasses set `name` (the `type:` used in YAML) and `Config`. `kind` is set by the five
+    Subclasses set `name` (the `type:` used in YAML) and give their Config as the generic
+    parameter (set as `Config` by __init_subclass__). `kind` is set by the five
     stage bases below and is the YAML block the stage goes in. `context` is the run context
     (seeded generator, ground truth in simulation) handed over by `start_run`; before a run it
     is a context with seed 0 and no ground truth.
@@ -76,14 +80,15 @@ class Stage(ABC, Generic[ConfigT]):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        if "Config" in cls.__dict__:
+            base = next((b.__name__ for b in cls.__bases__ if issubclass(b, Stage)), "Stage")
+            raise TypeError(f"{cls.__module__}.{cls.__qualname__}: give the Config as the generic parameter, not in "
+                            f"the class body: define `class {cls.__name__}Config(StageConfig)` (or a subclass of "
+                            f"the Config you extend) at module level and write "
+                            f"`class {cls.__name__}({base}[{cls.__name__}Config])`")
         generic = _config_parameter(cls)
-        if generic is None:
-            return
-        nested = cls.__dict__.get("Config")
-        if nested is not None and nested is not generic:
-            raise TypeError(f"{cls.__qualname__}: Config {nested.__qualname__} differs from the generic "
-                            f"parameter {generic.__qualname__}; give only one")
-        cls.Config = generic
+        if generic is not None:
+            cls.Config = generic
 
     @classmethod
     def from_options(cls, **options):
@@ -98,9 +103,12 @@ class Stage(ABC, Generic[ConfigT]):
 
 
 def _config_parameter(cls) -> type[StageConfig] | None:
-    """The StageConfig class given as the generic parameter in cls's own bases, if any."""
+    """The StageConfig class given as the generic parameter in cls's own bases, if any; for a
+    TypeVar (a stage that stays generic), its bound."""
     for base in cls.__dict__.get("__orig_bases__", ()):
         for arg in typing.get_args(base):
+            if isinstance(arg, TypeVar):
+                arg = arg.__bound__
             if isinstance(arg, type) and issubclass(arg, StageConfig):
                 return arg
     return None

@@ -8,7 +8,8 @@
     windowed_ls      ridge-regularised least squares over recent increments
     oracle           the true Jacobian (simulation only): the calibrated baseline
 
-Each module's docstring gives its equations, units and knobs; common.py what they share.
+Each module's docstring gives its equations, units and knobs; all but the oracle are built on the
+estimator kit, uvs_core.estimation.
 """
 
 from uvs_core import hookimpl

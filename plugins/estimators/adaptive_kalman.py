@@ -26,13 +26,14 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator, shared_rows
+from .common import shared_rows
 from .kalman import kalman_rows_step
 
 
-class AdaptiveKalmanConfig(ProbedConfig):
+class AdaptiveKalmanConfig(EstimatorConfig):
     method: Literal["sage_husa", "fading"] = Field(default="sage_husa",
                                                    description="how the innovations adapt the filter "
                                                                "(module docstring)")
@@ -47,13 +48,13 @@ class AdaptiveKalmanConfig(ProbedConfig):
                                description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
 
 
-class AdaptiveKalman(ProbedEstimator[AdaptiveKalmanConfig]):
+class AdaptiveKalman(Estimator[AdaptiveKalmanConfig]):
     """Kalman filter with per-radian process noise adapted from the innovations (Sage-Husa or
     fading memory)."""
 
     name = "adaptive_kalman"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.P_row = self.config.initial_std**2 * np.eye(self.n)
         self.sigma2 = self.config.state_noise_per_rad**2
         self.phi = 1.0
@@ -62,10 +63,10 @@ class AdaptiveKalman(ProbedEstimator[AdaptiveKalmanConfig]):
     def covariance(self) -> np.ndarray:
         return shared_rows(self.P_row, self.m)
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"state_noise_per_rad": float(np.sqrt(self.sigma2)), "fading": self.phi}
 
-    def _correct(self, increment: Increment) -> None:
+    def correct(self, increment: Increment) -> bool:
         c, dq, df = self.config, increment.dq, increment.df
         r2, travel2 = c.measurement_noise_px**2, float(dq @ dq)
         innovation = df - self.J @ dq
@@ -82,3 +83,4 @@ class AdaptiveKalman(ProbedEstimator[AdaptiveKalmanConfig]):
             sample = (mean_square - dq @ P @ dq - r2) / travel2**2
             sigma2 = (1 - d) * self.sigma2 + d * sample
             self.sigma2 = float(np.clip(sigma2, c.min_state_noise_per_rad**2, c.max_state_noise_per_rad**2))
+        return True

@@ -14,12 +14,11 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator
 
-
-class BroydenConfig(ProbedConfig):
+class BroydenConfig(EstimatorConfig):
     alpha: float = Field(default=0.5, gt=0, le=1,
                          description="update gain (1: the new J reproduces df exactly along dq)")
     max_change_ratio: float | None = Field(default=0.2, gt=0,
@@ -30,19 +29,19 @@ class BroydenConfig(ProbedConfig):
                                                     "this (null: never)")
 
 
-class Broyden(ProbedEstimator[BroydenConfig]):
+class Broyden(Estimator[BroydenConfig]):
     """Broyden's rank-one Jacobian update with a small-move guard, a trust region and a
     condition-number revert."""
 
     name = "broyden"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.reverted = self.capped = 0
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"reverted": self.reverted, "capped": self.capped}
 
-    def _correct(self, increment: Increment) -> bool:
+    def correct(self, increment: Increment) -> bool:
         c, dq = self.config, increment.dq
         change = c.alpha * np.outer(increment.df - self.J @ dq, dq) / (dq @ dq)
         if not np.all(np.isfinite(change)):

@@ -17,15 +17,18 @@ trusted fully.
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator, shared_rows
+from .common import shared_rows
 
 
-class KalmanConfig(ProbedConfig):
+class KalmanConfig(EstimatorConfig):
     measurement_noise_px: float = Field(default=0.1, gt=0, description="std of each feature increment's noise, px "
                                                                        "(R = std^2 I)")
     state_noise: float = Field(default=1.0, gt=0,
@@ -35,12 +38,15 @@ class KalmanConfig(ProbedConfig):
                                description="std of the initial estimate's entries, px/rad (P0 = std^2 I)")
 
 
-class KalmanJacobian(ProbedEstimator[KalmanConfig]):
+KalmanT = TypeVar("KalmanT", bound=KalmanConfig)  # generic: KalmanJacobian[MoreOptions] extends it
+
+
+class KalmanJacobian(Estimator[KalmanT]):
     """Kalman filter over the stacked rows of J (Peng & Wu 2020, Algorithm 1)."""
 
     name = "kalman"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.P_row = self.config.initial_std**2 * np.eye(self.n)  # the covariance block every row shares (n, n)
         self.last_innovation_px = 0.0
 
@@ -57,14 +63,15 @@ class KalmanJacobian(ProbedEstimator[KalmanConfig]):
     def covariance(self) -> np.ndarray:
         return shared_rows(self.P_row, self.m)
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"innovation_px": self.last_innovation_px}
 
-    def _correct(self, increment: Increment) -> None:
+    def correct(self, increment: Increment) -> bool:
         self.J, self.P_row, innovation = kalman_rows_step(
             self.J, self.P_row, increment.dq, increment.df, self.config.state_noise**2,
             self.config.measurement_noise_px**2)
         self.last_innovation_px = float(np.sqrt(np.mean(innovation**2)))
+        return True
 
 
 def kalman_rows_step(J: np.ndarray, P_row: np.ndarray, dq: np.ndarray, df: np.ndarray, q_var: float, r_var: float):

@@ -1,21 +1,28 @@
 """The calibrated baseline: the simulator's true Jacobian, as if camera, kinematics and hand-eye
 were all calibrated. For comparisons only (simulation): it reads the ground truth that the run
-context carries in simulation, and refuses to run without it."""
+context carries in simulation, and refuses to run without it.
+
+Built on the estimator kit with the kit's three policies replaced: no exploratory moves, J0 the
+true Jacobian at the start pose, and no increment skipped (each gives the truth at its end pose).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from uvs_core.context import RunContext
-from uvs_core.records import Increment, JacobianEstimate, as_vector
-from uvs_core.stages import JacobianEstimator, StageConfig
+from uvs_core.estimation import Estimator
+from uvs_core.records import Increment
+from uvs_core.stages import StageConfig
+
+WHO = "estimator type 'oracle'"
 
 
 class OracleConfig(StageConfig):
     pass
 
 
-class OracleJacobian(JacobianEstimator[OracleConfig]):
+class OracleJacobian(Estimator[OracleConfig]):
     """Calibrated baseline (simulation only): the true joint-image Jacobian at each increment's
     end pose; no exploratory moves."""
 
@@ -23,20 +30,18 @@ class OracleJacobian(JacobianEstimator[OracleConfig]):
     calibrated = True  # `uvs plugins` marks it: not an uncalibrated method
 
     def start_run(self, context: RunContext) -> None:
-        context.require_truth("estimator type 'oracle'")
+        context.require_truth(WHO)
         super().start_run(context)
 
-    def initialize(self, m: int, n: int, probes: list[Increment]) -> JacobianEstimate:
-        truth = self.context.require_truth("estimator type 'oracle'")
-        return self._estimate(truth.ground_truth().jacobian, 0.0)
+    def probe_moves(self, n_joints: int) -> list[np.ndarray]:
+        return []
 
-    def update(self, increment: Increment) -> JacobianEstimate:
-        truth = self.context.require_truth("estimator type 'oracle'")
-        m, n = self.J.shape
-        as_vector(increment.dq, n, "oracle: dq")
-        as_vector(increment.df, m, "oracle: df")
-        return self._estimate(truth.true_jacobian(increment.q1), increment.t1)
+    def initial_jacobian(self, m: int, n: int, probes: list[Increment]) -> np.ndarray:
+        return np.array(self.context.require_truth(WHO).ground_truth().jacobian, dtype=float)
 
-    def _estimate(self, J: np.ndarray, timestamp: float) -> JacobianEstimate:
-        self.J = np.array(J, dtype=float)
-        return JacobianEstimate(self.J.copy(), timestamp, seq=0, updates=0)
+    def skips(self, dq: np.ndarray) -> bool:
+        return False
+
+    def correct(self, increment: Increment) -> bool:
+        self.J = np.array(self.context.require_truth(WHO).true_jacobian(increment.q1), dtype=float)
+        return True

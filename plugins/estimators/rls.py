@@ -22,12 +22,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator, shared_rows
+from .common import shared_rows
 
 
-class RlsConfig(ProbedConfig):
+class RlsConfig(EstimatorConfig):
     forgetting: float = Field(default=0.95, gt=0, le=1,
                               description="rho: weight of the past per increment (1: ordinary "
                                           "least squares, 0.9: memory of ~10 increments)")
@@ -45,12 +46,12 @@ class RlsConfig(ProbedConfig):
                                                     "reported covariance only")
 
 
-class RecursiveLeastSquares(ProbedEstimator[RlsConfig]):
+class RecursiveLeastSquares(Estimator[RlsConfig]):
     """Exponentially weighted RLS with bounded covariance or directional forgetting."""
 
     name = "rls"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.A = self.config.initial_information * np.eye(self.n)
         for probe in probes:
             self.A += np.outer(probe.dq, probe.dq)
@@ -58,10 +59,10 @@ class RecursiveLeastSquares(ProbedEstimator[RlsConfig]):
     def covariance(self) -> np.ndarray:
         return shared_rows(self.config.measurement_noise_px**2 * np.linalg.inv(self.A), self.m)
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"information_min": float(np.linalg.eigvalsh(self.A)[0])}
 
-    def _correct(self, increment: Increment) -> None:
+    def correct(self, increment: Increment) -> bool:
         c, dq = self.config, increment.dq
         if c.mode == "directional":
             A_dq = self.A @ dq
@@ -73,3 +74,4 @@ class RecursiveLeastSquares(ProbedEstimator[RlsConfig]):
         self.A = 0.5 * (A + A.T)
         k = np.linalg.solve(self.A, dq)
         self.J = self.J + np.outer(increment.df - self.J @ dq, k)
+        return True

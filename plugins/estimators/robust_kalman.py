@@ -27,12 +27,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator, shared_rows
+from .common import shared_rows
 
 
-class RobustKalmanConfig(ProbedConfig):
+class RobustKalmanConfig(EstimatorConfig):
     loss: Literal["huber", "correntropy"] = Field(default="huber",
                                                   description="how large innovations are down-weighted")
     huber_threshold: float = Field(default=3.0, gt=0,
@@ -47,23 +48,23 @@ class RobustKalmanConfig(ProbedConfig):
     iterations: int = Field(default=3, ge=1, le=20, description="fixed-point iterations of the correntropy weights")
 
 
-class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
+class RobustKalman(Estimator[RobustKalmanConfig]):
     """Row-wise Kalman filter with robust (Huber or maximum-correntropy) weights and innovation
     gating, for impulsive feature outliers."""
 
     name = "robust_kalman"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.P = shared_rows(self.config.initial_std**2 * np.eye(self.n), self.m)
         self.downweighted = self.gated = 0
 
     def covariance(self) -> np.ndarray:
         return self.P.copy()
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"downweighted": self.downweighted, "gated": self.gated}
 
-    def _correct(self, increment: Increment) -> None:
+    def correct(self, increment: Increment) -> bool:
         c, dq = self.config, increment.dq
         r2 = c.measurement_noise_px**2
         P_prior = self.P + c.state_noise_per_rad**2 * float(dq @ dq) * np.eye(self.n)
@@ -77,6 +78,7 @@ class RobustKalman(ProbedEstimator[RobustKalmanConfig]):
         self.J = self.J + k * nu[:, None]
         P = P_prior - k[:, :, None] * P_dq[:, None, :]
         self.P = 0.5 * (P + np.transpose(P, (0, 2, 1)))
+        return True
 
     def _weights(self, nu: np.ndarray, prior_var: np.ndarray, r2: float) -> np.ndarray:
         c = self.config

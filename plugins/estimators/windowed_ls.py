@@ -17,31 +17,31 @@ import collections
 import numpy as np
 from pydantic import Field
 
+from uvs_core.estimation import Estimator, EstimatorConfig
 from uvs_core.records import Increment
 
-from .common import ProbedConfig, ProbedEstimator
 
-
-class WindowedLeastSquaresConfig(ProbedConfig):
+class WindowedLeastSquaresConfig(EstimatorConfig):
     window: int = Field(default=10, ge=1, le=1000, description="how many recent increments the fit uses")
     ridge_rad2: float = Field(default=1e-4, gt=0, description="mu: weight of the previous estimate, rad^2")
 
 
-class WindowedLeastSquares(ProbedEstimator[WindowedLeastSquaresConfig]):
+class WindowedLeastSquares(Estimator[WindowedLeastSquaresConfig]):
     """Ridge-regularised least squares of J over a sliding window of recent increments."""
 
     name = "windowed_ls"
 
-    def _start(self, J0: np.ndarray, probes: list[Increment]) -> None:
+    def reset(self, J0: np.ndarray, probes: list[Increment]) -> None:
         self.recent: collections.deque[Increment] = collections.deque(maxlen=self.config.window)
 
-    def _info(self) -> dict:
+    def diagnostics(self) -> dict:
         return {"window": len(self.recent)}
 
-    def _correct(self, increment: Increment) -> None:
+    def correct(self, increment: Increment) -> bool:
         mu = self.config.ridge_rad2
         self.recent.append(increment)
         DQ = np.column_stack([i.dq for i in self.recent])
         DF = np.column_stack([i.df for i in self.recent])
         A = DQ @ DQ.T + mu * np.eye(self.n)
         self.J = np.linalg.solve(A, (DF @ DQ.T + mu * self.J).T).T  # A is symmetric
+        return True

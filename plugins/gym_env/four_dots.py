@@ -28,6 +28,8 @@ from uvs_core.records import Features, Frame
 from uvs_core.resources import Resources
 
 from ..sapien_sim import SapienArm, SapienCamera
+from ..sapien_sim.arm import SapienArmConfig
+from ..sapien_sim.camera import SapienCameraConfig
 from ..sapien_sim.geometry.scenario import (
     PAPER_DESIRED_JOINTS,
     StartDistribution,
@@ -55,8 +57,8 @@ class FourDotsEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self.render_mode, self.max_steps = render_mode, max_steps
         self.tolerance_px, self.control_period_s = tolerance_px, control_period_s
         self.starts = StartDistribution(**(starts or {}))
-        arm_config = SapienArm.Config(**(arm or {}))
-        camera_config = SapienCamera.Config(**(DEFAULT_CAMERA | (camera or {})))
+        arm_config = SapienArmConfig(**(arm or {}))
+        camera_config = SapienCameraConfig(**(DEFAULT_CAMERA | (camera or {})))
         self._geometry, self._truth = scenario_truth(arm_config.world, camera_config.intrinsics)
         self._resources = Resources()
         self.arm, self.camera = SapienArm(arm_config), SapienCamera(camera_config)

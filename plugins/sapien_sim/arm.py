@@ -20,7 +20,22 @@ from .rendered_image import RenderedImageConfig
 WORLD_KEY = "sapien_world"
 
 
-class SapienArm(ArmDriver):
+class SapienArmConfig(StageConfig):
+    world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, physics, board "
+                               "and dots (the camera renders this world)")
+    joint_velocity_limit_rad_s: float | list[float] = Field(default=
+        3.15, description="speed limit per joint, rad/s (one number for all, or one per joint); commands "
+                          "above it are scaled down as a whole, keeping their direction")
+
+    @field_validator("joint_velocity_limit_rad_s")
+    @classmethod
+    def _positive(cls, value):
+        if not all(math.isfinite(v) and v > 0 for v in np.atleast_1d(value)):
+            raise ValueError(f"every limit must be positive and finite, got {value}")
+        return value
+
+
+class SapienArm(ArmDriver[SapienArmConfig]):
     """A UR5-like arm in SAPIEN that tracks joint velocity commands (PD drive toward a
     float64-integrated reference plus velocity feed-forward, gravity compensated).
 
@@ -31,20 +46,6 @@ class SapienArm(ArmDriver):
     """
 
     name = "sapien_arm"
-
-    class Config(StageConfig):
-        world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, physics, board "
-                                   "and dots (the camera renders this world)")
-        joint_velocity_limit_rad_s: float | list[float] = Field(default=
-            3.15, description="speed limit per joint, rad/s (one number for all, or one per joint); commands "
-                              "above it are scaled down as a whole, keeping their direction")
-
-        @field_validator("joint_velocity_limit_rad_s")
-        @classmethod
-        def _positive(cls, value):
-            if not all(math.isfinite(v) and v > 0 for v in np.atleast_1d(value)):
-                raise ValueError(f"every limit must be positive and finite, got {value}")
-            return value
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -82,7 +83,7 @@ class SapienArm(ArmDriver):
         return self._require_world().n
 
     @classmethod
-    def joint_count(cls, config: Config) -> int:
+    def joint_count(cls, config: SapienArmConfig) -> int:
         """The URDF's joints up to the camera link (read without SAPIEN)."""
         return WorldGeometry(config.world).chain.n
 

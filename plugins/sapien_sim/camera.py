@@ -15,21 +15,22 @@ from .geometry.camera_spec import Intrinsics
 from .rendered_image import RenderedImageConfig
 
 
-class SapienCamera(CameraDriver):
+class SapienCameraConfig(RenderedImageConfig):
+    latency_s: float = Field(default=0.0, ge=0, le=1.0,
+                             description="realtime mode only: frames stream from a capture "
+                             "thread and each is delivered this long (sim time) after its capture, the frame rate "
+                                         "unchanged; its timestamp stays the capture time")
+    timeout_s: float = Field(default=5.0, gt=0,
+                             description="realtime mode: how long read() waits for a delayed frame")
+
+
+class SapienCamera(CameraDriver[SapienCameraConfig]):
     """Renders the shared SAPIEN world from the arm's `camera_optical` link: grey uint8 (H, W)
     images with pinhole intrinsics fx = fy = focal_px, cx = W/2, cy = H/2 (pixel-centre
     convention). The true intrinsics are on the world (`world.intrinsics`) for scoring only."""
 
     name = "sapien_camera"
     needs = (Needs("arm", types=("sapien_arm",), why="it renders the simulated world that sapien_arm creates"),)
-
-    class Config(RenderedImageConfig):
-        latency_s: float = Field(default=0.0, ge=0, le=1.0,
-                                 description="realtime mode only: frames stream from a capture "
-                                 "thread and each is delivered this long (sim time) after its capture, the frame rate "
-                                             "unchanged; its timestamp stays the capture time")
-        timeout_s: float = Field(default=5.0, gt=0,
-                                 description="realtime mode: how long read() waits for a delayed frame")
 
     def __init__(self, config=None):
         super().__init__(config)

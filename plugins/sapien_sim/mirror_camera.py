@@ -23,7 +23,12 @@ from .rendered_image import RenderedImageConfig
 ARM_KEY = "arm"  # where RunSession shares the pipeline's connected arm
 
 
-class SapienMirrorCamera(CameraDriver):
+class SapienMirrorCameraConfig(RenderedImageConfig):
+    world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, board and "
+                               "dots (as sapien_arm's world:); its URDF must have the real arm's joints")
+
+
+class SapienMirrorCamera(CameraDriver[SapienMirrorCameraConfig]):
     """Renders a kinematic SAPIEN copy of the pipeline's arm, placed at the joint positions the
     arm reports at each read(): grey uint8 (H, W) images from the URDF's `camera_link`, with
     pinhole intrinsics fx = fy = focal_px, cx = W/2, cy = H/2 (like sapien_camera).
@@ -38,10 +43,6 @@ class SapienMirrorCamera(CameraDriver):
     """
 
     name = "sapien_mirror_camera"
-
-    class Config(RenderedImageConfig):
-        world: WorldConfig = Field(default_factory=WorldConfig, description="the simulated robot, board and "
-                                   "dots (as sapien_arm's world:); its URDF must have the real arm's joints")
 
     def __init__(self, config=None):
         super().__init__(config)

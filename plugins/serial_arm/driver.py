@@ -60,7 +60,38 @@ def state_problem(report: msg.StateReport, info: msg.HelloInfo) -> str | None:
     return None
 
 
-class SerialArm(ArmDriver):
+class SerialArmConfig(StageConfig):
+    port: str = Field(description="Serial device of the arm controller, e.g. /dev/ttyUSB0, or the "
+                                  "path `uvs arm-emulator` prints.")
+    baudrate: int = Field(default=115200, gt=0, description="Line speed, bit/s (8N1).")
+    timeout_s: float = Field(default=0.1, gt=0, description="How long to wait for each reply before retrying, s.")
+    retries: int = Field(default=2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
+                                                      "before a DeviceError.")
+    connect_timeout_s: float = Field(default=2.0, gt=0, description="How long connect() keeps sending HELLO, s "
+                                     "(boards that reset when the port opens take ~2 s to answer).")
+    n_joints: int | None = Field(default=None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
+                                 "connect() fails if the arm reports another. None: accept the arm's.")
+    joint_velocity_limit_rad_s: float | list[float] | None = Field(default=
+        None, description="Speed limit, rad/s: one for all joints or one per joint. Commands are scaled "
+                          "down (direction kept) to this and to the arm's own limits. None: the arm's.")
+
+    @field_validator("joint_velocity_limit_rad_s")
+    @classmethod
+    def _positive(cls, value):
+        values = value if isinstance(value, list) else [value] if value is not None else []
+        if not all(math.isfinite(v) and v > 0 for v in values) or (isinstance(value, list) and not value):
+            raise ValueError(f"velocity limits must be finite and > 0, got {value}")
+        return value
+
+    @model_validator(mode="after")
+    def _list_matches_joints(self):
+        limit = self.joint_velocity_limit_rad_s
+        if isinstance(limit, list) and self.n_joints is not None and len(limit) != self.n_joints:
+            raise ValueError(f"joint_velocity_limit_rad_s has {len(limit)} entries for n_joints={self.n_joints}")
+        return self
+
+
+class SerialArm(ArmDriver[SerialArmConfig]):
     """An arm whose joint-velocity controller takes commands over a serial link (pyserial,
     protocol version 1 of docs/serial-protocol.md).
 
@@ -70,37 +101,7 @@ class SerialArm(ArmDriver):
 
     name = "serial_arm"
 
-    class Config(StageConfig):
-        port: str = Field(description="Serial device of the arm controller, e.g. /dev/ttyUSB0, or the "
-                                      "path `uvs arm-emulator` prints.")
-        baudrate: int = Field(default=115200, gt=0, description="Line speed, bit/s (8N1).")
-        timeout_s: float = Field(default=0.1, gt=0, description="How long to wait for each reply before retrying, s.")
-        retries: int = Field(default=2, ge=0, description="Extra attempts after a timeout or a corrupted frame "
-                                                          "before a DeviceError.")
-        connect_timeout_s: float = Field(default=2.0, gt=0, description="How long connect() keeps sending HELLO, s "
-                                         "(boards that reset when the port opens take ~2 s to answer).")
-        n_joints: int | None = Field(default=None, ge=1, le=proto.MAX_JOINTS, description="Expected joint count; "
-                                     "connect() fails if the arm reports another. None: accept the arm's.")
-        joint_velocity_limit_rad_s: float | list[float] | None = Field(default=
-            None, description="Speed limit, rad/s: one for all joints or one per joint. Commands are scaled "
-                              "down (direction kept) to this and to the arm's own limits. None: the arm's.")
-
-        @field_validator("joint_velocity_limit_rad_s")
-        @classmethod
-        def _positive(cls, value):
-            values = value if isinstance(value, list) else [value] if value is not None else []
-            if not all(math.isfinite(v) and v > 0 for v in values) or (isinstance(value, list) and not value):
-                raise ValueError(f"velocity limits must be finite and > 0, got {value}")
-            return value
-
-        @model_validator(mode="after")
-        def _list_matches_joints(self):
-            limit = self.joint_velocity_limit_rad_s
-            if isinstance(limit, list) and self.n_joints is not None and len(limit) != self.n_joints:
-                raise ValueError(f"joint_velocity_limit_rad_s has {len(limit)} entries for n_joints={self.n_joints}")
-            return self
-
-    def __init__(self, config: Config | None = None):
+    def __init__(self, config: SerialArmConfig | None = None):
         super().__init__(config)
         self._link: SerialLink | None = None
         self.device_info: msg.HelloInfo | None = None  # what the arm said in its HELLO_REPLY

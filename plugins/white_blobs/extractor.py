@@ -36,7 +36,7 @@ class FrameReport:
     search: str
 
 
-class WhiteBlobs(FeatureExtractor):
+class WhiteBlobs(FeatureExtractor[WhiteBlobsConfig]):
     """Centroids of N bright dots on a dark target, labelled by an observable cue and tracked.
 
     Per frame: grey conversion, a global threshold (fixed or Otsu), 8-connected components,
@@ -59,7 +59,6 @@ class WhiteBlobs(FeatureExtractor):
     """
 
     name = "white_blobs"
-    Config = WhiteBlobsConfig
 
     def __init__(self, config: WhiteBlobsConfig | None = None):
         super().__init__(config)

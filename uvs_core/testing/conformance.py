@@ -3,12 +3,14 @@ AssertionError saying which plugin broke which rule."""
 
 from __future__ import annotations
 
+import copy
 from typing import NoReturn
 
 import numpy as np
 from pydantic import BaseModel
 
 from ..context import RunContext, seeded_rng
+from ..estimation import Estimator
 from ..host import PluginHost
 from ..records import ControlInput, Features, Frame, GroundTruth, Increment, JacobianEstimate, JointState
 from ..stages import ArmDriver, CameraDriver, Controller, Driver, FeatureExtractor, JacobianEstimator, Stage
@@ -28,7 +30,7 @@ def check_stage_class(cls: type[Stage]) -> None:
         _fail(cls, "needs a docstring (shown by `uvs plugins` and the schema)")
     config = getattr(cls, "Config", None)
     if not (isinstance(config, type) and issubclass(config, BaseModel)):
-        _fail(cls, "needs a nested pydantic `Config` model")
+        _fail(cls, "needs a pydantic `Config` model (the generic parameter: class X(Base[XConfig]))")
     if config.model_config.get("extra") != "forbid":
         _fail(cls, "Config must forbid extra keys (subclass uvs_core.stages.StageConfig)")
     for field_name, field in config.model_fields.items():
@@ -73,13 +75,17 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
     _started(cls, estimator, LinearWorld(J_true))
     q = rng.normal(size=N)
     probes = [Increment.between(q, J_true @ q, 0.0, q + dq, J_true @ (q + dq), 0.5) for dq in estimator.probe_moves(N)]
+    fresh = copy.deepcopy(estimator)  # started, never initialised
     J0 = estimator.initialize(M, N, probes)
     if not isinstance(J0, JacobianEstimate) or np.shape(J0.J) != (M, N) or not np.all(np.isfinite(J0.J)):
         _fail(cls, f"initialize must give a JacobianEstimate with a finite J of shape ({M}, {N})")
+    moves = []
     for step in range(20):
         q1 = q + rng.normal(scale=0.01, size=N)
-        estimate = estimator.update(Increment.between(q, J_true @ q, 0.04 * step, q1, J_true @ q1, 0.04 * (step + 1)))
+        moves.append(Increment.between(q, J_true @ q, 0.04 * step, q1, J_true @ q1, 0.04 * (step + 1)))
         q = q1
+    for increment in moves:
+        estimate = estimator.update(increment)
         if (not isinstance(estimate, JacobianEstimate) or np.shape(estimate.J) != (M, N)
                 or not np.all(np.isfinite(estimate.J))):
             _fail(cls, "update must give a JacobianEstimate with a finite J of shape (m, n)")
@@ -95,6 +101,32 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
             continue
         _fail(cls, f"update must raise ValueError for an increment of the wrong shape (dq {bad.dq.shape}, "
                    f"df {bad.df.shape})")
+    if isinstance(estimator, Estimator):
+        _check_kit_estimator(cls, estimator, fresh, probes, moves)
+
+
+def _check_kit_estimator(cls, estimator: Estimator, fresh: Estimator, probes: list[Increment],
+                         moves: list[Increment]) -> None:
+    """What the estimator kit expects of its hooks: correct returns a bool, and reset forgets
+    everything, so that initialising again after updates starts exactly as a fresh estimator."""
+    trial = copy.deepcopy(estimator)
+    changed = trial.correct(moves[0])
+    if not isinstance(changed, bool):
+        _fail(cls, f"correct must return True (the estimate changed) or False (kept), got {changed!r}")
+    again, first = estimator.initialize(M, N, probes), fresh.initialize(M, N, probes)
+    for step, increment in enumerate([None, *moves[:4]]):
+        if increment is not None:
+            again, first = estimator.update(increment), fresh.update(increment)
+        if not _same_estimate(again, first):
+            _fail(cls, "initialize after updates must start the estimate anew, as on a fresh estimator: "
+                       f"{f'after update {step}' if step else 'the initial estimate'} differs (does reset() "
+                       "reset every attribute that correct() changes?)")
+
+
+def _same_estimate(a: JacobianEstimate, b: JacobianEstimate) -> bool:
+    covariances = (a.covariance is None and b.covariance is None) or (
+        a.covariance is not None and b.covariance is not None and np.array_equal(a.covariance, b.covariance))
+    return bool(np.array_equal(a.J, b.J) and covariances and a.info == b.info and a.updates == b.updates)
 
 
 def _check_controller(cls, controller: Controller) -> None:
@@ -107,7 +139,7 @@ def _check_controller(cls, controller: Controller) -> None:
     goal = J * 1.1 if controller.uses_goal_jacobian else None
 
     def command(f):
-        estimate = JacobianEstimate(J, 0.0, 0)
+        estimate = JacobianEstimate(J)  # seq and timestamp: the core's to stamp
         return controller.command(ControlInput(f, f_star, estimate, joints, limits, ranges, 0.02, goal))
 
     u = command(f_star + rng.normal(scale=50, size=M))

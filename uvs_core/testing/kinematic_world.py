@@ -96,16 +96,17 @@ class FakeWorld:
             self._thread.join(2.0)
 
 
-class FakeArm(ArmDriver):
+class FakeArmConfig(StageConfig):
+    physics_rate_hz: float = 1000.0
+    velocity_limit_rad_s: float = 2.0
+    stop_raises: bool = Field(False, description="stop() commands zero, then raises DeviceError (a driver "
+                              "that cannot confirm the stop)")
+
+
+class FakeArm(ArmDriver[FakeArmConfig]):
     """Kinematic arm: Steppable (lockstep), Placeable, RealtimeSimulation."""
 
     name = "fake_arm"
-
-    class Config(StageConfig):
-        physics_rate_hz: float = 1000.0
-        velocity_limit_rad_s: float = 2.0
-        stop_raises: bool = Field(False, description="stop() commands zero, then raises DeviceError (a driver "
-                                  "that cannot confirm the stop)")
 
     def __init__(self, config=None):
         super().__init__(config)
@@ -179,18 +180,19 @@ class PointsFrame(Frame):
     points: np.ndarray | None = None
 
 
-class FakeCamera(CameraDriver):
-    name = "fake_camera"
+class FakeCameraConfig(StageConfig):
+    render_s: float = Field(0.005, description="wall seconds a frame takes (sleeps, like a GIL-free render)")
+    latency_s: float = Field(0.0, description="sim seconds between capture and delivery (realtime only)")
+    freeze_after_frames: int | None = Field(None, description="after this many frames, keep returning the last one")
+    raise_at_frame: int | None = Field(None, description="read() raises DeviceError at this frame")
+    frozen_frames: tuple[int, int] | None = Field(None, description="frames (numbered from 1) that repeat the "
+                                                  "image before them, stamped as new (a frozen sensor)")
+    pose_images: bool = Field(False, description="each image shows the joint positions, not the frame's "
+                              "number: as a real camera's, the images of an arm at rest are all the same")
 
-    class Config(StageConfig):
-        render_s: float = Field(0.005, description="wall seconds a frame takes (sleeps, like a GIL-free render)")
-        latency_s: float = Field(0.0, description="sim seconds between capture and delivery (realtime only)")
-        freeze_after_frames: int | None = Field(None, description="after this many frames, keep returning the last one")
-        raise_at_frame: int | None = Field(None, description="read() raises DeviceError at this frame")
-        frozen_frames: tuple[int, int] | None = Field(None, description="frames (numbered from 1) that repeat the "
-                                                      "image before them, stamped as new (a frozen sensor)")
-        pose_images: bool = Field(False, description="each image shows the joint positions, not the frame's "
-                                  "number: as a real camera's, the images of an arm at rest are all the same")
+
+class FakeCamera(CameraDriver[FakeCameraConfig]):
+    name = "fake_camera"
 
     BLANK = np.zeros((480, 640), np.uint8)
 
@@ -245,16 +247,17 @@ class FakeCamera(CameraDriver):
         return self._last
 
 
-class FakeDots(FeatureExtractor):
-    name = "fake_dots"
+class FakeDotsConfig(StageConfig):
+    lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
+    hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
+                                                "second frame (counted from the first servo frame)")
+    raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
+    lose_frames: tuple[int, int] | None = Field(None, description="dot 3 is lost from the first to the second "
+                                                "frame (counted from the run's first frame)")
 
-    class Config(StageConfig):
-        lose_after_frames: int | None = Field(None, description="from this frame on, dot 3 is lost")
-        hide_frames: tuple[int, int] | None = Field(None, description="dot 3 is hidden from the first to the "
-                                                    "second frame (counted from the first servo frame)")
-        raise_at_frame: int | None = Field(None, description="extract() raises RuntimeError at this frame (a bug)")
-        lose_frames: tuple[int, int] | None = Field(None, description="dot 3 is lost from the first to the second "
-                                                    "frame (counted from the run's first frame)")
+
+class FakeDots(FeatureExtractor[FakeDotsConfig]):
+    name = "fake_dots"
 
     def __init__(self, config=None):
         super().__init__(config)
