@@ -51,9 +51,9 @@ def test_a_run_executes_the_plugin_code(installed_venv, tmp_path):
     assert result.returncode == ExitCode.NOT_CONVERGED, result.stderr  # 25 steps: ran, did not finish
     assert (run_dir / "steps.jsonl").exists(), result.stderr
     goal = json.loads((run_dir / "goal.json").read_text())
-    assert len(goal["probes"]) == 6  # the plugin's probe_moves ran
+    assert len(goal["probes"]) == 6  # the kit's probe_moves ran (init: explore, one move per joint)
     rows = [json.loads(line) for line in (run_dir / "steps.jsonl").read_text().splitlines()]
     assert len(rows) == 25
-    assert rows[-1]["estimator_info"]["broyden_example_updates"] > 0  # the plugin's own update ran
-    assert rows[-1]["J_hat"] != rows[0]["J_hat"]  # and changed the estimate
+    assert "skipped" in rows[-1]["estimator_info"]  # the kit's estimate record
+    assert rows[-1]["J_hat"] != rows[0]["J_hat"]  # the plugin's correct() ran: the kit alone never changes J
     assert rows[-1]["error_px"] < rows[0]["error_px"]

@@ -84,6 +84,10 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
         q1 = q + rng.normal(scale=0.01, size=N)
         moves.append(Increment.between(q, J_true @ q, 0.04 * step, q1, J_true @ q1, 0.04 * (step + 1)))
         q = q1
+    if isinstance(estimator, Estimator):
+        changed = copy.deepcopy(estimator).correct(moves[0])
+        if not isinstance(changed, bool):
+            _fail(cls, f"correct must return True (the estimate changed) or False (kept), got {changed!r}")
     for increment in moves:
         estimate = estimator.update(increment)
         if (not isinstance(estimate, JacobianEstimate) or np.shape(estimate.J) != (M, N)
@@ -102,17 +106,13 @@ def _check_estimator(cls, estimator: JacobianEstimator) -> None:
         _fail(cls, f"update must raise ValueError for an increment of the wrong shape (dq {bad.dq.shape}, "
                    f"df {bad.df.shape})")
     if isinstance(estimator, Estimator):
-        _check_kit_estimator(cls, estimator, fresh, probes, moves)
+        _check_kit_reset(cls, estimator, fresh, probes, moves)
 
 
-def _check_kit_estimator(cls, estimator: Estimator, fresh: Estimator, probes: list[Increment],
-                         moves: list[Increment]) -> None:
-    """What the estimator kit expects of its hooks: correct returns a bool, and reset forgets
-    everything, so that initialising again after updates starts exactly as a fresh estimator."""
-    trial = copy.deepcopy(estimator)
-    changed = trial.correct(moves[0])
-    if not isinstance(changed, bool):
-        _fail(cls, f"correct must return True (the estimate changed) or False (kept), got {changed!r}")
+def _check_kit_reset(cls, estimator: Estimator, fresh: Estimator, probes: list[Increment],
+                     moves: list[Increment]) -> None:
+    """What the estimator kit expects of reset: it forgets everything, so that initialising again
+    after updates starts exactly as a fresh estimator."""
     again, first = estimator.initialize(M, N, probes), fresh.initialize(M, N, probes)
     for step, increment in enumerate([None, *moves[:4]]):
         if increment is not None:
