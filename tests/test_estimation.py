@@ -145,3 +145,18 @@ def test_a_config_the_kit_cannot_read_is_refused_at_the_class():
 def test_an_estimate_needs_no_seq_or_timestamp():
     estimate = JacobianEstimate(np.eye(2))
     assert (estimate.seq, estimate.timestamp, estimate.updates, estimate.covariance) == (0, 0.0, 0, None)
+
+
+def test_an_initial_jacobian_of_the_wrong_shape_is_refused_and_changes_nothing():
+    class Transposed(PlainBroyden):
+        """J0 the wrong way round."""
+
+        name = "transposed"
+
+        def initial_jacobian(self, m, n, probes):
+            return np.zeros((n, m))
+
+    estimator = Transposed.from_options()
+    with pytest.raises(ValueError, match=r"transposed: the initial Jacobian has shape \(2, 4\), expected \(4, 2\)"):
+        estimator.initialize(M, N, [])
+    assert estimator.J.shape == (0, 0) and (estimator.m, estimator.n) == (0, 0)

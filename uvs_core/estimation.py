@@ -5,7 +5,7 @@ one update rule that makes it different.
         alpha: float = Field(0.5, gt=0, description="update gain")
 
     class MyEstimator(Estimator[MyConfig]):
-        \"\"\"One line for `uvs plugins`.\"\"\"
+        "Broyden's update (its docstring is what `uvs plugins` shows)."
         name = "my_estimator"
 
         def correct(self, increment):
