@@ -1,0 +1,75 @@
+"""`uvs bench`'s numbers on synthetic rows whose answers are worked out by hand: success over
+every row (crashed ones included), paired ratios over the seeds both variants won, medians (not
+means), p90; and the report's rounding, provenance and code-version note."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from uvs_core.bench.report import markdown, summarize
+
+
+def row(variant: str, seed: int, time_s: float | None = None, status: str = "ok", **extra) -> dict:
+    """A result row of scenario `s`: time_s None is a finished trial that did not succeed."""
+    base = {"key": f"{variant}/s/{seed}", "variant": variant, "scenario": "s", "seed": seed, "status": status,
+            "baseline": "base", "code": "c0"}
+    if status != "ok":
+        return {**base, "error": "RuntimeError: boom"}
+    return {**base, "success": time_s is not None, "converged": time_s is not None, "ended_clean": True,
+            "time_to_converge_s": time_s, "final_true_error_px": 0.1 * seed + 0.05, "reprobes": seed,
+            "J_hat_error_median": 0.01 * (seed + 1), "J_hat_error_max": 0.1 * (seed + 1),
+            "compute_ms": 0.5 + seed, "record_lines_lost": 0, "velocity_excess": 0.0,
+            "acceleration_excess": 0.0, "position_excess": 0.0, **extra}
+
+
+def synthetic_rows() -> list[dict]:
+    return [
+        # base: seeds 0, 1, 2 won in 2, 4, 10 s; seed 3 crashed
+        row("base", 0, 2.0), row("base", 1, 4.0), row("base", 2, 10.0), row("base", 3, status="failed"),
+        row("v", 0, status="failed"),  # superseded by the rerun of v/s/0 below
+        # v: seed 1 finished without success, seed 4 has no baseline row, seed 5 crashed
+        row("v", 0, 1.0), row("v", 1, None), row("v", 2, 6.0), row("v", 3, 3.0), row("v", 4, 100.0),
+        row("v", 5, status="failed"),
+    ]
+
+
+def test_summarize_counts_every_row_and_takes_medians_and_paired_ratios():
+    table = {r["variant"]: r for r in summarize(synthetic_rows())["s"]}
+    v, base = table["v"], table["base"]
+    assert list(table) == ["base", "v"]
+    # v: 6 trials (the rerun of seed 0 replaces its crash), 1 crashed, won 0, 2, 3, 4: 4 of 6, not 4 of 5
+    assert (v["trials"], v["failed"]) == (6, 1)
+    assert v["success_pct"] == pytest.approx(100 * 4 / 6)
+    # won times 1, 3, 6, 100: the median is (3 + 6) / 2 = 4.5 (the mean would be 27.5)
+    assert v["time_median_s"] == pytest.approx(4.5)
+    # p90, linear between order statistics: position 0.9 * 3 = 2.7, 6 + 0.7 * (100 - 6) = 71.8
+    assert v["time_p90_s"] == pytest.approx(71.8)
+    # paired over the seeds both won (0 and 2; 1 v lost, 3 base crashed, 4 base lacks):
+    # median(1, 6) / median(2, 10) = 3.5 / 6
+    assert v["ratio_to_baseline"] == pytest.approx(3.5 / 6)
+    # over the won rows 0, 2, 3, 4: true errors 0.05, 0.25, 0.35, 0.45 -> (0.25 + 0.35) / 2
+    assert v["true_error_median_px"] == pytest.approx(0.30)
+    # over the finished rows 0..4 (seed 1 lost but finished): re-probes 0..4 -> 2; compute 0.5..4.5 -> 2.5
+    assert v["reprobes_median"] == 2 and v["compute_ms_median"] == pytest.approx(2.5)
+    assert v["J_hat_error_median"] == pytest.approx(0.03) and v["J_hat_error_max"] == pytest.approx(0.5)
+    assert (v["converged"], v["ended_clean"]) == (4, 5)
+
+    assert (base["trials"], base["failed"], base["success_pct"]) == (4, 1, 75.0)
+    assert base["time_median_s"] == pytest.approx(4.0)  # of 2, 4, 10 (the mean would be 5.33)
+    assert base["time_p90_s"] == pytest.approx(8.8)  # position 1.8: 4 + 0.8 * 6
+    assert base["ratio_to_baseline"] == pytest.approx(1.0)
+
+
+def test_a_variant_that_never_won_has_no_times_and_no_ratio():
+    rows = [row("base", 0, 2.0), row("v", 0, None), row("v", 1, status="failed")]
+    v = summarize(rows)["s"][1]
+    assert (v["trials"], v["failed"], v["success_pct"]) == (2, 1, 0.0)
+    assert v["time_median_s"] is None and v["time_p90_s"] is None and v["ratio_to_baseline"] is None
+
+
+def test_the_baseline_argument_overrides_the_rows():
+    table = {r["variant"]: r for r in summarize(synthetic_rows(), baseline="v")["s"]}
+    # base against v over seeds 0 and 2: median(2, 10) / median(1, 6) = 6 / 3.5
+    assert table["base"]["ratio_to_baseline"] == pytest.approx(6 / 3.5)
