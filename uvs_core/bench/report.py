@@ -143,13 +143,24 @@ def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
 
 
 def _mixed_code_note(rows: list[dict]) -> str:
-    """A warning when the rows come from more than one version of the code (a file that several
-    suite runs with edits in between appended to)."""
-    codes = sorted({str(row["code"]) for row in rows if row.get("code")})
-    if len(codes) <= 1:
+    """A warning when rows of one variant in one scenario come from more than one version of
+    the code (a file that several suite runs with edits in between appended to). Variants that
+    run other plugins have other code digests: that is no mix."""
+    codes: dict[tuple[str, str], set[str]] = {}
+    for row in rows:
+        if row.get("code"):
+            codes.setdefault((row["variant"], row["scenario"]), set()).add(str(row["code"]))
+    mixed = {pair: sorted(found) for pair, found in codes.items() if len(found) > 1}
+    if not mixed:
         return ""
-    return (f"note: these rows come from {len(codes)} versions of the code ({', '.join(codes)}); "
+    listed = "; ".join(f"{variant} in {scenario}: {', '.join(found)}" for (variant, scenario), found in mixed.items())
+    count = len({code for found in mixed.values() for code in found})
+    return (f"note: rows of the same variant come from {count} versions of the code ({listed}); "
             "rerun the suite to bring every trial to the current one\n\n")
+
+
+# mathtext: a plain "_F" would print as it is
+J_ERROR_LABEL = r"$\|\hat{J} - J\|_F\ /\ \|J\|_F$"
 
 
 def plot_report(rows: list[dict], out: Path) -> list[Path]:
