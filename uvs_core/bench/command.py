@@ -36,7 +36,7 @@ def add_arguments(parser) -> None:
 
 
 def cmd_bench(args, host: PluginHost) -> int:
-    from .report import write_report
+    from .report import exit_status, write_report
     if args.suite == "report":
         if args.results is None:
             raise UvsError("uvs bench report: give the results file, e.g. uvs bench report bench-out/wide.jsonl")
@@ -80,8 +80,11 @@ def cmd_bench(args, host: PluginHost) -> int:
     if "startup_s" in extra:
         print(f"uvs bench: Ray start-up {extra['startup_s']:.1f} s", file=sys.stderr)
     current = {(t.key, t.spec) for t in trials}  # this suite, this code: not rows of an older run in the file
-    print(write_report(out, keep=lambda row: (row.get("key"), row.get("spec")) in current))
-    return ExitCode.OK if progress.failed == 0 else ExitCode.NOT_CONVERGED
+
+    def keep(row: dict) -> bool:
+        return (row.get("key"), row.get("spec")) in current
+    print(write_report(out, keep=keep))
+    return exit_status([row for row in read_results(out) if keep(row)])
 
 
 TERMINATED = "SIGTERM"

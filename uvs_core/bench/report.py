@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ExitCode
 from .results import latest_by_key, read_results
 from .trials import PATH_FRACTIONS
 
@@ -115,6 +116,13 @@ def markdown(tables: dict[str, list[dict]]) -> str:
                          f"{row['record_lines_lost']} | " + " | ".join(_fmt(row[name], 4) for name in EXCESSES) + " |")
         parts.append("")
     return "\n".join(parts)
+
+
+def exit_status(rows: list[dict]) -> int:
+    """`uvs bench`'s exit status from the rows of its suite: 1 while any trial crashed (a failed
+    row), else 0; the same whether this run ran the trials or found them in the results file."""
+    failed = any(row.get("status") != "ok" for row in latest_by_key(rows).values())
+    return ExitCode.NOT_CONVERGED if failed else ExitCode.OK
 
 
 def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
