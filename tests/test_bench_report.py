@@ -4,11 +4,12 @@ means), p90; and the report's rounding, provenance and code-version note."""
 
 from __future__ import annotations
 
-import csv
+import json
 
 import pytest
 
-from uvs_core.bench.report import markdown, summarize
+from uvs_core.bench.provenance import describe, git_commit, seed_ranges
+from uvs_core.bench.report import J_ERROR_LABEL, cdf_points, markdown, significant, summarize, write_report
 
 
 def row(variant: str, seed: int, time_s: float | None = None, status: str = "ok", **extra) -> dict:
@@ -73,3 +74,64 @@ def test_the_baseline_argument_overrides_the_rows():
     table = {r["variant"]: r for r in summarize(synthetic_rows(), baseline="v")["s"]}
     # base against v over seeds 0 and 2: median(2, 10) / median(1, 6) = 6 / 3.5
     assert table["base"]["ratio_to_baseline"] == pytest.approx(6 / 3.5)
+
+
+def test_the_markdown_rounds_to_three_significant_digits():
+    text = markdown(summarize(synthetic_rows()))
+    assert "| v | 6 (1 crashed) | 66.7 % | 4.5 | 71.8 | 0.583 | 0.3 | 2 | 0.03 | 0.5 | 2.5 |" in text
+    assert "| base | 4 (1 crashed) | 75 % | 4 | 8.8 | 1 | 0.15 | 1 | 0.02 | 0.3 | 1.5 |" in text
+
+
+@pytest.mark.parametrize("value, digits, expected", [
+    (0.123456, 3, 0.123), (123456.0, 3, 123000.0), (1.0e-16, 3, 1.0e-16), (71.849, 3, 71.8), (0.0, 3, 0.0),
+    (7, 3, 7), (None, 3, None), (float("inf"), 3, float("inf")), (-0.0123456, 4, -0.01235)])
+def test_significant_digits(value, digits, expected):
+    assert significant(value, digits) == expected
+
+
+def test_the_time_cdf_rises_from_zero():
+    # 4 trials, 2 converged at 3 s and 1 s: 0 until 1 s, 1/4, 1/2 from 3 s on, flat to 5 s
+    x, y = cdf_points([3.0, None, 1.0], trials=4, until=5.0)
+    assert x.tolist() == [0.0, 1.0, 3.0, 5.0] and y.tolist() == [0.0, 0.25, 0.5, 0.5]
+    x, y = cdf_points([], trials=2, until=1.0)  # none converged: a flat line at 0
+    assert x.tolist() == [0.0, 1.0] and y.tolist() == [0.0, 0.0]
+
+
+def test_the_j_error_label_is_mathtext_that_renders():
+    from matplotlib.mathtext import MathTextParser
+    assert J_ERROR_LABEL.startswith("$") and J_ERROR_LABEL.endswith("$")
+    MathTextParser("agg").parse(J_ERROR_LABEL, dpi=72)  # raises ValueError on bad mathtext
+
+
+def test_the_report_files_carry_provenance_and_no_moment_of_their_own(tmp_path):
+    rows = synthetic_rows()
+    for r in rows:
+        r["provenance"] = {"suite_file": "suites/x.yaml", "suite_digest": "abc", "started": "2030-01-02T03:04:05+00:00",
+                           "commit": "0123456789ab", "machine": "Linux, 2 CPUs"}
+    rows[0]["provenance"] = {**rows[0]["provenance"], "commit": "ba9876543210"}  # a row of another run
+    results = tmp_path / "r.jsonl"
+    results.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    first = write_report(results)
+    assert write_report(results) == first  # the same rows, the same report
+    report = tmp_path / "r-report"
+    md = (report / "report.md").read_text()
+    for line in ("- suite: suites/x.yaml (sha256 abc)", "- trials run: 2030-01-02T03:04:05+00:00",
+                 "- commit: ba9876543210; 0123456789ab", "- machine: Linux, 2 CPUs", "- seeds: s: 0-5"):
+        assert line in md and f"# {line[2:]}" in (report / "report.csv").read_text()
+    from PIL import Image
+    description = Image.open(report / "s.png").info["Description"]
+    assert "suites/x.yaml (sha256 abc)" in description and "seeds: s: 0-5" in description
+
+
+def test_rows_without_provenance_say_unknown():
+    lines = dict(describe([{"scenario": "s", "seed": 2}, {"scenario": "s", "seed": 0}]))
+    assert lines == {"suite": "unknown", "trials run": "unknown", "commit": "unknown", "machine": "unknown",
+                     "seeds": "s: 0, 2"}
+
+
+def test_seed_ranges():
+    assert seed_ranges([7, 0, 1, 2, 3, 3, 9, 10]) == "0-3, 7, 9-10" and seed_ranges([]) == ""
+
+
+def test_the_commit_is_unknown_outside_a_checkout(tmp_path):
+    assert git_commit(tmp_path) == "unknown"

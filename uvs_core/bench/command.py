@@ -13,6 +13,7 @@ from pathlib import Path
 from ..errors import ExitCode, UvsError
 from ..host import PluginHost
 from .engines import run_local, run_ray
+from .provenance import suite_run
 from .results import ResultsFile, latest_by_key, read_results
 from .suite import load_suite
 from .trials import expand
@@ -60,8 +61,10 @@ def cmd_bench(args, host: PluginHost) -> int:
     progress = BenchProgress(len(todo))
     results = ResultsFile(out)
 
+    provenance = suite_run(Path(args.suite))
+
     def on_row(row: dict) -> None:
-        row["baseline"] = loaded.suite.baseline
+        row["baseline"], row["provenance"] = loaded.suite.baseline, provenance
         results.append(row)
         progress.finished(row)
 

@@ -7,11 +7,14 @@ baseline succeeded, median(time of the variant) / median(time of the baseline)."
 from __future__ import annotations
 
 import csv
+import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ExitCode
+from .provenance import describe as describe_provenance
 from .results import latest_by_key, read_results
 from .trials import PATH_FRACTIONS
 
@@ -92,30 +95,52 @@ def _quantile(values, q: float) -> float | None:
     return float(np.quantile(values, q)) if values else None
 
 
-def _fmt(value, digits: int = 2, suffix: str = "") -> str:
+def significant(value, digits: int):
+    """`value` rounded to `digits` significant digits (None, ints, 0 and non-finite as they are)."""
+    if not isinstance(value, float) or value == 0 or not math.isfinite(value):
+        return value
+    return round(value, digits - 1 - math.floor(math.log10(abs(value))))
+
+
+MD_DIGITS, CSV_DIGITS = 3, 4  # significant digits in report.md and report.csv
+
+
+def _fmt(value, suffix: str = "") -> str:
     if value is None:
         return "-"
-    return f"{value:.{digits}f}{suffix}"
+    return f"{significant(float(value), MD_DIGITS):g}{suffix}"
 
 
-def markdown(tables: dict[str, list[dict]]) -> str:
-    parts = []
+def markdown(tables: dict[str, list[dict]], provenance: Sequence[tuple[str, str]] = ()) -> str:
+    parts = [f"- {what}: {value}" for what, value in provenance] + ([""] if provenance else [])
     for scenario, table in tables.items():
         parts += [f"### scenario `{scenario}`", "", HEADER, "|" + "|".join(["---"] * (HEADER.count("|") - 1)) + "|"]
         for row in table:
             failed = f" ({row['failed']} crashed)" if row["failed"] else ""
             parts.append(
-                f"| {row['variant']} | {row['trials']}{failed} | {_fmt(row['success_pct'], 0, ' %')} | "
+                f"| {row['variant']} | {row['trials']}{failed} | {_fmt(row['success_pct'], ' %')} | "
                 f"{_fmt(row['time_median_s'])} | {_fmt(row['time_p90_s'])} | {_fmt(row['ratio_to_baseline'])} | "
-                f"{_fmt(row['true_error_median_px'], 3)} | {_fmt(row['reprobes_median'], 0)} | "
-                f"{_fmt(row['J_hat_error_median'], 3)} | {_fmt(row['J_hat_error_max'], 3)} | "
-                f"{_fmt(row['compute_ms_median'], 3)} |")
+                f"{_fmt(row['true_error_median_px'])} | {_fmt(row['reprobes_median'])} | "
+                f"{_fmt(row['J_hat_error_median'])} | {_fmt(row['J_hat_error_max'])} | "
+                f"{_fmt(row['compute_ms_median'])} |")
         parts += ["", SAFETY_HEADER, "|" + "|".join(["---"] * (SAFETY_HEADER.count("|") - 1)) + "|"]
         for row in table:
             parts.append(f"| {row['variant']} | {row['trials']} | {row['converged']} | {row['ended_clean']} | "
-                         f"{row['record_lines_lost']} | " + " | ".join(_fmt(row[name], 4) for name in EXCESSES) + " |")
+                         f"{row['record_lines_lost']} | " + " | ".join(_fmt(row[name]) for name in EXCESSES) + " |")
         parts.append("")
     return "\n".join(parts)
+
+
+def write_csv(target: Path, tables: dict[str, list[dict]], provenance: Sequence[tuple[str, str]] = ()) -> None:
+    """The tables' numbers to CSV_DIGITS significant digits, after `# what: value` provenance lines
+    (pandas: read_csv(path, comment="#"))."""
+    with open(target, "w", newline="") as handle:
+        handle.writelines(f"# {what}: {value}\n" for what, value in provenance)
+        writer = csv.DictWriter(handle, fieldnames=("scenario", *COLUMNS))
+        writer.writeheader()
+        for scenario, table in tables.items():
+            for row in table:
+                writer.writerow({"scenario": scenario, **{k: significant(v, CSV_DIGITS) for k, v in row.items()}})
 
 
 def exit_status(rows: list[dict]) -> int:
@@ -135,17 +160,13 @@ def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
         return f"{results}: no results yet"
     note = _mixed_code_note(rows)
     tables = summarize(rows, baseline)
+    provenance = [("results", str(results)), *describe_provenance(rows)]
     out = report_dir(results)
     out.mkdir(parents=True, exist_ok=True)
-    text = markdown(tables)
+    text = markdown(tables, provenance)
     (out / "report.md").write_text(text)
-    with open(out / "report.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=("scenario", *COLUMNS))
-        writer.writeheader()
-        for scenario, table in tables.items():
-            for row in table:
-                writer.writerow({"scenario": scenario, **row})
-    plots = plot_report(rows, out)
+    write_csv(out / "report.csv", tables, provenance)
+    plots = plot_report(rows, out, provenance)
     files = [out / "report.md", out / "report.csv", *plots]
     return note + text + "\nreport files: " + ", ".join(str(p) for p in files)
 
@@ -167,29 +188,38 @@ def _mixed_code_note(rows: list[dict]) -> str:
             "rerun the suite to bring every trial to the current one\n\n")
 
 
+def cdf_points(times, trials: int, until: float) -> tuple[np.ndarray, np.ndarray]:
+    """The steps of the fraction of `trials` converged by time t: from (0, 0) (none has converged
+    at t = 0), up by 1 / trials at each time, flat to `until`."""
+    times = np.sort(_clean(times))
+    x = np.concatenate([[0.0], times, [max(until, times[-1] if times.size else 0.0)]])
+    y = np.concatenate([[0.0], np.arange(1, times.size + 1), [times.size]]) / max(trials, 1)
+    return x, y
+
+
 # mathtext: a plain "_F" would print as it is
 J_ERROR_LABEL = r"$\|\hat{J} - J\|_F\ /\ \|J\|_F$"
 
 
-def plot_report(rows: list[dict], out: Path) -> list[Path]:
+def plot_report(rows: list[dict], out: Path, provenance: Sequence[tuple[str, str]] = ()) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     written = []
+    footer = "   ".join(f"{what}: {value}" for what, value in provenance if what != "results")
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
         mine = [r for r in rows if r["scenario"] == scenario]
         variants = list(dict.fromkeys(r["variant"] for r in mine))
-        figure, (success, cdf, path) = plt.subplots(1, 3, figsize=(17, 4.8))
+        figure, (success, cdf, path) = plt.subplots(1, 3, figsize=(17, 5.2))
         rates = [100 * np.mean([bool(r.get("success")) for r in mine if r["variant"] == v]) for v in variants]
         success.bar(range(len(variants)), rates, color="tab:blue")
         success.set_xticks(range(len(variants)), variants, rotation=30, ha="right")
         success.set(ylabel="success %", ylim=(0, 105), title=f"{scenario}: success (converged, true error < tol)")
+        longest = max(_clean(r.get("time_to_converge_s") for r in mine if r.get("success")), default=1.0)
         for v in variants:
-            times = np.sort(_clean(r["time_to_converge_s"] for r in mine if r["variant"] == v and r.get("success")))
-            trials = sum(r["variant"] == v for r in mine)
-            if times.size:
-                cdf.step(times, np.arange(1, times.size + 1) / trials, where="post", label=v)
+            times = [r["time_to_converge_s"] for r in mine if r["variant"] == v and r.get("success")]
+            cdf.step(*cdf_points(times, sum(r["variant"] == v for r in mine), longest), where="post", label=v)
             curves = np.array([r["J_hat_error_path"] for r in mine
                                if r["variant"] == v and r.get("J_hat_error_path") is not None], dtype=float)
             if curves.size:
@@ -197,16 +227,18 @@ def plot_report(rows: list[dict], out: Path) -> list[Path]:
                 path.fill_between(PATH_FRACTIONS, np.quantile(curves, 0.1, axis=0), np.quantile(curves, 0.9, axis=0),
                                   color=line.get_color(), alpha=0.15)
         cdf.set(xlabel="simulated time to converge, s", ylabel="fraction of trials converged",
-                title="CDF of the time to converge", ylim=(0, 1.02))
-        path.set(xlabel="fraction of the run's control steps", ylabel="‖Ĵ−J‖_F / ‖J‖_F",
+                title="CDF of the time to converge", xlim=(0, None), ylim=(0, 1.02))
+        path.set(xlabel="fraction of the run's control steps", ylabel=J_ERROR_LABEL,
                  title="J_hat error along the path (median, 10-90 %)", yscale="log")
         for axis in (cdf, path):
             if axis.lines:
                 axis.legend(fontsize=8)
             axis.grid(alpha=0.3)
-        figure.tight_layout()
+        if footer:
+            figure.text(0.005, 0.005, footer, fontsize=7, color="0.35", ha="left", va="bottom", wrap=True)
+        figure.tight_layout(rect=(0, 0.04 if footer else 0, 1, 1))
         target = out / f"{scenario}.png"
-        figure.savefig(target, dpi=110)
+        figure.savefig(target, dpi=110, metadata={"Description": "; ".join(f"{w}: {v}" for w, v in provenance)})
         plt.close(figure)
         written.append(target)
     return written
