@@ -79,7 +79,7 @@ class ReplayResult:
         def stats(key):
             values = [s[key] for s in self.steps if s[key] is not None]
             return {"median": float(np.median(values)), "max": float(np.max(values))} if values else None
-        diffs = [s["max_abs_diff"] for s in self.steps]
+        diffs = [s["max_abs_diff"] for s in self.steps if s["max_abs_diff"] is not None]
         return {"estimator": self.estimator, "steps": len(self.steps), "increments": self.increments,
                 "ms_per_increment": self.ms_per_increment, "ms_per_step": self.ms_per_step,
                 "J_hat_error_recorded": stats("error_recorded"),
