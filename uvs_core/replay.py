@@ -3,13 +3,14 @@ run recorded (steps.jsonl) through any estimator, offline, and score its J_hat a
 recorded true Jacobian step by step. Open loop: the same motion, another estimator; what the
 estimate would have been, not where it would have driven the arm. Thousands of times faster
 than re-rendering, so it is the tool for tuning an estimator's knobs. (The oracle replays the
-recorded true Jacobian of the nearest recorded joint positions, not the exact one.) (The oracle replays the
 recorded true Jacobian of the nearest recorded joint positions, not the exact one.)
 
 Pairing: each row records the estimate the controller used by its seq (increments taken since
 the estimator was initialised), and the probes of every (re)initialisation; the replay keeps
 the estimate after each increment and scores the one with the row's seq. Replaying the recorded
-estimator with its recorded options therefore reproduces the recorded J_hat exactly.
+estimator with its recorded options therefore reproduces the recorded J_hat exactly. After a
+re-probe the seqs start again from 0, and so does the replay's count: every step is scored; the
+output says how many were (a step whose seq the replay never reached is not, and is counted).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
+from .bench.report import J_ERROR_LABEL
 from .config.load import apply_overrides, describe
 from .config.yaml_positions import parse_yaml
 from .context import RunContext, seeded_rng
@@ -65,6 +67,13 @@ class ReplayResult:
     update_wall_s: float  # in the estimator's initialize and update calls
     estimator: str
     total_wall_s: float  # the whole replay, reading the record included
+    recorded_estimator: str = "?"  # the type the run itself used
+    initialisations: int = 0  # the first one and one per re-probe
+
+    @property
+    def scored(self) -> int:
+        """Steps whose replayed estimate was found (and compared with the recorded one)."""
+        return sum(s["max_abs_diff"] is not None for s in self.steps)
 
     @property
     def ms_per_increment(self) -> float:
@@ -80,7 +89,10 @@ class ReplayResult:
             values = [s[key] for s in self.steps if s[key] is not None]
             return {"median": float(np.median(values)), "max": float(np.max(values))} if values else None
         diffs = [s["max_abs_diff"] for s in self.steps if s["max_abs_diff"] is not None]
-        return {"estimator": self.estimator, "steps": len(self.steps), "increments": self.increments,
+        return {"estimator": self.estimator, "recorded_estimator": self.recorded_estimator,
+                "steps": len(self.steps), "steps_scored": self.scored,
+                "steps_scored_against_truth": sum(s["error_replayed"] is not None for s in self.steps),
+                "initialisations": self.initialisations, "increments": self.increments,
                 "ms_per_increment": self.ms_per_increment, "ms_per_step": self.ms_per_step,
                 "J_hat_error_recorded": stats("error_recorded"),
                 "J_hat_error_replayed": stats("error_replayed"),
@@ -111,6 +123,11 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
     return as_kind(cls(config), JacobianEstimator), int((doc.data.get("schedule") or {}).get("seed", 0))
 
 
+def recorded_estimator_type(run_dir: Path) -> str:
+    block = parse_yaml((run_dir / "pipeline.yaml").read_text(), str(run_dir / "pipeline.yaml")).data.get("estimator")
+    return str(block.get("type", "?")) if isinstance(block, dict) else "?"
+
+
 def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None,
            overrides: Sequence[str] = ()) -> ReplayResult:
     run_dir, begun = Path(run_dir), time.perf_counter()
@@ -128,14 +145,14 @@ def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None,
     estimator.start_run(RunContext(seed, seeded_rng(seed, "estimator"), truth if estimator.calibrated else None))
     m, n = len(rows[0]["f_star"]), len(rows[0]["q"])
     history: dict[int, np.ndarray] = {}
-    steps, count, spent = [], 0, 0.0
+    steps, count, spent, initialisations = [], 0, 0.0, 0
     for row in rows:
         truth.current = row if row.get("truth") else truth.current
         init = row.get("estimator_init")
         started = time.perf_counter()
         if init is not None:
             history = {0: estimator.initialize(m, n, [increment_from_row(p) for p in init["probes"]]).J}
-            count = 0
+            count, initialisations = 0, initialisations + 1  # seqs count from each initialisation
         for increment in row["increments"]:
             count += 1
             history[count] = estimator.update(increment_from_row(increment)).J
@@ -149,7 +166,8 @@ def replay(run_dir: Path, host: PluginHost, estimator_type: str | None = None,
                       "max_abs_diff": (float(np.max(np.abs(J_replayed - J_recorded)))
                                        if J_replayed is not None else None)})
     increments = sum(len(r["increments"]) for r in rows)
-    return ReplayResult(steps, increments, spent, estimator.name, time.perf_counter() - begun)
+    return ReplayResult(steps, increments, spent, estimator.name, time.perf_counter() - begun,
+                        recorded_estimator_type(run_dir), initialisations)
 
 
 def plot_replay(result: ReplayResult, target: Path) -> Path:
@@ -158,9 +176,10 @@ def plot_replay(result: ReplayResult, target: Path) -> Path:
     import matplotlib.pyplot as plt
     t = [s["t"] for s in result.steps]
     figure, axis = plt.subplots(figsize=(8, 4.5))
-    for key, label in (("error_recorded", "recorded run"), ("error_replayed", f"replayed: {result.estimator}")):
+    for key, label in (("error_recorded", f"recorded run: {result.recorded_estimator}"),
+                       ("error_replayed", f"replayed: {result.estimator}")):
         axis.plot(t, [np.nan if s[key] is None else s[key] for s in result.steps], label=label)
-    axis.set(xlabel="t, s", ylabel="‖Ĵ−J‖_F / ‖J‖_F", yscale="log", title="J_hat against the recorded true Jacobian")
+    axis.set(xlabel="t, s", ylabel=J_ERROR_LABEL, yscale="log", title="J_hat against the recorded true Jacobian")
     axis.grid(alpha=0.3)
     axis.legend()
     figure.tight_layout()
@@ -197,6 +216,10 @@ def cmd_replay(args, host: PluginHost) -> int:
           "recorded step in all (reading the record included)")
     print(f"  ||J_hat - J||/||J||  recorded: {err(summary['J_hat_error_recorded'])}")
     print(f"                       replayed: {err(summary['J_hat_error_replayed'])}")
-    print(f"  max |J_replayed - J_recorded| = {summary['max_abs_diff_to_recorded']:.3g} px/rad")
+    print(f"  {result.scored} of {len(result.steps)} steps scored ({summary['steps_scored_against_truth']} against "
+          f"the true Jacobian), {result.initialisations} initialisations (re-probes: "
+          f"{max(result.initialisations - 1, 0)})")
+    diff = summary["max_abs_diff_to_recorded"]
+    print(f"  max |J_replayed - J_recorded| = {'-' if diff is None else f'{diff:.3g}'} px/rad")
     print(f"  {out / 'replay.jsonl'}, {plot}")
     return ExitCode.OK
