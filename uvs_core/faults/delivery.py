@@ -39,22 +39,25 @@ class FrameDelivery:
 
     def choose(self, raw: Frame, last: Frame | None) -> Delivery:
         """The delivery for a read whose camera frame is `raw`; `last` is the frame delivered
-        before (None at the first read, which is always delivered as it is)."""
+        before (None at the first read, which is always delivered as it is). Each fault that is
+        on draws at every read, whatever the others did, so that turning one on never moves the
+        reads another hits: a freeze or a latency spike runs on while frames are dropped."""
         dropped = self.drop.on and self.rngs["drop"].random() < self.drop.rate
+        frozen = self._frozen()
+        spike = self._spike(raw.timestamp)
+        self._remember(raw)
         if last is None:
-            self._remember(raw)
             return Delivery("new", raw)
         if dropped:
-            self._remember(raw)
             return Delivery("repeat", last, "drop")
-        if self._frozen():
-            self._remember(raw)
+        if frozen:
             return Delivery("frozen", raw, "freeze")
-        if self.latency.on:
+        if spike:
             return self._late(raw, last)
         return Delivery("new", raw)
 
     def _frozen(self) -> bool:
+        """Whether the sensor is frozen at this read (a freeze starts, or one goes on)."""
         if not self.freeze.on:
             return False
         if self.frozen_left == 0 and self.rngs["freeze"].random() < self.freeze.rate:
@@ -64,15 +67,19 @@ class FrameDelivery:
         self.frozen_left -= 1
         return True
 
-    def _late(self, raw: Frame, last: Frame) -> Delivery:
-        self._remember(raw)
-        now = raw.timestamp
+    def _spike(self, now: float) -> bool:
+        """Whether a latency spike is on at `now` (one ends, or starts)."""
+        if not self.latency.on:
+            return False
         if self.spike_until is not None and reached(now, self.spike_until):
             self.spike_until = None
         if self.spike_until is None and self.rngs["latency"].random() < self.latency.rate:
             self.spike_until = now + self.latency.duration_s
-        if self.spike_until is None:
-            return Delivery("new", raw)
+        return self.spike_until is not None
+
+    def _late(self, raw: Frame, last: Frame) -> Delivery:
+        """During a spike: the newest frame captured delay_s ago, or the last one again."""
+        now = raw.timestamp
         arrived = [frame for frame in self.buffer if reached(now - self.latency.delay_s, frame.timestamp)]
         if not arrived or arrived[-1].timestamp <= last.timestamp:
             return Delivery("repeat", last, "latency")  # nothing newer has arrived yet
