@@ -81,6 +81,9 @@ class FaultInjectingCamera(CameraDriver):
         raw = self.inner.read()
         if self.t_first is None:
             self.t_first = raw.timestamp
+        # every image fault decides at every read, whatever is delivered: a dropped or frozen
+        # read must not shift the reads another fault hits
+        acting = [fault for fault in self.image_faults if fault.acts(raw.timestamp - self.t_first, raw.image)]
         delivery = self.delivery.choose(raw, self.last)
         if delivery.fault is not None:
             self.injected[delivery.fault] += 1
@@ -92,15 +95,14 @@ class FaultInjectingCamera(CameraDriver):
             image, timestamp = self.last.image, raw.timestamp  # frozen
         else:
             source = delivery.source
-            image, timestamp = self._paint(source, source.timestamp - self.t_first), source.timestamp
+            image, timestamp = self._paint(source, source.timestamp - self.t_first, acting), source.timestamp
         self.seq += 1
         self.last = Frame(image=image, timestamp=timestamp, seq=self.seq)
         return self.last
 
-    def _paint(self, source: Frame, t: float) -> np.ndarray:
-        """source's image through the image faults acting on it (unchanged, not copied, when none);
-        t: source's time, s after the run's first frame."""
-        acting = [fault for fault in self.image_faults if fault.acts(t, source.image)]
+    def _paint(self, source: Frame, t: float, acting: list[ImageFault]) -> np.ndarray:
+        """source's image through the image faults `acting` at this read (unchanged, not copied,
+        when none); t: source's time, s after the run's first frame."""
         if not acting:
             return source.image
         image = image_ops.to_float(source.image)
