@@ -119,3 +119,13 @@ def test_a_freeze_starts_at_the_same_reads_whatever_else_is_on(other):
     alone = freezes(delivered({"freeze": {"rate": 0.05, "frames": 2}}))
     both = freezes(delivered({"freeze": {"rate": 0.05, "frames": 2}, **other}))
     assert alone and set(both) <= set(alone), (alone, both)
+
+
+@pytest.mark.parametrize("other", [{"drop": {"rate": 0.3}}, {"freeze": {"rate": 0.1, "frames": 3}}])
+def test_a_brightness_step_hits_the_same_frames_whatever_else_is_on(other):
+    def dimmed(frames):  # the capture times of new frames the step darkened (grey 100 -> 50; not frozen)
+        return {round(f.timestamp, 6) for k, f in enumerate(frames)
+                if f.image[0, 0] == 50 and (k == 0 or f.image is not frames[k - 1].image)}
+    step = {"brightness": {"rate": 0.1, "gain": 0.5, "duration_s": 0.06}}
+    alone, both = dimmed(delivered(step)), dimmed(delivered({**step, **other}))
+    assert len(alone) > 20 and both and both <= alone, (sorted(alone), sorted(both))
