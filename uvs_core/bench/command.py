@@ -13,6 +13,7 @@ from pathlib import Path
 from ..errors import ExitCode, UvsError
 from ..host import PluginHost
 from .engines import run_local, run_ray
+from .provenance import suite_run
 from .results import ResultsFile, latest_by_key, read_results
 from .suite import load_suite
 from .trials import expand
@@ -36,7 +37,7 @@ def add_arguments(parser) -> None:
 
 
 def cmd_bench(args, host: PluginHost) -> int:
-    from .report import write_report
+    from .report import exit_status, write_report
     if args.suite == "report":
         if args.results is None:
             raise UvsError("uvs bench report: give the results file, e.g. uvs bench report bench-out/wide.jsonl")
@@ -60,8 +61,10 @@ def cmd_bench(args, host: PluginHost) -> int:
     progress = BenchProgress(len(todo))
     results = ResultsFile(out)
 
+    provenance = suite_run(Path(args.suite))
+
     def on_row(row: dict) -> None:
-        row["baseline"] = loaded.suite.baseline
+        row["baseline"], row["provenance"] = loaded.suite.baseline, provenance
         results.append(row)
         progress.finished(row)
 
@@ -80,8 +83,11 @@ def cmd_bench(args, host: PluginHost) -> int:
     if "startup_s" in extra:
         print(f"uvs bench: Ray start-up {extra['startup_s']:.1f} s", file=sys.stderr)
     current = {(t.key, t.spec) for t in trials}  # this suite, this code: not rows of an older run in the file
-    print(write_report(out, keep=lambda row: (row.get("key"), row.get("spec")) in current))
-    return ExitCode.OK if progress.failed == 0 else ExitCode.NOT_CONVERGED
+
+    def keep(row: dict) -> bool:
+        return (row.get("key"), row.get("spec")) in current
+    print(write_report(out, keep=keep))
+    return exit_status([row for row in read_results(out) if keep(row)])
 
 
 TERMINATED = "SIGTERM"
