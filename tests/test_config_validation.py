@@ -1,8 +1,10 @@
 """Pipeline validation: every problem reported, each with its key path and YAML position."""
 
 import textwrap
+from pathlib import Path
 
 import pytest
+import yaml
 
 from uvs_core.config.load import validate_pipeline
 from uvs_core.config.yaml_positions import parse_yaml
@@ -134,3 +136,54 @@ def test_vector_sizes_are_checked_at_load_time(uvs_host):
 def test_an_override_of_a_whole_block_is_located_at_the_override(uvs_host):
     problems = problems_of(GOOD, uvs_host, ["estimator={type: kalmann}"])
     assert problems[0].startswith("estimator.type at --set estimator={type: kalmann}: unknown estimator type")
+
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ["examples/four_dots.yaml", "examples/four_dots_fast.yaml"]
+
+
+def test_selecting_a_plugin_by_its_type_starts_the_block_from_its_defaults(uvs_host):
+    pipeline = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["estimator.type=broyden"])
+    assert pipeline.stage_classes["estimator"].name == "broyden"
+    assert pipeline.stage_configs["estimator"] == pipeline.stage_classes["estimator"].Config()
+    assert pipeline.notes == ("estimator.type=broyden: dropped estimator.init (options of kalman)",)
+
+
+@pytest.mark.parametrize("order", [["estimator.type=broyden", "estimator.alpha=0.5"],
+                                   ["estimator.alpha=0.5", "estimator.type=broyden"]])
+def test_options_set_with_the_type_are_kept_whatever_the_order(uvs_host, order):
+    text = GOOD.replace("init: identity", "init: identity, alpha: 0.9")  # alpha: set in the file and again
+    pipeline = validate_pipeline(parse_yaml(text, "p.yaml"), uvs_host, order)
+    assert pipeline.stage_configs["estimator"].alpha == 0.5
+    assert pipeline.notes == ("estimator.type=broyden: dropped estimator.init (options of kalman)",)
+
+
+def test_the_same_type_keeps_the_options_and_a_whole_block_needs_no_note(uvs_host):
+    same = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["estimator.type=kalman"])
+    assert same.stage_configs["estimator"].init == "identity" and same.notes == ()
+    whole = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["estimator={type: broyden}"])
+    assert whole.stage_classes["estimator"].name == "broyden" and whole.notes == ()
+    controller = validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["controller.type=proportional"])
+    assert controller.stage_configs["controller"].gain == 0.5
+
+
+def test_an_option_the_new_plugin_lacks_is_refused_at_its_option_with_the_note(uvs_host):
+    with pytest.raises(ConfigError) as caught:
+        validate_pipeline(parse_yaml(GOOD, "p.yaml"), uvs_host, ["estimator.alpah=1", "estimator.type=broyden"])
+    assert [str(p) for p in caught.value.problems] == [
+        "estimator.alpah at --set estimator.alpah=1: unknown key for plugin 'broyden'; did you mean 'alpha'?"]
+    assert caught.value.notes == ("estimator.type=broyden: dropped estimator.init (options of kalman)",)
+    missing = problems_of(GOOD, uvs_host, ["estimator.type=kalmann"])
+    assert missing[0].startswith("estimator.type at --set estimator.type=kalmann: unknown estimator type")
+
+
+@pytest.mark.parametrize("example", EXAMPLES)
+def test_uvs_validate_selects_another_estimator_on_the_shipped_examples(example, capsys):
+    from uvs_core import cli
+    path = str(ROOT / example)
+    assert cli.main(["validate", path, "--set", "estimator.type=broyden", "--set", "estimator.alpha=0.5"]) == 0
+    out, err = capsys.readouterr()
+    assert "estimator=broyden" in out
+    old = yaml.safe_load((ROOT / example).read_text())["estimator"]
+    dropped = ", ".join(f"estimator.{key}" for key in old if key != "type")
+    assert err == f"note: estimator.type=broyden: dropped {dropped} (options of {old['type']})\n"

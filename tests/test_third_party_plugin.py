@@ -40,6 +40,16 @@ def test_pipeline_selecting_it_validates_and_its_options_are_checked(installed_v
     assert bad.returncode == 2 and "estimator.alpah" in bad.stderr and "did you mean 'alpha'" in bad.stderr
 
 
+@pytest.mark.parametrize("example", ["examples/four_dots.yaml", "examples/four_dots_fast.yaml"])
+def test_selecting_it_by_type_as_the_readme_writes_it(installed_venv, example):
+    ok = uvs(installed_venv, "validate", example, "--set", "estimator.type=broyden_example",
+             "--set", "estimator.alpha=0.2")
+    assert "estimator=broyden_example" in ok.stdout
+    assert ok.stderr.startswith("note: estimator.type=broyden_example: dropped estimator.")
+    assert ok.stderr.count("\n") == 1
+    assert "estimator.alpha" not in ok.stderr and "(options of " in ok.stderr
+
+
 @pytest.mark.sim
 def test_a_run_executes_the_plugin_code(installed_venv, tmp_path):
     if not installed_venv.has_sapien:

@@ -76,9 +76,15 @@ def build_parser(host) -> argparse.ArgumentParser:
 def cmd_validate(args, host) -> int:
     from .config import load_pipeline
     pipeline = load_pipeline(args.file, host, args.overrides)
+    print_notes(pipeline.notes)
     blocks = ", ".join(f"{block}={cls.name}" for block, cls in pipeline.stage_classes.items())
     print(f"{args.file}: valid ({blocks})")
     return ExitCode.OK
+
+
+def print_notes(notes) -> None:
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
 
 
 def cmd_run(args, host) -> int:
@@ -86,6 +92,7 @@ def cmd_run(args, host) -> int:
     from .runtime.report import print_summary
     from .runtime.runner import run_pipeline
     pipeline = load_pipeline(args.file, host, args.overrides)
+    print_notes(pipeline.notes)
     if args.view or args.view_save is not None:
         from .viewer.command import run_viewed
         result = run_viewed(args, pipeline)
@@ -147,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         return args.handler(args, host)
     except (UvsError, KeyboardInterrupt) as exc:
         if isinstance(exc, ConfigError):
+            print_notes(exc.notes)
             problems = exc.problems
         else:
             problems = [exc if isinstance(exc, UvsError) else "interrupted"]

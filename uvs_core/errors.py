@@ -7,6 +7,7 @@ exits with the error's `exit_code`; README "Exit status" is this table (a test c
 from __future__ import annotations
 
 import signal
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -56,8 +57,9 @@ class ConfigError(UvsError):
 
     exit_code = ExitCode.CONFIG
 
-    def __init__(self, problems: list[Problem]):
+    def __init__(self, problems: list[Problem], notes: Sequence[str] = ()):
         self.problems = list(problems)
+        self.notes = tuple(notes)  # context printed before the problems (e.g. options an override dropped)
         super().__init__("\n".join(map(str, self.problems)))
 
     @classmethod
@@ -68,7 +70,7 @@ class ConfigError(UvsError):
     def located(self, where_of) -> "ConfigError":
         """The same problems, each without a position given one by `where_of(key) -> str`."""
         return ConfigError([p if p.where or not p.key else Problem(p.key, p.message, where_of(p.key))
-                            for p in self.problems])
+                            for p in self.problems], self.notes)
 
 
 class PluginError(UvsError):

@@ -29,6 +29,7 @@ class ValidatedPipeline:
     stage_configs: dict[str, StageConfig]
     source: str
     document: PositionedYaml  # the parsed file, for the position of a problem found at run time
+    notes: tuple[str, ...] = ()  # what the overrides did that the user may not expect (options dropped)
 
     def where(self, key: str) -> str:
         """`file:line:col` (or the --set option) of a dotted key, for problems found at run time."""
@@ -60,7 +61,7 @@ def read_text_file(path: Path, what: str) -> str:
 def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: Sequence[str] = ()) -> ValidatedPipeline:
     if not isinstance(doc.data, dict):
         raise ConfigError.at("", "a pipeline file must be a mapping of sections", f"{doc.filename}:1:1")
-    apply_overrides(doc, overrides)
+    notes = tuple(apply_overrides(doc, overrides))
     problems: list[Problem] = []
     try:
         config = PipelineConfig.model_validate(doc.data)
@@ -92,9 +93,9 @@ def validate_pipeline(doc: PositionedYaml, host: PluginHost, overrides: Sequence
     if config is not None and len(classes) == len(STAGE_BLOCKS):
         problems += requirement_problems(doc, config, classes, configs)
     if problems:
-        raise ConfigError(sorted(problems, key=lambda problem: problem.line))
+        raise ConfigError(sorted(problems, key=lambda problem: problem.line), notes=notes)
     assert config is not None, "the skeleton's problems were raised above"
-    return ValidatedPipeline(config, classes, configs, doc.filename, doc)
+    return ValidatedPipeline(config, classes, configs, doc.filename, doc, notes)
 
 
 def describe(doc: PositionedYaml, loc: tuple, err: Mapping[str, Any], model: type[BaseModel],
@@ -131,28 +132,62 @@ def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
     return [name for name in model.model_fields if model.model_config.get("extra") == "forbid"]
 
 
-def apply_overrides(doc: PositionedYaml, overrides: Sequence[str]) -> None:
-    """Apply `a.b.c=value` overrides (value parsed as YAML) in place; their position is the option."""
-    for override in overrides:
-        key, sep, raw_value = override.partition("=")
-        if not sep or not key:
-            raise ConfigError.at(f"--set {override!r}", "expected KEY.PATH=VALUE, e.g. controller.gain=0.3")
-        try:
-            value = yaml.safe_load(raw_value)
-        except yaml.YAMLError:
-            value = raw_value
-        parts = key.split(".")
-        node = doc.data
-        for depth, part in enumerate(parts[:-1]):
-            child = node.get(part) if isinstance(node, dict) else None
-            if child is None:
-                child = node[part] = {}
-            if not isinstance(child, dict):
-                raise ConfigError.at(f"--set {override!r}", f"{'.'.join(parts[:depth + 1])} is not a section")
-            node = child
-        node[parts[-1]] = value
-        path = tuple(parts)
-        for stale in [p for p in doc.positions if p[:len(path)] == path]:  # the file's keys it replaced
-            del doc.positions[stale]
-        doc.positions[path] = Position(0, 0)
-        doc.origins[path] = f"--set {override}"
+def apply_overrides(doc: PositionedYaml, overrides: Sequence[str]) -> list[str]:
+    """Apply `a.b.c=value` overrides (value parsed as YAML) in place; their position is the option.
+
+    `BLOCK.type=X` on a stage block selects plugin X: it is applied before the other overrides,
+    and when X differs from the block's type the block starts from X's defaults, since the old
+    plugin's options mean nothing to X. Options the same overrides set are kept, whatever their
+    order. Returns one note per block whose options were so dropped."""
+    parsed = [_parse_override(override) for override in overrides]
+    selections = [item for item in parsed if len(item[1]) == 2 and item[1][0] in STAGE_BLOCKS
+                  and item[1][1] == "type"]
+    notes = []
+    for override, (block, _), value in selections:
+        old = doc.data.get(block)
+        if not isinstance(old, dict) or old.get("type") == value:
+            _set(doc, override, (block, "type"), value)
+            continue
+        kept = {path[1] for _, path, _ in parsed if len(path) > 1 and path[0] == block}
+        dropped = [key for key in old if key != "type" and key not in kept]
+        whole_block_set = any(path == (block,) for _, path, _ in parsed)
+        if dropped and not whole_block_set:
+            notes.append(f"{override}: dropped {', '.join(f'{block}.{key}' for key in dropped)} "
+                         f"(options of {old.get('type')})")
+        _set(doc, override, (block,), {"type": value})  # problems of the new block point at this option
+    for item in parsed:
+        if not any(item is selection for selection in selections):
+            _set(doc, item[0], item[1], item[2])
+    return notes
+
+
+def _parse_override(override: str) -> tuple[str, tuple[str, ...], Any]:
+    """(the option as given, the key path, the value parsed as YAML) of `a.b.c=value`."""
+    key, sep, raw_value = override.partition("=")
+    if not sep or not key:
+        raise ConfigError.at(f"--set {override!r}", "expected KEY.PATH=VALUE, e.g. controller.gain=0.3")
+    try:
+        value = yaml.safe_load(raw_value)
+    except yaml.YAMLError:
+        value = raw_value
+    return override, tuple(key.split(".")), value
+
+
+def _set(doc: PositionedYaml, override: str, path: tuple[str, ...], value: Any) -> None:
+    """Set `path` to `value` in the document; its position, and that of every key under it,
+    becomes the option that set it."""
+    node = doc.data
+    for depth, part in enumerate(path[:-1]):
+        child = node.get(part) if isinstance(node, dict) else None
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError.at(f"--set {override!r}", f"{'.'.join(path[:depth + 1])} is not a section")
+        node = child
+    node[path[-1]] = value
+    for stale in [p for p in doc.positions if p[:len(path)] == path]:  # the file's keys it replaced
+        del doc.positions[stale]
+    for stale in [p for p in doc.origins if p[:len(path)] == path]:
+        del doc.origins[stale]
+    doc.positions[path] = Position(0, 0)
+    doc.origins[path] = f"--set {override}"
