@@ -61,6 +61,40 @@ class TestSuiteValidation:
         assert any(p.startswith("scenarios.0.start.random.tilt at") and ":13:" in p and "did you mean 'tilt_deg'" in p
                    for p in map(str, caught.value.problems)), caught.value.problems
 
+    @pytest.mark.parametrize("distribution, reason", [
+        ("distance_m: [0.1, 0.2]", "a dot's rim is less than margin_px inside the image"),  # too close to see it
+        ("margin_px: 1000", "a dot's rim is less than margin_px inside the image")])
+    def test_a_start_distribution_no_draw_passes_is_refused_at_its_line(self, uvs_host, tmp_path, distribution,
+                                                                         reason):
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text(scenarios=f"  - {{name: never, start: {{random: {{{distribution}}}}}}}"))
+        with pytest.raises(ConfigError) as caught:
+            load_suite(path, uvs_host)
+        problems = [str(p) for p in caught.value.problems]
+        assert len(problems) == 1, problems  # the variants share the world, camera and goal: one check
+        assert problems[0].startswith(f"scenarios.1.start.random at {path}:14:") and reason in problems[0]
+        assert "no acceptable start in 40 draws" in problems[0] and "sampled from seed 0" in problems[0]
+        assert "the goal view's: 0.50 m" in problems[0]
+
+    def test_uvs_bench_refuses_an_infeasible_start_before_any_trial(self, tmp_path):
+        (tmp_path / "suite.yaml").write_text(suite_text(
+            scenarios="  - {name: never, start: {random: {distance_m: [0.1, 0.2]}}}"))
+        result = uvs("bench", "suite.yaml", cwd=tmp_path)
+        assert result.returncode == 2 and "scenarios.1.start.random at suite.yaml:14:" in result.stderr, result.stderr
+        assert "no acceptable start" in result.stderr and not (tmp_path / "bench-out").exists()
+
+    def test_a_trial_that_raises_becomes_a_failed_row(self, uvs_host, tmp_path):
+        from dataclasses import replace
+
+        from uvs_core.bench.trials import expand, run_trial
+        path = tmp_path / "suite.yaml"
+        path.write_text(suite_text())
+        trial = replace(expand(load_suite(path, uvs_host), tmp_path / "runs")[0], random_start={"margin_px": 1000})
+        row = run_trial(trial)
+        assert row["status"] == "failed" and row["key"] == "fast/wide/0", row
+        assert row["error"].startswith("NoAcceptableStart: random_start: no acceptable start in 1000 draws")
+        assert "Traceback" in row["traceback"] and not (tmp_path / "runs" / "fast").exists()
+
     def test_a_variant_whose_pipeline_does_not_validate_is_named(self, uvs_host, tmp_path):
         path = tmp_path / "suite.yaml"
         path.write_text(suite_text("  - name: bad\n    set: [controller.gain=-1]"))
@@ -79,12 +113,10 @@ class TestSuiteValidation:
 @pytest.mark.slow
 class TestRunningSuites:
     def test_local_engine_runs_resumes_and_reports(self, tmp_path):
-        (tmp_path / "suite.yaml").write_text(suite_text(
-            extra_variant="",
-            scenarios="  - {name: impossible, start: {random: {margin_px: 1000}}, trials: 1, variants: [fast]}"))
+        (tmp_path / "suite.yaml").write_text(suite_text())
         first = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
         rows = read_results(tmp_path / "bench-out" / "small.jsonl")
-        assert len(rows) == 5, first.stderr
+        assert len(rows) == 4, first.stderr
         ok = [r for r in rows if r["scenario"] == "wide"]
         assert all(r["status"] == "ok" and r["steps"] == 15 for r in ok), ok
         # the same seed draws the same start for every variant (paired comparisons)
@@ -92,16 +124,14 @@ class TestRunningSuites:
         for r in ok:
             by_seed.setdefault(r["seed"], []).append(r["start_joints"])
         assert all(np.allclose(a, b) for a, b in by_seed.values()) and len(by_seed) == 2
-        crashed = next(r for r in rows if r["scenario"] == "impossible")
-        assert crashed["status"] == "failed" and "no acceptable start" in crashed["error"]
-        assert first.returncode == 1  # a failed trial: the suite finished, the exit code says so
+        assert first.returncode == 0  # no failed trial (a failing one: test_a_trial_that_raises_becomes_a_failed_row)
         assert "### scenario `wide`" in first.stdout and "| oracle | 2 |" in first.stdout
         report = tmp_path / "bench-out" / "small-report"
         assert (report / "report.csv").exists() and (report / "wide.png").stat().st_size > 10_000
 
         again = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
-        assert "5 already in" in again.stderr and "0 to run" in again.stderr
-        assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 5
+        assert "4 already in" in again.stderr and "0 to run" in again.stderr
+        assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 4
 
     def test_a_terminated_suite_keeps_its_finished_trials_and_a_rerun_completes_it(self, tmp_path):
         (tmp_path / "suite.yaml").write_text(suite_text().replace("trials: 2", "trials: 3"))

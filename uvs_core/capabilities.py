@@ -51,9 +51,10 @@ class RandomStarts(Protocol):
 
     @classmethod
     def random_start(cls, configs: dict, desired_joints: np.ndarray, rng: np.random.Generator,
-                     distribution) -> np.ndarray:
+                     distribution, max_draws: int = 1000) -> np.ndarray:
         """A start q (n,), rad, for a trial that servos to desired_joints; `configs` holds the
-        pipeline's validated stage configs by block ("arm", "camera", ...)."""
+        pipeline's validated stage configs by block ("arm", "camera", ...). Raises RuntimeError,
+        saying why, when none of max_draws draws is acceptable (a suite's load draws a few)."""
         ...
 
 

@@ -128,13 +128,13 @@ class SapienArm(ArmDriver):
 
     @classmethod
     def random_start(cls, configs: dict, desired_joints: np.ndarray, rng: np.random.Generator,
-                     distribution: StartDistribution) -> np.ndarray:
+                     distribution: StartDistribution, max_draws: int = 1000) -> np.ndarray:
         """A random start q (n,), rad, for the world of configs["arm"] seen by configs["camera"]
-        (scenario.random_start; needs no simulator)."""
+        (scenario.random_start; needs no simulator); NoAcceptableStart after max_draws rejections."""
         camera = configs.get("camera")
         intrinsics = camera.intrinsics if isinstance(camera, RenderedImageConfig) else None
         geometry, truth = scenario_truth(configs["arm"].world, intrinsics)
-        return random_start(geometry, truth, rng, desired_joints, distribution)
+        return random_start(geometry, truth, rng, desired_joints, distribution, max_draws=max_draws)
 
     @property
     def sim_time(self) -> float:

@@ -19,6 +19,7 @@ and how many seeded trials each. Validated like pipelines: every problem as
 
 from __future__ import annotations
 
+import json
 import typing
 from pathlib import Path
 from typing import Literal
@@ -31,6 +32,12 @@ from ..config.yaml_positions import PositionedYaml, parse_yaml
 from ..errors import ConfigError, Problem
 from ..host import PluginHost
 
+# A random start is drawn this many times at most, from the suite's first seed, when the suite
+# loads: enough to accept a start from any distribution the trials can draw from in practice
+# (a rate of 10 % fails 40 draws 1.5 % of the time), few enough to take seconds when the arm
+# cannot reach the poses (one unreachable pose: ~0.1 s of IK).
+LOAD_CHECK_DRAWS = 40
+
 
 class Variant(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the variant's name in tables and paths")
@@ -40,8 +47,11 @@ class Variant(Strict):
 
 
 class RandomStart(Strict):
-    random: dict = Field(default_factory=dict, description="options of the arm's start distribution "
-                         "(sapien_arm: roll_deg, tilt_deg, lateral_m, distance_m, margin_px), drawn from each seed")
+    random: dict = Field(default_factory=dict, description="options of the arm's start distribution, drawn from "
+                         "each seed (sapien_arm: roll_deg [low, high] deg about the optical axis; tilt_deg, the "
+                         "largest tilt of the optical axis, deg; lateral_m, the largest sideways shift, m; "
+                         "distance_m [low, high], the camera's absolute distance to the board, m; margin_px, every "
+                         "dot this far inside the image, px); checked by sampling when the suite loads")
 
 
 class Scenario(Strict):
@@ -128,7 +138,7 @@ def load_suite(path: str | Path, host: PluginHost) -> LoadedSuite:
 def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: PluginHost) -> None:
     """Second phase: every (variant, scenario) pipeline validates with all its overrides, and
     every random start validates against that pipeline's arm's start distribution."""
-    suite, problems = loaded.suite, []
+    suite, problems, checked = loaded.suite, [], {}
     for v_index, variant in enumerate(suite.variants):
         for s_index, scenario in enumerate(suite.scenarios):
             if not loaded.runs(variant, scenario):
@@ -143,13 +153,14 @@ def _check_pipelines_and_starts(loaded: LoadedSuite, doc: PositionedYaml, host: 
                 continue
             loaded.pipelines[(variant.name, scenario.name)] = pipeline
             if isinstance(scenario.start, RandomStart):
-                problems += _start_problems(doc, s_index, scenario.start, variant, pipeline)
+                problems += _start_problems(doc, s_index, scenario.start, variant, pipeline, suite.first_seed,
+                                            checked)
     if problems:
         raise ConfigError(list(dict.fromkeys(problems)))
 
 
-def _start_problems(doc, s_index: int, start: RandomStart, variant: Variant,
-                    pipeline: ValidatedPipeline) -> list[Problem]:
+def _start_problems(doc, s_index: int, start: RandomStart, variant: Variant, pipeline: ValidatedPipeline,
+                    seed: int, checked: dict[str, str | None]) -> list[Problem]:
     from ..capabilities import RandomStarts
     key = ("scenarios", s_index, "start", "random")
     name, where = ".".join(map(str, key)), doc.where(key)
@@ -163,8 +174,31 @@ def _start_problems(doc, s_index: int, start: RandomStart, variant: Variant,
         problems.append(Problem(name, f"random starts need the goal pose: variant {variant.name!r} gives "
                                 "task.desired.features, not from_joints", where))
     try:
-        distribution.model_validate(start.random)
+        drawn = distribution.model_validate(start.random)
     except ValidationError as exc:
-        problems += [describe(doc, (*key, *err["loc"]), err, distribution, skip=len(key))
-                     for err in exc.errors()]
+        return problems + [describe(doc, (*key, *err["loc"]), err, distribution, skip=len(key))
+                           for err in exc.errors()]
+    if not problems:
+        failure = _draw_failure(typing.cast(RandomStarts, arm), pipeline, drawn, seed, checked)
+        if failure is not None:
+            problems.append(Problem(name, f"{failure} (sampled from seed {seed} when the suite loads)", where))
     return problems
+
+
+def _draw_failure(arm, pipeline: ValidatedPipeline, distribution, seed: int,
+                  checked: dict[str, str | None]) -> str | None:
+    """Why `arm` draws no start from `distribution` in LOAD_CHECK_DRAWS seeded draws, or None
+    when it does. Pipelines with the same world, camera and goal share one check."""
+    import numpy as np
+    desired = pipeline.config.task.desired.from_joints
+    configs = pipeline.stage_configs
+    key = json.dumps([configs["arm"].model_dump(mode="json"), configs["camera"].model_dump(mode="json"),
+                      desired, distribution.model_dump(mode="json"), seed], sort_keys=True)
+    if key not in checked:
+        try:
+            arm.random_start(configs, np.asarray(desired, dtype=float), np.random.default_rng(seed), distribution,
+                             max_draws=LOAD_CHECK_DRAWS)
+            checked[key] = None
+        except (RuntimeError, ValueError) as exc:
+            checked[key] = str(exc)
+    return checked[key]

@@ -57,15 +57,26 @@ class StartDistribution(BaseModel):
     """Where random starts are drawn, relative to the desired optical frame (all uniform):
     a roll about the optical axis, a tilt of the optical axis about a random axis in the image
     plane, a lateral shift along optical x and y, and the camera's distance to the board along
-    the desired optical axis. Every dot's rim must then be at least margin_px inside the image."""
+    the desired optical axis. Every dot's rim must then be at least margin_px inside the image;
+    a draw that fails this, or that the arm cannot reach on the desired's elbow/wrist branch, is
+    drawn again."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # NaN or inf in a file is a mistake
-    roll_deg: tuple[float, float] = Field(default=(-100.0, 100.0), description="roll about the optical axis, deg")
-    tilt_deg: float = Field(default=10.0, ge=0, lt=90, description="largest tilt of the optical axis, deg")
-    lateral_m: float = Field(default=0.05, ge=0, description="largest shift along optical x and y, each, m")
-    distance_m: tuple[float, float] = Field(default=(0.6, 0.85), description="camera-to-board distance along the "
-                                                                             "desired optical axis, m")
-    margin_px: float = Field(default=30.0, ge=0, description="every dot's rim at least this far inside the image, px")
+    roll_deg: tuple[float, float] = Field(default=(-100.0, 100.0),
+                                          description="[low, high]: roll of the camera about its optical axis "
+                                          "from the desired view's, deg (0: the goal image's orientation)")
+    tilt_deg: float = Field(default=10.0, ge=0, lt=90,
+                            description="largest tilt of the optical axis away from the desired one, deg (drawn "
+                            "in [0, tilt_deg], about a random axis in the image plane)")
+    lateral_m: float = Field(default=0.05, ge=0,
+                             description="largest shift of the camera across the desired optical axis, m (drawn "
+                             "in [-lateral_m, lateral_m] along optical x and y, each)")
+    distance_m: tuple[float, float] = Field(default=(0.6, 0.85),
+                                            description="[low, high]: the camera's absolute distance to the board "
+                                            "along the desired optical axis, m; not an offset (the desired view is "
+                                            "from 0.5 m in the default world, so 0.6 is 0.1 m farther back)")
+    margin_px: float = Field(default=30.0, ge=0,
+                             description="every dot's rim at least this far inside the image at the start, px")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -110,7 +121,8 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
     converged, stays on the desired's elbow/wrist branch within the joint limits, and shows
     every dot's rim >= margin_px inside the image. `geometry` and `truth` (a TruthModel with the
     camera's intrinsics) need no simulator. `stats`, if given, accumulates 'draws' and
-    rejections per reason ('ik', 'branch', 'image').
+    rejections per reason ('ik', 'branch', 'image'). Raises NoAcceptableStart when none of
+    max_draws draws is acceptable.
     """
     desired_joints = np.asarray(desired_joints, dtype=float)
     desired_pose = truth.cam2world(desired_joints)
@@ -133,7 +145,23 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
         else:
             return q
         stats[reason] = stats.get(reason, 0) + 1
-    raise RuntimeError(f"random_start: no acceptable start in {max_draws} draws ({stats})")
+    raise NoAcceptableStart(max_draws, stats, desired_distance)
+
+
+REJECTIONS = {"ik": "the arm cannot reach the camera pose (IK did not converge)",
+              "branch": "the arm reaches the pose only on another elbow/wrist branch than the goal's",
+              "image": "a dot's rim is less than margin_px inside the image (or out of it)"}
+
+
+class NoAcceptableStart(RuntimeError):
+    """No draw of a start distribution passed the acceptance test; `stats` counts the rejections."""
+
+    def __init__(self, draws: int, stats: dict, desired_distance_m: float):
+        self.stats = dict(stats)
+        reason = max(REJECTIONS, key=lambda name: stats.get(name, 0))
+        super().__init__(f"random_start: no acceptable start in {draws} draws ({stats}): mostly {REJECTIONS[reason]}; "
+                         f"distance_m is the camera's distance to the board (the goal view's: "
+                         f"{desired_distance_m:.2f} m)")
 
 
 def scenario_truth(world: WorldConfig | None = None,
