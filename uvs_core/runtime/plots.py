@@ -1,5 +1,9 @@
 """The paper's Fig. 5 panels from a run directory: (a) image trajectories, (b) feature error,
-(c) camera 3-D path, (d) pose error, (e) joint angles, (f) joint velocity commands."""
+(c) camera 3-D path, (d) pose error, (e) joint angles, (f) joint velocity commands.
+
+The time panels are drawn against the rows' `t` (s), so that a pause shows; each re-probe (a row
+with `estimator_init` after the first, docs/record-format.md) is marked: the pause before it
+shaded, a labelled line where servoing resumes, and a cross on the image trajectories."""
 
 from __future__ import annotations
 
@@ -10,6 +14,7 @@ import numpy as np
 
 from .record import read_steps
 
+REPROBE_COLOR = "0.35"
 PANELS = ("image_trajectories", "feature_error", "camera_path", "pose_error", "joint_angles", "joint_velocities")
 
 
@@ -54,16 +59,17 @@ def plot_run(run_dir: Path) -> list[Path]:
 def panel_drawers(rows: list[dict], goal: dict) -> dict:
     """Panel name -> function drawing it into an axes, in PANELS order; the camera path and pose
     error only where the run recorded ground truth."""
-    steps = _column(rows, "step")
+    axis = TimeAxis(rows)
+    reprobes = reprobe_indices(rows)
     drawers = {
         "image_trajectories": lambda ax: _image_trajectories(ax, _column(rows, "f"),
-                                                             np.asarray(goal.get("f_star", []), float)),
-        "feature_error": lambda ax: _feature_error(ax, steps, _column(rows, "f_star") - _column(rows, "f")),
+                                                             np.asarray(goal.get("f_star", []), float), reprobes),
+        "feature_error": lambda ax: _feature_error(ax, axis, _column(rows, "f_star") - _column(rows, "f")),
         "camera_path": lambda ax: _camera_path(ax, _column(rows, "truth", "cam2world"), goal),
-        "pose_error": lambda ax: _pose_error(ax, steps, _column(rows, "truth", "translation_error_mm"),
+        "pose_error": lambda ax: _pose_error(ax, axis, _column(rows, "truth", "translation_error_mm"),
                                              _column(rows, "truth", "rotation_error_deg")),
-        "joint_angles": lambda ax: _per_joint(ax, steps, _column(rows, "q"), "joint angle (rad)", "(e) joint angles"),
-        "joint_velocities": lambda ax: _per_joint(ax, steps, _column(rows, "u"), "command (rad/s)",
+        "joint_angles": lambda ax: _per_joint(ax, axis, _column(rows, "q"), "joint angle (rad)", "(e) joint angles"),
+        "joint_velocities": lambda ax: _per_joint(ax, axis, _column(rows, "u"), "command (rad/s)",
                                                   "(f) joint velocity commands"),
     }
     if "truth" not in rows[0]:
@@ -71,22 +77,53 @@ def panel_drawers(rows: list[dict], goal: dict) -> dict:
     return drawers
 
 
-def _image_trajectories(ax, f: np.ndarray, f_star: np.ndarray) -> None:
+class TimeAxis:
+    """The x values of the time panels: the rows' `t`, s (control steps for a record without
+    it), and the spans of the re-probe pauses on that axis."""
+
+    def __init__(self, rows: list[dict]):
+        t = _column(rows, "t")
+        self.seconds = bool(len(t)) and not np.isnan(t).any()
+        self.x = t if self.seconds else _column(rows, "step")
+        self.label = "time (s)" if self.seconds else "control step"
+        # a re-probe's pause: from the step before it to the step it resumes at
+        self.pauses = [(self.x[i - 1], self.x[i]) for i in reprobe_indices(rows)]
+
+    def mark(self, ax) -> None:
+        """Shade each re-probe pause and label the line where servoing resumes."""
+        for number, (begin, end) in enumerate(self.pauses):
+            ax.axvspan(begin, end, color=REPROBE_COLOR, alpha=0.15, lw=0)
+            ax.axvline(end, color=REPROBE_COLOR, ls="--", lw=0.9, label="re-probe" if number == 0 else None)
+            pause = f" ({end - begin:.1f} s)" if self.seconds else ""
+            ax.text(end, 0.5, f"re-probe {number + 1}{pause}", transform=ax.get_xaxis_transform(), rotation=90,
+                    ha="right", va="center", fontsize=8, color=REPROBE_COLOR)  # inside the pause, by the line
+
+
+def reprobe_indices(rows: list[dict]) -> list[int]:
+    """Indices of the rows a re-probe precedes: those with `estimator_init` after the first row."""
+    return [i for i, row in enumerate(rows) if i > 0 and "estimator_init" in row]
+
+
+def _image_trajectories(ax, f: np.ndarray, f_star: np.ndarray, reprobes: list[int]) -> None:
     points = f.reshape(len(f), -1, 2)
     for i in range(points.shape[1]):
         line, = ax.plot(points[:, i, 0], points[:, i, 1], lw=1.2, label=f"point {i + 1}")
         ax.plot(points[0, i, 0], points[0, i, 1], "o", color=line.get_color(), mfc="none")
         if f_star.size:
             ax.plot(f_star[2 * i], f_star[2 * i + 1], "*", color=line.get_color(), ms=10)
+    if reprobes:
+        at = points[reprobes].reshape(-1, 2)
+        ax.plot(at[:, 0], at[:, 1], "x", color="k", ms=6, label="re-probe")
     ax.set(xlim=(0, 640), ylim=(480, 0), xlabel="u (px)", ylabel="v (px)", aspect="equal",
            title="(a) image trajectories (o start, * goal)")
     ax.legend(fontsize=7, loc="best")
 
 
-def _feature_error(ax, steps, error: np.ndarray) -> None:
+def _feature_error(ax, axis: TimeAxis, error: np.ndarray) -> None:
     for j in range(error.shape[1]):
-        ax.semilogy(steps, np.abs(error[:, j]) + 1e-6, lw=0.9, label=f"{'uv'[j % 2]}{j // 2 + 1}")
-    ax.set(xlabel="control step", ylabel="|f* - f| (px)", title="(b) feature error per coordinate")
+        ax.semilogy(axis.x, np.abs(error[:, j]) + 1e-6, lw=0.9, label=f"{'uv'[j % 2]}{j // 2 + 1}")
+    axis.mark(ax)
+    ax.set(xlabel=axis.label, ylabel="|f* - f| (px)", title="(b) feature error per coordinate")
     ax.legend(fontsize=6, ncol=4)
 
 
@@ -100,19 +137,22 @@ def _camera_path(ax, cam2world: np.ndarray, goal: dict) -> None:
             ax.scatter(*np.asarray(goal_pose)[:3, 3], marker="*", s=80, label="goal")
         ax.legend(fontsize=7)
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="(c) camera path (world)")
+    ax.set_box_aspect(None, zoom=0.85)  # room for the z label, which the default cuts off
 
 
-def _pose_error(ax, steps, translation_mm, rotation_deg) -> None:
-    ax.plot(steps, translation_mm, label="translation (mm)")
-    ax.set(xlabel="control step", ylabel="translation error (mm)", title="(d) camera pose error")
+def _pose_error(ax, axis: TimeAxis, translation_mm, rotation_deg) -> None:
+    ax.plot(axis.x, translation_mm, label="translation (mm)")
+    axis.mark(ax)
+    ax.set(xlabel=axis.label, ylabel="translation error (mm)", title="(d) camera pose error")
     twin = ax.twinx()
-    twin.plot(steps, rotation_deg, color="tab:red", label="rotation (deg)")
+    twin.plot(axis.x, rotation_deg, color="tab:red", label="rotation (deg)")
     twin.set_ylabel("rotation error (deg)", color="tab:red")
     ax.legend(loc="upper right", fontsize=7)
 
 
-def _per_joint(ax, steps, values: np.ndarray, ylabel: str, title: str) -> None:
+def _per_joint(ax, axis: TimeAxis, values: np.ndarray, ylabel: str, title: str) -> None:
     for j in range(values.shape[1]):
-        ax.plot(steps, values[:, j], lw=1.0, label=f"q{j + 1}")
-    ax.set(xlabel="control step", ylabel=ylabel, title=title)
+        ax.plot(axis.x, values[:, j], lw=1.0, label=f"q{j + 1}")
+    axis.mark(ax)
+    ax.set(xlabel=axis.label, ylabel=ylabel, title=title)
     ax.legend(fontsize=7, ncol=3)
