@@ -183,3 +183,84 @@ def test_a_missing_viewer_extra_is_named_before_any_device_is_touched(tmp_path, 
     assert list(tmp_path.iterdir()) == []  # no run directory: the run never started
     assert main(["view", str(tmp_path)]) == ExitCode.CONFIG
     assert "the `viewer` extra" in capsys.readouterr().err
+
+
+def listening_addresses(port: int) -> set[str]:
+    """The local addresses a socket listens on at `port`, from /proc/net/tcp and tcp6 (Linux)."""
+    import ipaddress
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                raw = bytes.fromhex(address)  # the kernel's words, each in the host's byte order
+                words = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4)) if sys.byteorder == "little" \
+                    else raw
+                found.add(str(ipaddress.ip_address(words)))
+    return found
+
+
+def serve_a_run_dir(tmp_path: Path, *bind_args: str):
+    """`uvs view RUN_DIR` with no display, on a terminal: it serves until Ctrl-C. Yields (port, the
+    addresses it listens on, its output up to 'still serving')."""
+    import os
+    import pty
+    import signal
+    import subprocess
+    import time
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    rows = [{"step": k + 1, "t": 0.02 * k, "q": [0.0] * 6, "u": [0.0] * 6} for k in range(3)]
+    (run_dir / "steps.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    controller, terminal = pty.openpty()  # stdin a terminal: the server is held until SIGINT
+    process = subprocess.Popen([sys.executable, "-m", "uvs_core.cli", "view", str(run_dir), "--port", str(port),
+                                *bind_args], stdin=terminal, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, env=env)
+    try:
+        out = ""
+        while "still serving" not in out:
+            line = process.stdout.readline()
+            assert line, f"uvs view ended: {out}"
+            out += line
+        deadline = time.monotonic() + 10
+        while not listening_addresses(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return port, listening_addresses(port), out
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(10)
+        os.close(controller)
+        os.close(terminal)
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from /proc (Linux)")
+def test_a_served_recording_listens_on_this_machine_only_and_says_how_to_reach_it(tmp_path):
+    rerun_or_skip()
+    port, addresses, out = serve_a_run_dir(tmp_path)
+    assert addresses == {"127.0.0.1"}, out
+    assert f"served at rerun+http://127.0.0.1:{port}/proxy, this machine only" in out
+    assert f"ssh -L {port}:localhost:{port} HOST" in out and f"rerun+http://localhost:{port}/proxy" in out
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from /proc (Linux)")
+def test_view_bind_opens_it_to_the_network_when_asked(tmp_path):
+    rerun_or_skip()
+    port, addresses, out = serve_a_run_dir(tmp_path, "--bind", "0.0.0.0")
+    assert addresses == {"0.0.0.0"}, out
+    assert "to every machine that can reach 0.0.0.0" in out
+
+
+@pytest.mark.parametrize("command", [["run", str(ROOT / "examples" / "four_dots_fast.yaml"), "--view", "--view-bind"],
+                                     ["view", "runs/x", "--bind"]])
+def test_a_bind_address_that_is_not_an_ip_is_refused_before_anything_runs(command, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main([*command, "localhost:9876"])
+    assert exited.value.code == 2
+    assert "not an IP address: 'localhost:9876'" in capsys.readouterr().err
