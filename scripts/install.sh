@@ -16,9 +16,19 @@ bash scripts/install-system.sh
 # The distribution was called `uvs` before it became uvs-servo: a .venv installed before the rename
 # would declare every built-in plugin twice.
 if .venv/bin/python -m pip show -q uvs >/dev/null 2>&1; then .venv/bin/python -m pip uninstall -q -y uvs; fi
-.venv/bin/python -m pip install -q -e ".[$extras]"
+# pip's check after this install reports sapien's opencv-python as missing (left out on purpose,
+# below): explain-pip-conflicts.sh turns that report into one line saying so.
+pip_install() {
+  local errors status=0
+  errors=$(mktemp)
+  .venv/bin/python -m pip install "$@" 2>"$errors" || status=$?
+  bash scripts/explain-pip-conflicts.sh <"$errors" >&2
+  rm -f "$errors"
+  return $status
+}
+pip_install -q -e ".[$extras]"
 # sapien's wheel requires opencv-python, which installs the same cv2 files as the
 # opencv-python-headless uvs uses; installing it without deps keeps one cv2 (its other
 # requirements are in the `sim` extra).
-.venv/bin/python -m pip install -q --no-deps "sapien==3.0.3"
+pip_install -q --no-deps "sapien==3.0.3"
 .venv/bin/python -c "import cv2, sapien, uvs_core" && echo "install.sh: uvs installed in .venv"
