@@ -19,7 +19,5 @@ def fake_host():
     one for the session: it holds only the registered stage classes."""
     import realtime_fakes
 
-    from uvs_core.host import PluginHost
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    return host
+    from uvs_core.testing import builtin_host
+    return builtin_host(realtime_fakes)

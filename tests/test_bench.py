@@ -2,13 +2,12 @@
 
 import json
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli import start_uvs, uvs
 
 from uvs_core.bench.results import read_results
 from uvs_core.bench.suite import load_suite
@@ -38,10 +37,6 @@ scenarios:
     start: {{random: {{roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.1, distance_m: [0.35, 1.0]}}}}
 {scenarios}
 """
-
-
-def uvs(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "uvs_core.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 class TestSuiteValidation:
@@ -106,8 +101,7 @@ class TestRunningSuites:
     def test_a_terminated_suite_keeps_its_finished_trials_and_a_rerun_completes_it(self, tmp_path):
         (tmp_path / "suite.yaml").write_text(suite_text().replace("trials: 2", "trials: 3"))
         results = tmp_path / "bench-out" / "small.jsonl"
-        process = subprocess.Popen([sys.executable, "-m", "uvs_core.cli", "bench", "suite.yaml", "--jobs", "1"],
-                                   cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        process = start_uvs("bench", "suite.yaml", "--jobs", "1", cwd=tmp_path)
         deadline = time.monotonic() + 240
         while len(read_results(results)) < 1 and time.monotonic() < deadline and process.poll() is None:
             time.sleep(0.2)

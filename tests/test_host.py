@@ -1,11 +1,10 @@
 """The plugin host: typed registry, duplicate names, broken and disabled plugins."""
 
 import json
-import subprocess
-import sys
 import types
 
 import pytest
+from cli import uvs
 
 from uvs_core import hookimpl
 from uvs_core.errors import PluginError
@@ -68,8 +67,7 @@ def test_disabled_plugins_are_not_loaded():
 
 
 def test_disable_by_environment_variable_shows_in_uvs_plugins():
-    out = subprocess.run([sys.executable, "-m", "uvs_core.cli", "plugins"], capture_output=True, text=True,
-                         env={"UVS_DISABLE_PLUGINS": "estimators, proportional", "PATH": ""}, check=True).stdout
+    out = uvs("plugins", env={"UVS_DISABLE_PLUGINS": "estimators, proportional", "PATH": ""}, check=True).stdout
     assert any(line.startswith("estimators") and "disabled" in line for line in out.splitlines())
     assert any(line.startswith("proportional") and "disabled" in line for line in out.splitlines())
 

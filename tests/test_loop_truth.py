@@ -11,7 +11,6 @@ import pytest
 
 from uvs_core import hookimpl
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.jacobian import relative_error
 from uvs_core.records import GroundTruth
 from uvs_core.runtime.loop import ServoLoop
@@ -20,7 +19,7 @@ from uvs_core.runtime.record import RunRecorder, make_run_dir, read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.session import RunSession
 from uvs_core.runtime.timebase import SimulatedTime
-from uvs_core.testing import kinematic_world
+from uvs_core.testing import builtin_host, kinematic_world
 from uvs_core.testing.kinematic_world import Q_GOAL, SQUARE
 
 CAMERA_AT = np.array([0.3, 0.1, 0.5])  # m, at q = 0; it moves 0.1234 m per rad of the first three joints
@@ -60,10 +59,7 @@ class TruthArmPlugin:
 @pytest.fixture(scope="module")
 def truth_host():
     import realtime_fakes
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    host.register(TruthArmPlugin(), "truth_arm")
-    return host
+    return builtin_host(realtime_fakes, TruthArmPlugin())
 
 
 def pipeline(host, tmp_path, truth=True, **parts):

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import realtime_fakes
 from realtime_fakes import FAILURE_TIMES
 
 from uvs_core.records import JointState
@@ -20,12 +19,6 @@ from uvs_core.testing.kinematic_world import WORLDS, fake_pipeline
 CONTROL_PERIOD_S = 0.02
 
 
-@pytest.fixture
-def host(uvs_host):
-    uvs_host.register(realtime_fakes, "realtime_fakes")
-    return uvs_host
-
-
 def _run(host, tmp_path, **parts):
     result = run_pipeline(fake_pipeline(host, tmp_path, **parts))
     return result, read_steps(result.run_dir), WORLDS[-1]
@@ -35,8 +28,8 @@ def _last_command(world) -> np.ndarray:
     return world.commands[-1][2]
 
 
-def test_converges_and_reports_timing(host, tmp_path):
-    result, rows, world = _run(host, tmp_path)
+def test_converges_and_reports_timing(fake_host, tmp_path):
+    result, rows, world = _run(fake_host, tmp_path)
     summary = result.summary
     assert result.exit_code == 0, summary["end_reason"]
     assert summary["converged"] and summary["final_error_px"] < 0.1
@@ -68,7 +61,7 @@ def test_converges_and_reports_timing(host, tmp_path):
     assert all(row["zero_reason"] is None for row in rows[5:])
 
 
-def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_path, monkeypatch):
+def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(fake_host, tmp_path, monkeypatch):
     """With 60 ms of camera latency the joint state when a frame arrives is far from the one it
     shows; the paired state must be the one at capture (interpolated from the history)."""
     pairs = {}
@@ -80,7 +73,7 @@ def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_
             pairs.setdefault(features.frame_seq, (joints.q.copy(), WORLDS[-1].q.copy()))
 
     monkeypatch.setattr(servo_loop, "FeatureSample", RecordingSample)  # the feature tick builds the samples
-    result, rows, world = _run(host, tmp_path, camera="latency_s: 0.06", schedule="max_feature_age_s: 0.3")
+    result, rows, world = _run(fake_host, tmp_path, camera="latency_s: 0.06", schedule="max_feature_age_s: 0.3")
     assert result.exit_code == 0, result.summary["end_reason"]
     moving = [(world.captures[seq], paired, at_delivery) for seq, (paired, at_delivery) in pairs.items()
               if np.linalg.norm(at_delivery - world.captures[seq]) > 1e-3]
@@ -93,9 +86,10 @@ def test_frames_are_paired_with_the_joints_at_capture_not_at_delivery(host, tmp_
     assert pairing.get("interpolated", 0) + pairing.get("exact", 0) == len(pairs), pairing  # never clamped
 
 
-def test_a_controller_that_raises_stops_the_arm_and_keeps_the_record(host, tmp_path):
+def test_a_controller_that_raises_stops_the_arm_and_keeps_the_record(fake_host, tmp_path):
     FAILURE_TIMES.clear()
-    result, rows, world = _run(host, tmp_path, controller="type: failing_proportional, gain: 3.0, fail_at_step: 30")
+    result, rows, world = _run(fake_host, tmp_path,
+                               controller="type: failing_proportional, gain: 3.0, fail_at_step: 30")
     summary = result.summary
     assert result.exit_code == 4
     assert "controller thread failed: RuntimeError: injected failure at step 30" in summary["end_reason"]
@@ -111,8 +105,8 @@ def test_a_controller_that_raises_stops_the_arm_and_keeps_the_record(host, tmp_p
     assert timing["failed_thread"] == "controller" and timing["threads_not_joined"] == []
 
 
-def test_a_lost_dot_commands_zero_with_the_reason_then_aborts(host, tmp_path):
-    result, rows, world = _run(host, tmp_path, features="lose_after_frames: 40")
+def test_a_lost_dot_commands_zero_with_the_reason_then_aborts(fake_host, tmp_path):
+    result, rows, world = _run(fake_host, tmp_path, features="lose_after_frames: 40")
     assert result.exit_code == 3
     assert "features lost: dot 3 left the image" in result.summary["end_reason"]
     zeroed = [row for row in rows if row["zero_reason"]]
@@ -121,16 +115,16 @@ def test_a_lost_dot_commands_zero_with_the_reason_then_aborts(host, tmp_path):
     assert np.all(_last_command(world) == 0)
 
 
-def test_stale_features_command_zero_then_abort(host, tmp_path):
-    result, rows, world = _run(host, tmp_path, camera="freeze_after_frames: 40")
+def test_stale_features_command_zero_then_abort(fake_host, tmp_path):
+    result, rows, world = _run(fake_host, tmp_path, camera="freeze_after_frames: 40")
     assert result.exit_code == 3
     assert "features stale" in result.summary["end_reason"]
     assert rows[-1]["zero_reason"].startswith("features stale") and np.all(np.asarray(rows[-1]["u"]) == 0)
     assert np.all(_last_command(world) == 0)
 
 
-def test_a_non_finite_command_is_replaced_by_zero(host, tmp_path):
-    result, rows, world = _run(host, tmp_path,
+def test_a_non_finite_command_is_replaced_by_zero(fake_host, tmp_path):
+    result, rows, world = _run(fake_host, tmp_path,
                                controller="type: failing_proportional, gain: 3.0, fail_at_step: 25, failure: nan")
     assert result.exit_code == 3
     assert "non-finite" in result.summary["end_reason"]
@@ -138,7 +132,7 @@ def test_a_non_finite_command_is_replaced_by_zero(host, tmp_path):
     assert np.all(_last_command(world) == 0)
 
 
-def test_a_camera_that_raises_fails_the_run_naming_the_thread(host, tmp_path, monkeypatch):
+def test_a_camera_that_raises_fails_the_run_naming_the_thread(fake_host, tmp_path, monkeypatch):
     calls = [0]
     original = kinematic_world.FakeCamera.read
 
@@ -149,16 +143,16 @@ def test_a_camera_that_raises_fails_the_run_naming_the_thread(host, tmp_path, mo
         return original(self)
 
     monkeypatch.setattr(kinematic_world.FakeCamera, "read", read)
-    result, rows, world = _run(host, tmp_path)
+    result, rows, world = _run(fake_host, tmp_path)
     assert result.exit_code == 4
     assert result.summary["end_reason"] == "features thread failed: OSError: USB camera unplugged"
     assert rows and np.all(_last_command(world) == 0)
 
 
-def test_a_stall_pauses_the_threads_reprobes_and_resumes(host, tmp_path):
+def test_a_stall_pauses_the_threads_reprobes_and_resumes(fake_host, tmp_path):
     """Stall recovery (ServoLoop.reprobe_requested): the controller commands zero for 2 s, the
     error stops falling, the threads are joined, the probes run again, servoing resumes."""
-    result, rows, world = _run(host, tmp_path,
+    result, rows, world = _run(fake_host, tmp_path,
                                controller="type: failing_proportional, gain: 3.0, fail_at_step: 20, failure: freeze",
                                schedule="reprobe_on_stall: true, stall_window_s: 0.5")
     summary = result.summary

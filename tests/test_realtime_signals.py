@@ -19,10 +19,9 @@ CONTROL_PERIOD_S = 0.02
 SCRIPT = textwrap.dedent("""
     import json, sys, time
     import numpy as np
-    from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
     from uvs_core.runtime.session import TerminationSignals
-    from uvs_core.testing import kinematic_world
+    from uvs_core.testing import builtin_host, kinematic_world
 
     handled = []
     original_handle = TerminationSignals._handle
@@ -33,8 +32,7 @@ SCRIPT = textwrap.dedent("""
 
     TerminationSignals._handle = handle
 
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(kinematic_world, "kinematic_world")
+    host = builtin_host(kinematic_world)
     # a tolerance it cannot reach, so the run is still going when the signal comes
     result = run_pipeline(kinematic_world.fake_pipeline(host, {record_dir!r}, name="sig", tolerance_px=1.0e-9))
     world = kinematic_world.WORLDS[-1]

@@ -4,14 +4,13 @@ proportional law."""
 
 import json
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import realtime_fakes
+from cli import start_uvs
 
 from uvs_core.config import load_pipeline
 from uvs_core.runtime.record import read_steps
@@ -45,7 +44,7 @@ def test_paper_scenario_converges_in_realtime(uvs_host, tmp_path):
     assert timing["failed_thread"] is None and timing["threads_not_joined"] == []
 
 
-def test_a_stage_that_raises_mid_run_stops_the_sim_arm_and_keeps_the_record(uvs_host, tmp_path, monkeypatch):
+def test_a_stage_that_raises_mid_run_stops_the_sim_arm_and_keeps_the_record(fake_host, tmp_path, monkeypatch):
     from uvs_plugins.sapien_sim.arm import SapienArm
 
     commands = []
@@ -57,9 +56,8 @@ def test_a_stage_that_raises_mid_run_stops_the_sim_arm_and_keeps_the_record(uvs_
         return sent
 
     monkeypatch.setattr(SapienArm, "send_velocity", send_velocity)
-    uvs_host.register(realtime_fakes, "realtime_fakes")
     realtime_fakes.FAILURE_TIMES.clear()
-    pipeline = load_pipeline(PAPER, uvs_host, REALTIME + GENTLE + [
+    pipeline = load_pipeline(PAPER, fake_host, REALTIME + GENTLE + [
         f"record.dir={tmp_path}", "record.name=raise", "controller.type=failing_proportional",
         "controller.fail_at_step=25"])
     result = run_pipeline(pipeline)
@@ -84,9 +82,8 @@ def test_a_stage_that_raises_mid_run_stops_the_sim_arm_and_keeps_the_record(uvs_
 
 
 def test_sigint_during_uvs_run_stops_the_arm_and_exits_130(tmp_path):
-    command = [sys.executable, "-m", "uvs_core.cli", "run", str(PAPER), "--set", f"record.dir={tmp_path}",
-               "--set", "record.name=sigint"] + [arg for o in REALTIME + GENTLE for arg in ("--set", o)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = start_uvs("run", str(PAPER), "--set", f"record.dir={tmp_path}", "--set", "record.name=sigint",
+                        *[arg for o in REALTIME + GENTLE for arg in ("--set", o)])
     run_dir = tmp_path / "sigint"
     deadline = time.monotonic() + 120  # teach + 6 probes take ~5 s alone, much longer on a loaded machine
     while not ((run_dir / "steps.jsonl").exists() and len(read_steps(run_dir)) >= 20):

@@ -21,12 +21,10 @@ from uvs_core.testing import kinematic_world
 
 SCRIPT = textwrap.dedent("""
     import json, sys
-    from uvs_core.host import PluginHost
     from uvs_core.runtime.runner import run_pipeline
-    from uvs_core.testing import kinematic_world
+    from uvs_core.testing import builtin_host, kinematic_world
 
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(kinematic_world, "kinematic_world")
+    host = builtin_host(kinematic_world)
     pipeline = kinematic_world.fake_pipeline(host, {record_dir!r}, name="run", tolerance_px=1.0e-9,
                                              max_steps=100000, mode="lockstep")
     result = run_pipeline(pipeline)

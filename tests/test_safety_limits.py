@@ -6,11 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-import realtime_fakes
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uvs_core.host import PluginHost
 from uvs_core.runtime.record import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.safety import CommandGuard
@@ -211,16 +209,15 @@ def test_where_the_arm_went_further_than_commanded_the_position_bound_wins_at_ei
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within_every_limit(tmp_path, mode):
+def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within_every_limit(fake_host, tmp_path,
+                                                                                             mode):
     """What the arm received (the fake arm's log, not what the code meant to send) is the guarded
     command sequence: within the velocity limit, ramped at a_max per control period, and every
     joint stopped inside its range as it reached it. (In realtime the arm thread sends the
     newest command, so the arm may skip one of the sequence; and where the arm went further than
     commanded, the position bound wins: a joint may brake harder than a_max, never speed up.)"""
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
     pipeline = kinematic_world.fake_pipeline(
-        host, str(tmp_path / "runs"), name=mode, mode=mode, max_steps=200, schedule="reprobe_on_stall: false",
+        fake_host, str(tmp_path / "runs"), name=mode, mode=mode, max_steps=200, schedule="reprobe_on_stall: false",
         controller="type: failing_proportional, gain: 1.0, fail_at_step: 5, failure: huge")
     result = run_pipeline(pipeline)
     log = kinematic_world.WORLDS[-1].commands  # (wall time, sim time, u) of each command the arm got
@@ -254,14 +251,12 @@ def test_in_the_loop_a_controller_asking_for_1e6_rad_s_moves_the_arm_only_within
         margin, a_max, dt)
 
 
-def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_position(tmp_path):
+def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_position(fake_host, tmp_path):
     """RunSession.send_velocity (probes, teaching, the goal Jacobian's moves): a joint at its
     limit, as the arm reports it now, is not driven further; the others still move."""
     from uvs_core.runtime.session import RunSession
 
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    pipeline = kinematic_world.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep")
+    pipeline = kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep")
     margin = 0.02  # the pipeline's default safety.position_margin_rad
     with RunSession(pipeline) as session:
         session.arm.place(np.array([np.pi - margin, 0, 0, 0, 0, 0]))  # joint 0 at its upper limit
@@ -271,27 +266,24 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
     assert sent[0] == 0.0 and sent[1] > 0
 
 
-def test_no_command_goes_out_before_the_arm_has_given_the_guard_its_limits(tmp_path):
+def test_no_command_goes_out_before_the_arm_has_given_the_guard_its_limits(fake_host, tmp_path):
     from uvs_core.runtime.session import RunSession
 
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
-    session = RunSession(kinematic_world.fake_pipeline(host, str(tmp_path / "runs"), mode="lockstep"))
+    session = RunSession(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep"))
     with pytest.raises(RuntimeError, match="^the arm is not connected yet: the command guard needs its limits$"):
         session.send_velocity(np.zeros(6))
 
 
-def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(tmp_path):
+def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(fake_host,
+                                                                                                         tmp_path):
     """v hold + v^2 / (2 a_max) <= room, hold = dt in lockstep and COMMAND_HOLD_PERIODS dt in
     realtime (the arm thread holds a command that long when the controller is starved). Both
     schedules in one test, as the session is only opened, never run."""
     from uvs_core.runtime.session import RunSession
 
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(realtime_fakes, "realtime_fakes")
     a_max, dt, margin, room = 40.0, 0.02, 0.02, 0.01  # the pipeline's defaults; 0.01 rad left
     for mode, hold in (("lockstep", dt), ("realtime", 3 * dt)):
-        pipeline = kinematic_world.fake_pipeline(host, str(tmp_path / mode), mode=mode)
+        pipeline = kinematic_world.fake_pipeline(fake_host, str(tmp_path / mode), mode=mode)
         with RunSession(pipeline) as session:
             session.arm.place(np.array([np.pi - margin - room, 0, 0, 0, 0, 0]))
             sent = session.send_velocity(np.array([1.0, 0, 0, 0, 0, 0]))

@@ -8,9 +8,10 @@ import pytest
 @pytest.fixture
 def uvs_host():
     """A PluginHost with only uvs's built-in plugins: external discovery blocked, so tests do not
-    depend on whatever else is installed."""
-    from uvs_core.host import PluginHost
-    return PluginHost(discover="builtin", disabled=set())
+    depend on whatever else is installed. Add fakes with host.register(module, name), or build
+    such a host in one call with uvs_core.testing.builtin_host(module, ...)."""
+    from uvs_core.testing.hosts import builtin_host
+    return builtin_host()
 
 
 @pytest.fixture
