@@ -59,6 +59,26 @@ def test_failing_plugin_is_reported_and_others_still_work(uvs_host):
     assert "boom" in uvs_host.plugins["broken"].error
 
 
+def test_builtin_host_adds_each_plugin_under_its_own_name_even_where_the_environment_disables(monkeypatch):
+    from uvs_core.testing import builtin_host, kinematic_world
+
+    class ExtraKalman(KalmanJacobian):
+        name = "extra_kalman"
+
+    class Extra:
+        @hookimpl
+        def uvs_register_stages(self, register):
+            register(ExtraKalman)
+
+    monkeypatch.setenv("UVS_DISABLE_PLUGINS", "estimators,kinematic_world")
+    host = builtin_host(kinematic_world, plugin_module("uvs_plugins.testing_extra"), Extra())
+    assert {"estimators", "kinematic_world", "testing_extra", "Extra"} <= set(host.plugins)
+    assert all(info.status == "ok" for info in host.plugins.values())
+    assert host.registry.get("arm", "fake_arm") is kinematic_world.FakeArm
+    assert host.plugins["Extra"].stages == [("estimator", "extra_kalman")]
+    assert "sapien_arm" in host.registry.names("arm")  # the built-ins are there too
+
+
 def test_disabled_plugins_are_not_loaded():
     host = PluginHost(discover="builtin", disabled={"estimators"})
     assert host.plugins["estimators"].status == "disabled"
