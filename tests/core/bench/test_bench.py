@@ -3,10 +3,10 @@
 import json
 import signal
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from checkout import ROOT
 from cli import start_uvs, uvs
 
 from uvs_core.bench.results import read_results
@@ -16,7 +16,6 @@ from uvs_core.errors import ConfigError
 from uvs_core.replay import replay
 from uvs_core.runtime.runner import run_pipeline
 
-ROOT = Path(__file__).resolve().parent.parent
 FAST = ROOT / "examples" / "four_dots_fast.yaml"
 
 

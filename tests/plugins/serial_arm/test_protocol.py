@@ -2,15 +2,15 @@
 
 import random
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
+from checkout import ROOT
 
 from uvs_plugins.serial_arm import messages as msg
 from uvs_plugins.serial_arm import protocol as proto
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "serial-protocol.md"
+DOC = ROOT / "docs" / "serial-protocol.md"
 
 
 def hex_bytes(text: str) -> bytes:
