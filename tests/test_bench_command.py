@@ -172,7 +172,7 @@ def test_the_spec_digest_takes_in_the_code_and_every_input():
 def test_the_code_digest_changes_with_run_time_code_not_with_the_report(tmp_path, monkeypatch):
     import uvs_core
     core = tmp_path / "uvs_core"
-    for name in ("__init__.py", "runtime/loop.py", "bench/report.py", "replay.py"):
+    for name in ("__init__.py", "runtime/servo_run.py", "bench/report.py", "replay.py"):
         (core / name).parent.mkdir(parents=True, exist_ok=True)
         (core / name).write_text(f"# {name}\n")
     monkeypatch.setattr(uvs_core, "__file__", str(core / "__init__.py"))
@@ -180,7 +180,7 @@ def test_the_code_digest_changes_with_run_time_code_not_with_the_report(tmp_path
     (core / "bench" / "report.py").write_text("# another report\n")
     (core / "replay.py").write_text("# another replay\n")
     assert code_digest([ThirdPartyDots]) == digest
-    (core / "runtime" / "loop.py").write_text("# another loop\n")
+    (core / "runtime" / "servo_run.py").write_text("# another servo run\n")
     changed = code_digest([ThirdPartyDots])
     assert changed != digest
     # the plugin's own file (this module) is in it too: the built-in fake_dots has another digest
