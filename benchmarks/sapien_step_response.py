@@ -17,6 +17,9 @@ in float32, as PhysX's). B is fitted over both poses; the results say what the m
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 from results_file import write_results
 
@@ -25,6 +28,8 @@ from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig
 from uvs_plugins.sapien_sim.world import SimWorld
 
 HOLD_STEPS, REST_STEPS = 60, 40
+MODEL_FILE = Path(__file__).resolve().parent.parent / "plugins" / "projected_sim" / "drive_model.json"
+MEASURED_WITH = ("urdf", "physics_rate_hz", "solver", "gravity_compensation", "drive_stiffness", "drive_damping")
 
 
 def step_trial(world: SimWorld, q0: np.ndarray, u: np.ndarray) -> dict:
@@ -118,6 +123,11 @@ def main() -> None:
         print(per_trial[-1])
     world.close()
     print(model)
+    config = WorldConfig()
+    measured_with = {key: getattr(config, key) for key in MEASURED_WITH}
+    MODEL_FILE.write_text(json.dumps({"measured_with": measured_with, "a1": model["a1"], "a2": model["a2"],
+                                      "B": model["B"]}, indent=1) + "\n")
+    print(f"drive model written to {MODEL_FILE.name}")
     write_results("sapien_step_response", {"physics_rate_hz": 1 / dt, "model": model, "trials": per_trial,
                                            "starts": ["PAPER_DESIRED_JOINTS", "PAPER_START_JOINTS"]},
                   note="sapien_arm's default world: velocity steps held 60 physics steps then zero for 40; "

@@ -1,0 +1,59 @@
+"""What white_blobs would measure of the four dots, without pixels: the projected discs'
+area centroids, and the visibility rules of a rendered frame (a dot cut by the image border,
+behind the camera or nearer than the near clipping plane is lost, with a reason)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sapien_sim.geometry.camera_spec import CameraSpec
+from ..sapien_sim.geometry.disc_image import DiscImages, disc_images
+from ..sapien_sim.geometry.projection import TruthModel
+
+# white_blobs' default border_margin_px: a blob with a pixel this close to the edge is clipped.
+BORDER_MARGIN_PX = 2.0
+
+
+def dot_images(truth: TruthModel, q: np.ndarray) -> DiscImages:
+    """The four dots' images at joint positions q (n,), rad, through truth.intrinsics."""
+    assert truth.intrinsics is not None, "the camera mounts its intrinsics first"
+    T = truth.cam2world(q)
+    R = T[:3, :3]
+    centers = (truth.target.centers_world - T[:3, 3]) @ R
+    normal = R.T @ truth.target.board_pose[:3, 2]  # the board's up, in the optical frame
+    return disc_images(centers, np.tile(normal, (len(centers), 1)), truth.target.radii, truth.intrinsics)
+
+
+@dataclass(frozen=True)
+class Visibility:
+    """valid (N,) bool and, per lost dot, the reason (None for a visible one)."""
+
+    valid: np.ndarray
+    reasons: list[str | None]
+
+    @property
+    def lost_reason(self) -> str | None:
+        lines = [reason for reason in self.reasons if reason is not None]
+        return "; ".join(lines) if lines else None
+
+
+def visibility(images: DiscImages, camera: CameraSpec) -> Visibility:
+    """Which dots a rendered frame would show whole: in front of the near plane and with their
+    ellipse at least BORDER_MARGIN_PX inside the image (white_blobs' border test)."""
+    K, reasons = camera.intrinsics, []
+    for k, (nearest, box, centroid) in enumerate(zip(images.nearest_m, images.box, images.centroid, strict=True)):
+        name, where = f"dot {k + 1}", f"({centroid[0]:.1f}, {centroid[1]:.1f})"
+        if nearest <= 0:
+            reasons.append(f"{name} is behind the camera")
+        elif nearest < camera.near_m:
+            reasons.append(f"{name} is nearer than the near clipping plane ({camera.near_m} m)")
+        elif box[2] < 0 or box[3] < 0 or box[0] > K.width or box[1] > K.height:
+            reasons.append(f"{name} is outside the image at {where}")
+        elif (box[0] < BORDER_MARGIN_PX or box[1] < BORDER_MARGIN_PX or box[2] > K.width - BORDER_MARGIN_PX
+              or box[3] > K.height - BORDER_MARGIN_PX):
+            reasons.append(f"{name} touches the image border at {where}")
+        else:
+            reasons.append(None)
+    return Visibility(np.array([reason is None for reason in reasons]), reasons)
