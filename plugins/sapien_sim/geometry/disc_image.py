@@ -63,11 +63,20 @@ def disc_images(centers: np.ndarray, normals: np.ndarray, radii: np.ndarray, K: 
         centroid[i] = [K.fx * P[0] / P[2] + K.cx, K.fy * P[1] / P[2] + K.cy]
         (u_min, u_max), (v_min, v_max) = _tangents(dual, 0), _tangents(dual, 1)
         box[i] = [u_min, v_min, u_max, v_max]
-        conic = np.linalg.inv(dual)
-        block = conic[:2, :2]
-        radius_px[i] = math.sqrt(abs(np.linalg.det(conic)) / np.linalg.det(block) ** 1.5)
+        radius_px[i] = _radius(dual)
         tilt[i] = math.acos(min(1.0, abs(n @ C) / np.linalg.norm(C)))
     return DiscImages(centroid, box, radius_px, tilt, nearest)
+
+
+def _radius(dual: np.ndarray) -> float:
+    """sqrt(area / pi) of the ellipse with dual matrix `dual`: its point conic is the adjugate
+    (no inverse: a disc seen very small makes `dual` nearly singular), and the area
+    pi |det M| / det(M_2x2)^1.5 does not depend on the conic's scale."""
+    c0, c1, c2 = dual.T
+    conic = np.array([np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)])
+    block = conic[0, 0] * conic[1, 1] - conic[0, 1] * conic[1, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.sqrt(abs(np.linalg.det(conic)) / block**1.5))
 
 
 def _tangents(dual: np.ndarray, axis: int) -> tuple[float, float]:
