@@ -220,3 +220,21 @@ def test_the_fast_example_converges_on_the_projection_backend(uvs_host, tmp_path
     rows = [json.loads(line) for line in (tmp_path / "projected" / "steps.jsonl").read_text().splitlines()]
     errors = sorted(row["truth"]["J_hat_error"] for row in rows)
     assert errors[len(errors) // 2] < 0.15
+
+
+@pytest.mark.parametrize("suite", sorted((ROOT / "benchmarks" / "suites").glob("*.yaml")), ids=lambda p: p.stem)
+def test_world_projected_puts_every_built_in_suite_on_the_projection_backend(uvs_host, tmp_path, suite):
+    """`world: projected` validates every (variant, scenario) pipeline of the suite with the
+    projection backend's stages in place of the SAPIEN ones."""
+    from uvs_core.bench.suite import load_suite
+    text = suite.read_text().replace("\nname:", "\nworld: projected\nname:", 1)
+    copy = suite.parent / f".projected-{suite.name}"  # next to the original: its pipelines are relative
+    try:
+        copy.write_text(text)
+        loaded = load_suite(copy, uvs_host)
+    finally:
+        copy.unlink(missing_ok=True)
+    assert loaded.pipelines
+    for pipeline in loaded.pipelines.values():
+        names = tuple(pipeline.stage_classes[block].name for block in ("arm", "camera", "features"))
+        assert names == ("projected_arm", "projected_camera", "projected_points")

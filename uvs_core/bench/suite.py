@@ -58,10 +58,17 @@ class Scenario(Strict):
 METRICS = ("success", "time_to_converge_s", "final_true_error_px", "reprobes", "J_hat_error", "compute_ms")
 
 
+# `world: projected`: the projection backend's stages in place of sapien_arm, sapien_camera and
+# white_blobs, everything else as the pipeline has it (docs/projected.md).
+PROJECTED_WORLD = ("arm.type=projected_arm", "camera.type=projected_camera", "features.type=projected_points")
+
+
 class Suite(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the suite's name: its results file")
     pipeline: str = Field(description="base pipeline file, relative to the suite file")
     set: list[str] = Field(default_factory=list, description="overrides for every trial")
+    world: Literal["rendered", "projected"] = Field(default="rendered", description="'projected': every trial on "
+                                                    "the projection backend (docs/projected.md)")
     trials: int = Field(default=10, ge=1, description="trials per scenario (seeds first_seed, first_seed + 1, ...)")
     first_seed: int = Field(default=0, ge=0, description="seed of the first trial")
     baseline: str | None = Field(default=None, description="variant the time ratios are taken against")
@@ -104,7 +111,8 @@ class LoadedSuite:
         return (self.path.parent / (variant.pipeline or self.suite.pipeline)).resolve()
 
     def overrides(self, variant: Variant, scenario: Scenario) -> tuple[str, ...]:
-        return (*self.suite.set, *variant.set, *scenario.set)
+        world = PROJECTED_WORLD if self.suite.world == "projected" else ()
+        return (*world, *self.suite.set, *variant.set, *scenario.set)
 
     def runs(self, variant: Variant, scenario: Scenario) -> bool:
         return scenario.variants is None or variant.name in scenario.variants
