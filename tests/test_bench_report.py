@@ -135,3 +135,22 @@ def test_seed_ranges():
 
 def test_the_commit_is_unknown_outside_a_checkout(tmp_path):
     assert git_commit(tmp_path) == "unknown"
+
+
+def test_the_acceleration_excess_comes_from_every_command_the_arm_received():
+    """commands.jsonl: a jump from a stop back to speed counts (the steps' rows alone hide a
+    watchdog's zero); a stop itself is sent at once and does not."""
+    from uvs_core.bench.trials import safety_metrics
+    summary = {"exit_code": 0, "steps": 2, "reprobes": [],
+               "safety_limits": {"velocity_rad_s": [1.0], "position_rad": [[-3.0, 3.0]],
+                                 "max_acceleration_rad_s2": 4.0, "control_period_s": 0.02}}
+    rows = [{"step": 1, "u": [0.2], "q": [0.0], "zero_reason": None},
+            {"step": 2, "u": [0.2], "q": [0.0], "zero_reason": None}]
+    commands = [{"u": [0.2], "cause": "control"}, {"u": [0.0], "cause": "watchdog"},
+                {"u": [0.2], "cause": "control"}, {"u": [0.0], "cause": "halt"}]
+    assert safety_metrics(summary, rows)["acceleration_excess"] == 0.0  # the rows show 0.2 then 0.2
+    assert safety_metrics(summary, rows, commands)["acceleration_excess"] == pytest.approx(0.2 - 0.08)
+    ramped = [{"u": [0.0], "cause": "stop"}, {"u": [0.08], "cause": "control"}, {"u": [1.5], "cause": "probe"}]
+    excess = safety_metrics(summary, rows, ramped)
+    assert excess["acceleration_excess"] == pytest.approx(1.42 - 0.08)  # 0.08 -> 1.5 in one period
+    assert excess["velocity_excess"] == pytest.approx(0.5)

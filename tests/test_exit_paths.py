@@ -176,7 +176,7 @@ def test_a_signal_deferred_in_a_block_that_raised_is_not_raised_later():
 def test_a_signal_while_a_step_is_written_leaves_it_written_and_counted(fake_host, tmp_path, monkeypatch, mode):
     """Raised right after the write, inside RunRecorder.step, the signal would leave 20 rows on
     disk and a summary counting 19 (seen in CI under load)."""
-    from uvs_core.runtime.record import RunRecorder, read_steps
+    from uvs_core.runtime.recorder import RunRecorder, read_steps
 
     write_step = RunRecorder.step
 

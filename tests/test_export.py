@@ -15,7 +15,7 @@ import pytest
 
 from uvs_core.cli import main
 from uvs_core.errors import ExitCode
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 
 pytest.importorskip("rosbags", reason="the `export` extra (rosbags, mcap) is not installed")
 pytest.importorskip("mcap", reason="the `export` extra (rosbags, mcap) is not installed")

@@ -12,8 +12,8 @@ from uvs_core.config.model import FaultsConfig
 from uvs_core.context import RunContext, seeded_rng
 from uvs_core.faults.camera import FaultInjectingCamera
 from uvs_core.faults.config import CameraFaultsConfig
+from uvs_core.faults.feature_outliers import FeatureFaults
 from uvs_core.records import Features, Frame
-from uvs_core.runtime.faults import FeatureFaults
 
 READS, PERIOD_S = 200, 0.02
 

@@ -9,7 +9,7 @@ import pytest
 
 from uvs_core.errors import ExitCode
 from uvs_core.runtime import task
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
 

@@ -20,7 +20,7 @@ from uvs_core.config import load_pipeline
 from uvs_core.errors import ConfigError, DeviceError
 from uvs_core.records import JointState
 from uvs_core.resources import Resources
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.stages import ArmDriver
 from uvs_core.testing import check_camera_driver

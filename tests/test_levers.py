@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from uvs_core.config.model import ExcitationConfig, FaultsConfig, OutlierFaults
+from uvs_core.faults.feature_outliers import FeatureFaults
 from uvs_core.records import ControlInput, Features, JacobianEstimate, JointState
 from uvs_core.runtime.excitation import Excitation
-from uvs_core.runtime.faults import FeatureFaults
 from uvs_core.runtime.outlier_gate import MAX_REJECTED, OutlierGate
 from uvs_core.runtime.servo import FeatureSample
 from uvs_plugins.proportional import AdaptiveGain, Damping, Proportional

@@ -10,7 +10,7 @@ from uvs_core.config.model import ExcitationConfig
 from uvs_core.errors import ExitCode
 from uvs_core.records import Features, JacobianEstimate, JointState
 from uvs_core.runtime.excitation import Excitation
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import Commander, FeatureSample
 from uvs_core.runtime.video import read_video

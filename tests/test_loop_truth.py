@@ -14,7 +14,7 @@ from uvs_core.errors import ExitCode
 from uvs_core.jacobian import relative_error
 from uvs_core.records import GroundTruth
 from uvs_core.runtime.progress import Progress
-from uvs_core.runtime.record import RunRecorder, make_run_dir, read_steps
+from uvs_core.runtime.recorder import RunRecorder, make_run_dir, read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo_run import ServoRun
 from uvs_core.runtime.session import RunSession

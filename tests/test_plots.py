@@ -56,7 +56,7 @@ def drawn(rows, panel):
 def test_time_panels_run_on_seconds_with_the_reprobe_pause_shaded_and_its_line_labelled(tmp_path, panel):
     import matplotlib.pyplot as plt
 
-    from uvs_core.runtime.record import read_steps
+    from uvs_core.runtime.recorder import read_steps
     write_run(tmp_path / "run", with_truth=True)
     rows = read_steps(tmp_path / "run")
     figure, ax = drawn(rows, panel)
@@ -76,7 +76,7 @@ def test_time_panels_run_on_seconds_with_the_reprobe_pause_shaded_and_its_line_l
 def test_the_image_trajectories_mark_where_each_point_was_at_the_reprobe(tmp_path):
     import matplotlib.pyplot as plt
 
-    from uvs_core.runtime.record import read_steps
+    from uvs_core.runtime.recorder import read_steps
     write_run(tmp_path / "run", with_truth=False)
     rows = read_steps(tmp_path / "run")
     figure, ax = drawn(rows, "image_trajectories")
@@ -87,7 +87,7 @@ def test_the_image_trajectories_mark_where_each_point_was_at_the_reprobe(tmp_pat
 
 
 def test_a_record_without_times_is_drawn_against_control_steps(tmp_path):
-    from uvs_core.runtime.record import read_steps
+    from uvs_core.runtime.recorder import read_steps
     write_run(tmp_path / "run", with_truth=False, with_time=False)
     axis = TimeAxis(read_steps(tmp_path / "run"))
     assert axis.label == "control step" and axis.pauses == [(REPROBE_AT, REPROBE_AT + 1)]
@@ -97,7 +97,7 @@ def test_a_record_without_times_is_drawn_against_control_steps(tmp_path):
 def test_labels_are_plain_text_without_tex_or_subscript_markup(tmp_path):
     import matplotlib.pyplot as plt
 
-    from uvs_core.runtime.record import read_steps
+    from uvs_core.runtime.recorder import read_steps
     write_run(tmp_path / "run", with_truth=True)
     rows = read_steps(tmp_path / "run")
     for panel in (p for p in PANELS if p != "camera_path"):

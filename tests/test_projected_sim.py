@@ -189,16 +189,16 @@ def test_a_dot_cut_by_the_border_is_lost_with_a_reason(connected):
     assert np.all(np.isnan(f.reshape(-1, 2)[lost])) and f"dot {lost[0] + 1}" in reason
 
 
-def test_frames_whose_pixels_were_painted_are_refused():
-    from uvs_core.errors import DeviceError
+def test_frames_whose_pixels_were_painted_lose_every_point_with_the_reason():
     from uvs_core.records import Frame
     image = frame_codec.encode(np.arange(8.0), np.ones(4, bool), None, 640, 480)
     f, valid, reason = frame_codec.decode(image)
     assert np.array_equal(f, np.arange(8.0)) and valid.all() and reason is None
     painted = image.copy()
     painted[0, :4] = 17
-    with pytest.raises(DeviceError, match="camera faults that paint pixels"):
-        ProjectedPoints().extract(Frame(image=painted, timestamp=0.0, seq=1))
+    features = ProjectedPoints().extract(Frame(image=painted, timestamp=0.0, seq=1))
+    assert not features.valid.any() and np.isnan(features.f).all()
+    assert features.lost_reason is not None and "camera faults that paint pixels" in features.lost_reason
 
 
 def test_the_fitted_error_needs_the_supersample_it_was_fitted_to():

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from realtime_fakes import FAILURE_TIMES
 
+from uvs_core.bench.trials import metrics
 from uvs_core.records import JointState
 from uvs_core.runtime import sampler as servo_sampler
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_commands, read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.servo import FeatureSample
 from uvs_core.testing import kinematic_world
@@ -196,7 +197,8 @@ def test_after_a_watchdog_zero_the_next_command_ramps_from_rest(fake_host, tmp_p
     """A controller silent past the hold time while the arm moves gets the arm stopped by the arm
     thread's watchdog; when it resumes, its first command must start from rest within the
     acceleration limit (the guard is told of the watchdog's zero), not jump back to the speed it
-    last commanded."""
+    last commanded. commands.jsonl holds every command the arm received, the watchdog's zero
+    included, so the limit can be checked from the record alone."""
     a_max, period = 4.0, CONTROL_PERIOD_S
     result, _, world = _run(fake_host, tmp_path, max_steps=120, extra=f"safety: {{max_acceleration_rad_s2: {a_max}}}\n",
                             controller="type: failing_proportional, gain: 3.0, fail_at_step: 8, failure: stall, "
@@ -208,3 +210,8 @@ def test_after_a_watchdog_zero_the_next_command_ramps_from_rest(fake_host, tmp_p
     step = a_max * period
     jumps = [float(np.max(np.abs(after - before))) for before, after in pairs if np.any(after)]
     assert max(jumps) <= step + 1e-9, f"a command changed by {max(jumps):.3f} rad/s in one period (limit {step})"
+    received = read_commands(result.run_dir)
+    assert received is not None and "watchdog" in {c["cause"] for c in received}
+    np.testing.assert_array_equal([c["u"] for c in received], sent)  # every command the arm received, in order
+    assert all(b["t"] >= a["t"] for a, b in zip(received, received[1:], strict=False))
+    assert metrics(result.summary, read_steps(result.run_dir), 0.1, received)["acceleration_excess"] <= 1e-9

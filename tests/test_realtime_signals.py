@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 
 CONTROL_PERIOD_S = 0.02
 

@@ -13,7 +13,7 @@ import realtime_fakes
 from cli import start_uvs
 
 from uvs_core.config import load_pipeline
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]

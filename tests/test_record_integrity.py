@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from uvs_core.errors import ExitCode
-from uvs_core.runtime import record as record_module
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime import recorder as record_module
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
 

@@ -12,7 +12,7 @@ import pytest
 
 from uvs_core.cli import main
 from uvs_core.replay import replay
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
 

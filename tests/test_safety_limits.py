@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.runtime.safety import CommandGuard
 from uvs_core.testing import kinematic_world
@@ -260,7 +260,7 @@ def test_a_command_outside_the_control_tick_is_guarded_at_the_arms_present_posit
     margin = 0.02  # the pipeline's default safety.position_margin_rad
     with RunSession(pipeline) as session:
         session.arm.place(np.array([np.pi - margin, 0, 0, 0, 0, 0]))  # joint 0 at its upper limit
-        sent = session.commands.send_at_present(np.array([1.0, 0.1, 0, 0, 0, 0]))
+        sent = session.commands.send_at_present(np.array([1.0, 0.1, 0, 0, 0, 0]), "probe")
         received = kinematic_world.WORLDS[-1].commands[-1][2]
     np.testing.assert_array_equal(received, sent)
     assert sent[0] == 0.0 and sent[1] > 0
@@ -271,7 +271,7 @@ def test_no_command_goes_out_before_the_arm_has_given_the_guard_its_limits(fake_
 
     session = RunSession(kinematic_world.fake_pipeline(fake_host, str(tmp_path / "runs"), mode="lockstep"))
     with pytest.raises(RuntimeError, match="^the arm is not connected yet: the command path needs its limits$"):
-        session.commands.send_at_present(np.zeros(6))
+        session.commands.send_at_present(np.zeros(6), "probe")
 
 
 def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_three_on_the_wall_clock(fake_host,
@@ -286,6 +286,6 @@ def test_near_a_limit_the_guard_leaves_room_to_coast_one_period_in_lockstep_and_
         pipeline = kinematic_world.fake_pipeline(fake_host, str(tmp_path / mode), mode=mode)
         with RunSession(pipeline) as session:
             session.arm.place(np.array([np.pi - margin - room, 0, 0, 0, 0, 0]))
-            sent = session.commands.send_at_present(np.array([1.0, 0, 0, 0, 0, 0]))
+            sent = session.commands.send_at_present(np.array([1.0, 0, 0, 0, 0, 0]), "probe")
         expected = a_max * (np.sqrt(hold**2 + 2 * room / a_max) - hold)  # below the 0.8 rad/s ramp step
         assert sent[0] == pytest.approx(expected, rel=1e-9), mode

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from uvs_core.errors import ExitCode
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 from uvs_core.runtime.runner import run_pipeline
 from uvs_core.testing import kinematic_world
 
@@ -93,7 +93,7 @@ def test_a_run_without_a_name_gets_a_timestamped_directory_and_a_second_one_besi
     import re
 
     from uvs_core.config.model import RecordConfig
-    from uvs_core.runtime.record import make_run_dir
+    from uvs_core.runtime.recorder import make_run_dir
 
     first = make_run_dir(RecordConfig(dir=str(tmp_path)), max_steps=10)
     second = make_run_dir(RecordConfig(dir=str(tmp_path)), max_steps=10)
@@ -103,7 +103,7 @@ def test_a_run_without_a_name_gets_a_timestamped_directory_and_a_second_one_besi
 
 
 def test_numpy_values_become_plain_json_and_non_finite_numbers_null():
-    from uvs_core.runtime.record import to_jsonable
+    from uvs_core.runtime.recorder import to_jsonable
 
     out = to_jsonable({"nan": np.float64("nan"), "inf": float("inf"), "x": np.float32(0.5), "n": np.int64(3),
                        "ok": np.bool_(True), "no": np.bool_(False), "v": np.array([1.0, np.nan]), 7: (np.int8(1),)})
@@ -113,7 +113,7 @@ def test_numpy_values_become_plain_json_and_non_finite_numbers_null():
 
 
 def test_each_step_is_on_disk_once_written_and_json_files_are_indented_for_people(tmp_path):
-    from uvs_core.runtime.record import RunRecorder
+    from uvs_core.runtime.recorder import RunRecorder
 
     recorder = RunRecorder(tmp_path)
     recorder.step({"step": 0, "u": np.zeros(2)})
@@ -128,7 +128,7 @@ def test_each_step_is_on_disk_once_written_and_json_files_are_indented_for_peopl
 
 def test_runs_of_the_same_name_are_numbered_from_2(tmp_path):
     from uvs_core.config.model import RecordConfig
-    from uvs_core.runtime.record import make_run_dir
+    from uvs_core.runtime.recorder import make_run_dir
 
     names = [make_run_dir(RecordConfig(dir=str(tmp_path), name="demo"), max_steps=10).name for _ in range(3)]
     assert names == ["demo", "demo-2", "demo-3"]
@@ -138,7 +138,7 @@ def test_runs_of_the_same_name_are_numbered_from_2(tmp_path):
 def test_the_room_a_run_needs_is_its_steps_and_frames_on_top_of_the_fixed_files(tmp_path, monkeypatch, video):
     from uvs_core.config.model import RecordConfig
     from uvs_core.errors import ConfigError
-    from uvs_core.runtime import record
+    from uvs_core.runtime import recorder as record
 
     steps = 375 if video else 500  # with video 45.5 MB: a half that rounds up
     needed = record.MIN_FREE_BYTES + steps * (record.BYTES_PER_STEP + (record.BYTES_PER_VIDEO_FRAME if video else 0))
@@ -160,7 +160,7 @@ def test_the_room_a_run_needs_is_its_steps_and_frames_on_top_of_the_fixed_files(
 def test_a_run_directory_that_cannot_be_created_says_what_to_set(tmp_path):
     from uvs_core.config.model import RecordConfig
     from uvs_core.errors import ConfigError
-    from uvs_core.runtime.record import make_run_dir
+    from uvs_core.runtime.recorder import make_run_dir
 
     (tmp_path / "a_file").write_text("not a folder")
     with pytest.raises(ConfigError, match="cannot create the run directory .*; set record.dir to a writable folder$"):

@@ -18,7 +18,7 @@ from rrd_contents import entity_rows
 from uvs_core.cli import main
 from uvs_core.errors import ExitCode
 from uvs_core.records import Frame
-from uvs_core.runtime.record import read_steps
+from uvs_core.runtime.recorder import read_steps
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT_RUN = ["--set", "task.max_steps=40", "--set", "record.plots=false", "--set", "record.progress=false",

@@ -31,7 +31,7 @@ from .errors import ConfigError, ExitCode, UvsError
 from .host import PluginHost
 from .jacobian import relative_error
 from .records import GroundTruth, Increment
-from .runtime.record import read_steps, to_jsonable
+from .runtime.recorder import read_steps, to_jsonable
 from .stages import JacobianEstimator, as_kind
 
 

@@ -27,7 +27,27 @@ from .optics import dot_images, visibility
 FITTED_SUPERSAMPLE = 2  # the error model was fitted to sapien_camera frames rendered so
 
 
-class ProjectedCamera(CameraDriver):
+class ProjectedCameraConfig(RenderedImageConfig):
+    """sapien_camera's options, and how the projected points are measured."""
+
+    latency_s: float = Field(default=0.0, ge=0, le=1.0, description="realtime mode only: each frame is "
+                             "delivered this long (sim time) after its capture, as sapien_camera's")
+    timeout_s: float = Field(default=5.0, gt=0, description="realtime mode: how long read() waits for a "
+                                                            "delayed frame")
+    error_model: Literal["fitted", "none"] = Field(default="fitted", description="'fitted': white_blobs' "
+                                                   "error on rendered frames (feature_error.json), drawn from "
+                                                   "schedule.seed; 'none': the exact disc centroids")
+
+    @model_validator(mode="after")
+    def _fitted_supersample(self):
+        if self.error_model == "fitted" and self.supersample != FITTED_SUPERSAMPLE:
+            raise ValueError(f"error_model 'fitted' was fitted to frames rendered with supersample "
+                             f"{FITTED_SUPERSAMPLE}, got supersample {self.supersample}: refit it "
+                             "(benchmarks/fit_feature_error.py) or give error_model: none")
+        return self
+
+
+class ProjectedCamera(CameraDriver[ProjectedCameraConfig]):
     """sapien_camera's pinhole (the same options) on a projected_arm's world. read() returns a
     Frame whose (H, W) uint8 image holds the frame's measured points (frame_codec.py), stamped
     with the sim time of capture; in realtime with latency_s > 0 frames stream with latency as
@@ -35,23 +55,6 @@ class ProjectedCamera(CameraDriver):
 
     name = "projected_camera"
     needs = (Needs("arm", types=("projected_arm",), why="it projects the world that projected_arm creates"),)
-
-    class Config(RenderedImageConfig):
-        latency_s: float = Field(default=0.0, ge=0, le=1.0, description="realtime mode only: each frame is "
-                                 "delivered this long (sim time) after its capture, as sapien_camera's")
-        timeout_s: float = Field(default=5.0, gt=0, description="realtime mode: how long read() waits for a "
-                                                                "delayed frame")
-        error_model: Literal["fitted", "none"] = Field(default="fitted", description="'fitted': white_blobs' "
-                                                       "error on rendered frames (feature_error.json), drawn from "
-                                                       "schedule.seed; 'none': the exact disc centroids")
-
-        @model_validator(mode="after")
-        def _fitted_supersample(self):
-            if self.error_model == "fitted" and self.supersample != FITTED_SUPERSAMPLE:
-                raise ValueError(f"error_model 'fitted' was fitted to frames rendered with supersample "
-                                 f"{FITTED_SUPERSAMPLE}, got supersample {self.supersample}: refit it "
-                                 "(benchmarks/fit_feature_error.py) or give error_model: none")
-            return self
 
     def __init__(self, config=None):
         super().__init__(config)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..runtime.record import to_jsonable
+from ..runtime.recorder import to_jsonable
 
 
 def read_results(path: Path) -> list[dict]:

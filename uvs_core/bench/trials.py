@@ -151,7 +151,7 @@ def _load(trial: Trial, overrides: list[str]):
 
 
 def _run(trial: Trial, run_dir: Path) -> dict:
-    from ..runtime.record import read_steps
+    from ..runtime.recorder import read_commands, read_steps
     from ..runtime.runner import run_pipeline
     overrides = [*trial.overrides, f"schedule.seed={trial.seed}", "record.plots=false", "record.progress=false",
                  f"record.dir={run_dir.parent}", f"record.name={run_dir.name}"]
@@ -172,10 +172,11 @@ def _run(trial: Trial, run_dir: Path) -> dict:
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
     rows = read_steps(result.run_dir)
-    return {**metrics(summary, rows, pipeline.config.task.tolerance_px), "start_joints": start}
+    return {**metrics(summary, rows, pipeline.config.task.tolerance_px, read_commands(result.run_dir)),
+            "start_joints": start}
 
 
-def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
+def metrics(summary: dict, rows: list[dict], tolerance_px: float, commands: list[dict] | None = None) -> dict:
     """The numbers a report needs from one run (summary.json and steps.jsonl)."""
     true_error = summary.get("final_true_error_px")
     converged = bool(summary["converged"])
@@ -199,17 +200,22 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float) -> dict:
         "J_hat_error_path": path,
         "compute_ms": per_step.get("estimator", 0.0) + per_step.get("controller", 0.0),
         "wall_time_s": summary.get("wall_time_s"),
-        **safety_metrics(summary, rows),
+        **safety_metrics(summary, rows, commands),
     }
 
 
-def safety_metrics(summary: dict, rows: list[dict]) -> dict:
+RAMPED_CAUSES = ("control", "probe", "brake")  # commands the guard ramps; the others are stops, sent at once
+
+
+def safety_metrics(summary: dict, rows: list[dict], commands: list[dict] | None = None) -> dict:
     """How the run ended and what the arm was commanded, against the limits the run enforced
     (summary["safety_limits"]): a clean end (converged, not converged or aborted for a known
     reason, and the stop command reached the arm), record lines lost (steps counted but not
     readable), and the largest excess over each limit (0 when it held). Acceleration counts the
-    change between consecutive recorded commands that are not stops for safety (sent at once) and
-    not across a re-probe."""
+    change between consecutive commands the arm received (commands.jsonl: every command, probes,
+    stops and watchdog zeros included) into each one that is not a stop; for a record without
+    commands.jsonl, between consecutive recorded steps that are not stops for safety and not
+    across a re-probe."""
     limits = summary.get("safety_limits")
     clean = (summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED)
              and not summary.get("stop_failures"))
@@ -224,7 +230,15 @@ def safety_metrics(summary: dict, rows: list[dict]) -> dict:
     out["velocity_excess"] = float(np.max(np.abs(u) - np.asarray(limits["velocity_rad_s"]), initial=0.0))
     out["position_excess"] = float(np.max(np.maximum(position[:, 0] - q, q - position[:, 1]), initial=0.0))
     a_max = limits.get("max_acceleration_rad_s2")
-    if a_max is not None and len(rows) > 1:
+    if commands:
+        sent = np.array([c["u"] for c in commands], float)
+        out["velocity_excess"] = max(out["velocity_excess"],
+                                     float(np.max(np.abs(sent) - np.asarray(limits["velocity_rad_s"]), initial=0.0)))
+        if a_max is not None:
+            ramped = [k for k in range(1, len(commands)) if commands[k]["cause"] in RAMPED_CAUSES]
+            steps = np.abs(sent[ramped] - sent[[k - 1 for k in ramped]]).max(axis=1) if ramped else np.zeros(0)
+            out["acceleration_excess"] = float(np.max(steps - a_max * limits["control_period_s"], initial=0.0))
+    elif a_max is not None and len(rows) > 1:
         reprobed = {r["step"] for r in summary.get("reprobes") or []}
         ramped = [k for k in range(1, len(rows)) if rows[k]["zero_reason"] is None
                   and rows[k - 1]["step"] not in reprobed]

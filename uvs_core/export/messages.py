@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..runtime.record import read_steps
+from ..runtime.recorder import read_steps
 from ..runtime.video import read_video
 
 TOPICS = {

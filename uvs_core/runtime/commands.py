@@ -1,7 +1,8 @@
 """The one command path: every velocity command, stop and halt reaches the arm driver here.
 
 ArmCommands owns the three things that must agree on what the arm was last told:
-  - the CommandGuard (safety.py), which limits each command against the one before it;
+  - the CommandGuard (safety.py), which limits each command against the one before it (under a
+    lock of its own, so the controller thread limiting a command never waits for a driver call);
   - the driver calls, under one lock (drivers need not be thread-safe: serial_arm is not);
   - the stop latch: once `halt()` has commanded zero, later commands are dropped, so a thread
     still computing when the run ended cannot start the arm again.
@@ -11,12 +12,18 @@ schedule limits in the controller thread and forwards in the arm thread; every z
 outside the guard's ramp (a stop for safety, the arm thread's watchdog, a stop) starts a new
 epoch, and a command limited in an older epoch is limited again, from rest, before it is sent:
 the guard always ramps from what the arm was really told last.
+
+Every command the driver received is kept, with its time and cause, until the recorder takes it
+(`take_received`) for commands.jsonl: the acceleration the arm was really asked for can be
+recomputed from the record, watchdog zeros and stops included.
 """
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +44,7 @@ class GuardedCommand:
     q : (n,) rad, the joint positions it was limited at
     epoch : the epoch of ArmCommands it was limited in
     reason : why it is a zero for safety (None for a command of the law)
+    cause : what asked for it, for commands.jsonl ("control", "probe", "brake", "safety_zero", "watchdog")
     """
 
     u: np.ndarray
@@ -44,6 +52,7 @@ class GuardedCommand:
     q: np.ndarray
     epoch: int
     reason: str | None = None
+    cause: str = "control"
 
 
 @dataclass
@@ -64,69 +73,81 @@ class ArmCommands:
         self.arm, self.guard = arm, guard
         self.counts = CommandCounts()
         self.halt_failures = halt_failures if halt_failures is not None else []
-        self._lock = threading.RLock()
+        self._guard_lock = threading.Lock()  # the guard and the epoch
+        self._driver_lock = threading.Lock()  # the driver, the latch and the commands received
         self._epoch = 0
         self._halted = False
+        self._now: Callable[[], float] | None = None  # the run's clock, for the times of the commands received
+        self._received: collections.deque[dict] = collections.deque()
+
+    def stamp_with(self, now: Callable[[], float]) -> None:
+        """Stamp every command received from now on with `now()` (the run's data clock)."""
+        self._now = now
 
     # ----- limiting ---------------------------------------------------------------------------------
-    def limit(self, u, q: np.ndarray) -> GuardedCommand:
+    def limit(self, u, q: np.ndarray, cause: str = "control") -> GuardedCommand:
         """`u` (n,) rad/s limited by the guard at joint positions `q` (n,) rad."""
-        with self._lock:
-            return GuardedCommand(self.guard.limit(u, q), np.asarray(u, float), q, self._epoch)
+        with self._guard_lock:
+            return GuardedCommand(self.guard.limit(u, q), np.asarray(u, float), q, self._epoch, cause=cause)
 
-    def safety_zero(self, reason: str) -> GuardedCommand:
+    def safety_zero(self, reason: str, cause: str = "safety_zero") -> GuardedCommand:
         """A zero for safety: not ramped (moving on along a command computed from features that
         can no longer be trusted is the greater risk; the arm's own drive decelerates)."""
-        with self._lock:
+        with self._guard_lock:
             self._rest()
             self.counts.safety_zeros += 1
             zero = np.zeros_like(self.guard.previous)
-            return GuardedCommand(zero, zero, zero, self._epoch, reason)
+            return GuardedCommand(zero, zero, zero, self._epoch, reason, cause)
 
     # ----- reaching the driver ----------------------------------------------------------------------
     def forward(self, command: GuardedCommand) -> np.ndarray | None:
         """Send `command`; return what the driver sent, or None when dropped after a halt."""
-        with self._lock:
+        with self._driver_lock:
             if self._halted:
                 self.counts.dropped_after_halt += 1
                 return None
-            u = command.u
-            if command.epoch != self._epoch:  # the arm was stopped after this was limited
-                u = self.guard.limit(command.requested, command.q)
-                self.counts.relimited_after_stop += 1
+            with self._guard_lock:
+                u, relimited = command.u, command.epoch != self._epoch
+                if relimited:  # the arm was stopped after this was limited
+                    u = self.guard.limit(command.requested, command.q)
+                    self.counts.relimited_after_stop += 1
             sent = self.arm.send_velocity(u)
+            self._keep(sent, command.cause, command.reason, relimited)
         if not np.array_equal(sent, u):
             self.counts.driver_clamped += 1
         return sent
 
-    def send(self, u, q: np.ndarray) -> np.ndarray | None:
+    def send(self, u, q: np.ndarray, cause: str = "control") -> np.ndarray | None:
         """Limit and forward in one call (one thread: lockstep, the probes)."""
-        with self._lock:
-            return self.forward(self.limit(u, q))
+        return self.forward(self.limit(u, q, cause))
 
-    def send_at_present(self, u) -> np.ndarray | None:
+    def send_at_present(self, u, cause: str) -> np.ndarray | None:
         """`send` at the joint positions read now."""
-        with self._lock:
-            return self.send(u, self.arm.read_state().q)
+        return self.send(u, self.read_state().q, cause)
 
     def read_state(self) -> JointState:
-        with self._lock:
+        with self._driver_lock:
             return self.arm.read_state()
 
     # ----- stopping ---------------------------------------------------------------------------------
     def stop(self) -> None:
         """Command zero velocity at once (raises if the driver fails: for use while running)."""
-        with self._lock:
+        with self._driver_lock:
             self.arm.stop()
-            self._rest()
+            with self._guard_lock:
+                self._rest()
+            self._keep(np.zeros_like(self.guard.previous), "stop")
 
     def halt(self) -> None:
         """Command zero velocity and refuse any further command. Never raises: it runs on exit
         paths; a failure is logged and kept in halt_failures."""
-        with self._lock:
+        with self._driver_lock:
             self._halted = True
-            self._rest()
-            stop_safely(self.arm, self.halt_failures)
+            with self._guard_lock:
+                self._rest()
+            if self.arm.is_connected:
+                stop_safely(self.arm, self.halt_failures)
+                self._keep(np.zeros_like(self.guard.previous), "halt")
 
     @property
     def halted(self) -> bool:
@@ -140,6 +161,21 @@ class ArmCommands:
     def _rest(self) -> None:
         self.guard.stopped()
         self._epoch += 1
+
+    def _keep(self, u: np.ndarray, cause: str, reason: str | None = None, relimited: bool = False) -> None:
+        entry = {"t": self._now() if self._now is not None else None, "u": u, "cause": cause}
+        if reason is not None:
+            entry["reason"] = reason
+        if relimited:
+            entry["relimited_after_stop"] = True
+        self._received.append(entry)
+
+    def take_received(self) -> list[dict]:
+        """The commands the driver received since the last call, oldest first (commands.jsonl)."""
+        taken = []
+        while self._received:
+            taken.append(self._received.popleft())
+        return taken
 
 
 def stop_safely(arm: ArmDriver, failures: list[str]) -> None:

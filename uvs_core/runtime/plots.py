@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .record import read_steps
+from .recorder import read_steps
 
 REPROBE_COLOR = "0.35"
 PANELS = ("image_trajectories", "feature_error", "camera_path", "pose_error", "joint_angles", "joint_velocities")

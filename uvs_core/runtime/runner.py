@@ -14,7 +14,7 @@ from ..errors import ConfigError, ExitCode, exit_code_for
 from .lockstep import run_lockstep
 from .progress import Progress
 from .realtime import run_realtime
-from .record import RunObserver, RunRecorder, make_run_dir, to_jsonable
+from .recorder import RunObserver, RunRecorder, make_run_dir, to_jsonable
 from .servo_run import ServoRun
 from .session import RunSession, TerminationSignals
 from .stats import RunStats, build_summary

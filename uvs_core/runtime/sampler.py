@@ -20,11 +20,11 @@ import numpy as np
 
 from ..config.model import PipelineConfig
 from ..context import seeded_rng
+from ..faults.feature_outliers import FeatureFaults
 from ..records import Features, Frame, JacobianEstimate, JointState
 from ..stages import FeatureExtractor
-from .faults import FeatureFaults
 from .outlier_gate import OutlierGate
-from .record import RunObserver
+from .recorder import RunObserver
 from .servo import FeatureSample
 from .timing import SectionTimer
 from .video import FrameVideo

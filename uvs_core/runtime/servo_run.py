@@ -22,7 +22,7 @@ from .commands import GuardedCommand
 from .estimator_feed import EstimatorFeed
 from .excitation import Excitation
 from .progress import Progress
-from .record import RunRecorder
+from .recorder import RunRecorder
 from .sampler import FeatureSampler
 from .servo import Commander, FeatureSample
 from .session import RunSession
@@ -61,6 +61,7 @@ class ServoRun:
         """Hand every stage the run context, teach f* (and J*), go to the start, run the
         estimator's probes; return J0."""
         session, config = self.session, self.config
+        self.commands.stamp_with(clock.now)
         session.start_run(config.schedule.seed)
         goal = self._goal = teach_goal(session, self.sampler, config.task, clock, config.schedule)
         go_to_start(session, config.task)
@@ -103,6 +104,7 @@ class ServoRun:
         """Record the step commanded at `now` (`sent`, computed with `estimate`) and judge it."""
         steps, judge = self._steps, self._judge
         assert steps is not None and judge is not None, "prepare() runs first"
+        self._recorder.commands(self.commands.take_received())
         recorded = steps.record(now, sample, joints, sent, zero_reason, estimate, *self.feed.take_for_record())
         return judge.judge(recorded.step, now, recorded.error_px, zero_reason, recorded.truth)
 
@@ -142,7 +144,7 @@ class ServoRun:
         for _ in range(MAX_BRAKING_STEPS):
             if commands.at_rest:
                 break
-            commands.send_at_present(np.zeros(self.session.arm.n_joints))
+            commands.send_at_present(np.zeros(self.session.arm.n_joints), "brake")
             clock.wait(self.config.schedule.control_period_s)
         commands.stop()
 
@@ -175,5 +177,9 @@ class ServoRun:
             stop_failures=self.session.stop_failures)
 
     def close(self) -> None:
-        if self._video is not None:
-            self._video.close()
+        """After the arm's last stop: the commands not yet recorded go to commands.jsonl."""
+        try:
+            self._recorder.commands(self.commands.take_received())
+        finally:
+            if self._video is not None:
+                self._video.close()

@@ -13,7 +13,7 @@ from ..jacobian import relative_error
 from ..records import Increment, JacobianEstimate, JointState
 from ..stages import Controller
 from .progress import Progress
-from .record import RunRecorder
+from .recorder import RunRecorder
 from .servo import FeatureSample
 from .session import TerminationSignals
 from .task import Goal

@@ -188,7 +188,7 @@ def _probe(session: RunSession, sampler: FeatureSampler, clock, dq: np.ndarray, 
     margin = min(schedule.probe_margin_px, _border_distance(start, size))
     duration = chunks * period
     velocity = dq / duration
-    session.commands.send_at_present(velocity)
+    session.commands.send_at_present(velocity, "probe")
     # Timed on the clock rather than by counting waits: in realtime every grab takes a frame's
     # time (a render, a camera frame) while the arm keeps moving.
     started = clock.now()
@@ -214,7 +214,7 @@ def _probe(session: RunSession, sampler: FeatureSampler, clock, dq: np.ndarray, 
         rest, q_rest, _ = grab_at_rest(session, sampler, clock, schedule.feature_period_s, wait_for_new_image_s)
         if rest.all_valid:
             end, q1 = rest, q_rest
-    session.commands.send_at_present(-velocity)
+    session.commands.send_at_present(-velocity, "probe")
     clock.wait(moved_s)  # back for as long as it went
     session.commands.stop()
     clock.wait(period)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import UvsError
-from ..runtime.record import read_steps
+from ..runtime.recorder import read_steps
 from ..runtime.video import read_video
 from .logger import RecordLogger
 

@@ -1,10 +1,10 @@
 """Pipeline validation: every problem reported, each with its key path and YAML position."""
 
 import textwrap
-from pathlib import Path
 
 import pytest
 import yaml
+from checkout import ROOT
 
 from uvs_core.config.load import validate_pipeline
 from uvs_core.config.yaml_positions import parse_yaml
@@ -138,7 +138,7 @@ def test_an_override_of_a_whole_block_is_located_at_the_override(uvs_host):
     assert problems[0].startswith("estimator.type at --set estimator={type: kalmann}: unknown estimator type")
 
 
-ROOT = Path(__file__).resolve().parents[1]
+
 EXAMPLES = ["examples/four_dots.yaml", "examples/four_dots_fast.yaml"]
 
 

@@ -62,7 +62,7 @@ class CommandRelay:
                 self.moving_since = time.perf_counter() if np.any(sent) else None
         elif self.moving_since is not None and time.perf_counter() - self.moving_since > self.hold_s:
             silent_ms = (time.perf_counter() - self.moving_since) * 1000.0
-            self.commands.forward(self.commands.safety_zero(f"watchdog: no command for {silent_ms:.0f} ms"))
+            self.commands.forward(self.commands.safety_zero(f"no command for {silent_ms:.0f} ms", cause="watchdog"))
             self.metrics.watchdog_stops += 1
             self.moving_since = None
 

@@ -18,6 +18,7 @@ from ..config.model import RecordConfig
 from ..errors import ConfigError, ExitCode, RunAborted
 from ..records import Frame
 
+COMMANDS_FILE = "commands.jsonl"  # every command the arm received, with its time and cause
 BYTES_PER_STEP = 8_000  # a step's line is ~5 KB in simulation (with ground truth); with headroom
 BYTES_PER_VIDEO_FRAME = 60_000  # MJPG at 640x480
 MIN_FREE_BYTES = 20_000_000  # summary, plots, the files of the run directory
@@ -79,6 +80,7 @@ class RunRecorder:
     def __init__(self, run_dir: Path, observer: RunObserver | None = None):
         self.run_dir = run_dir
         self._steps = open(run_dir / "steps.jsonl", "w", buffering=1)  # line-buffered: each step reaches disk
+        self._commands = open(run_dir / COMMANDS_FILE, "w", buffering=1)
         self.rows = 0
         self.observer = observer
 
@@ -87,13 +89,24 @@ class RunRecorder:
         try:
             self._steps.write(json.dumps(data) + "\n")
         except OSError as exc:
-            full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
-            raise RunAborted(f"recording step {self.rows + 1} failed{full}: {exc.strerror}; the {self.rows} steps "
-                             f"before it are in {self.run_dir / 'steps.jsonl'}",
-                             exit_code=ExitCode.STAGE_FAILED) from exc
+            raise self._failed(exc, f"recording step {self.rows + 1}", f"the {self.rows} steps before it are in "
+                               f"{self.run_dir / 'steps.jsonl'}") from exc
         self.rows += 1
         if self.observer is not None:
             self.observer.row(data)
+
+    def commands(self, received: list[dict]) -> None:
+        """Append the commands the arm received (ArmCommands.take_received) to commands.jsonl."""
+        try:
+            self._commands.writelines(json.dumps(to_jsonable(entry)) + "\n" for entry in received)
+        except OSError as exc:
+            raise self._failed(exc, "recording the commands sent", f"the steps are in "
+                               f"{self.run_dir / 'steps.jsonl'}") from exc
+
+    @staticmethod
+    def _failed(exc: OSError, what: str, kept: str) -> RunAborted:
+        full = " (the disk is full)" if exc.errno == errno.ENOSPC else ""
+        return RunAborted(f"{what} failed{full}: {exc.strerror}; {kept}", exit_code=ExitCode.STAGE_FAILED)
 
     def write_json(self, name: str, data: dict) -> Path:
         path = self.run_dir / name
@@ -106,14 +119,26 @@ class RunRecorder:
         return path
 
     def close(self) -> None:
-        if not self._steps.closed:
-            self._steps.close()
+        for file in (self._steps, self._commands):
+            if not file.closed:
+                file.close()
 
 
 def read_steps(run_dir: Path) -> list[dict]:
     """The recorded steps; a last line cut short by a crash is skipped."""
+    return read_lines(Path(run_dir) / "steps.jsonl")
+
+
+def read_commands(run_dir: Path) -> list[dict] | None:
+    """The commands the arm received (commands.jsonl), or None for a record without them."""
+    path = Path(run_dir) / COMMANDS_FILE
+    return read_lines(path) if path.exists() else None
+
+
+def read_lines(path: Path) -> list[dict]:
+    """One JSON object a line; a last line cut short by a crash is skipped."""
     rows = []
-    with open(Path(run_dir) / "steps.jsonl") as lines:
+    with open(path) as lines:
         for line in lines:
             try:
                 rows.append(json.loads(line))
