@@ -18,6 +18,11 @@ paper's law):
   max_px_rad^2 (1 - (s_min / threshold_px_rad)^2) once the smallest singular value s_min of J
   falls below the threshold (0 above it): bounds the step when J is near singular.
 
+- `feed_forward`: for a moving target, u = pinv(J) (lambda e - d_hat) with d_hat the estimate's
+  target image velocity (px/s; JacobianEstimate.target_velocity, from the tracking estimators):
+  the image then follows the target instead of lagging it by about |d| / lambda px. An estimate
+  without one (a static-target estimator) is used as it is.
+
 Units: gains 1/s, slope 1/(s px), singular values and mu px/rad, u rad/s.
 """
 
@@ -86,6 +91,9 @@ class ProportionalConfig(StageConfig):
                                      "in the pseudo-inverse")
     max_joint_velocity_rad_s: float | None = Field(default=None, gt=0,
                                                    description="extra clamp below the arm's own limits, rad/s")
+    feed_forward: bool = Field(default=False, description="moving targets: subtract the estimated target image "
+                                                          "velocity, u = pinv(J) (gain e - d_hat); needs an estimator "
+                                                          "that estimates it (tracking_kalman, dynamic_broyden)")
 
 
 def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float, damping: Damping | None = None) -> np.ndarray:
@@ -135,7 +143,11 @@ class Proportional(Controller[ProportionalT]):
         if c.max_error_px is not None:
             size = float(np.linalg.norm(error))
             step = error * min(1.0, c.max_error_px / size) if size > 0 else error
-        u = self.gain(error) * pinv_apply(self.jacobian(inputs), step, c.rcond, c.damping)
+        d_hat = inputs.estimate.target_velocity
+        if c.feed_forward and d_hat is not None:
+            u = pinv_apply(self.jacobian(inputs), self.gain(error) * step - d_hat, c.rcond, c.damping)
+        else:
+            u = self.gain(error) * pinv_apply(self.jacobian(inputs), step, c.rcond, c.damping)
         limits = np.asarray(inputs.velocity_limits, float)
         if c.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, c.max_joint_velocity_rad_s)

@@ -28,6 +28,8 @@ The hooks, all optional but `correct`:
                          checks; True: the estimate changed, False: you kept it as it was
     covariance()         per-row covariance (m, n, n), (px/rad)^2, or None
     diagnostics()        small numbers the record keeps per step, next to "skipped"
+    target_velocity()    the estimated image velocity of the target (m,), px/s, or None (a static
+                         target: every built-in but the tracking estimators)
 
 A stage whose initial estimate or skip rule is not the kit's (the oracle reads the true Jacobian)
 overrides `probe_moves`, `initial_jacobian` and `skips`; its Config then need not be an
@@ -108,6 +110,11 @@ class Estimator(JacobianEstimator[ConfigT]):
         """Small diagnostics (scalars or short lists) the record keeps per step in estimator_info."""
         return {}
 
+    def target_velocity(self) -> np.ndarray | None:
+        """The estimated image velocity of the target (m,), px/s, or None for an estimator that
+        takes the target as still."""
+        return None
+
     # --- the policies EstimatorConfig sets -----------------------------------------------------
 
     def probe_moves(self, n_joints: int) -> list[np.ndarray]:
@@ -173,9 +180,11 @@ class Estimator(JacobianEstimator[ConfigT]):
 
     def estimate(self) -> JacobianEstimate:
         """The current estimate (seq and timestamp as the kit counts them; the core stamps its own)."""
+        velocity = self.target_velocity()
         return JacobianEstimate(self.J.copy(), timestamp=self.timestamp, seq=self.updates + self.skipped,
                                 updates=self.updates, covariance=self.covariance(),
-                                info={"skipped": self.skipped, **self.diagnostics()})
+                                info={"skipped": self.skipped, **self.diagnostics()},
+                                target_velocity=None if velocity is None else np.array(velocity, dtype=float))
 
     def _state(self) -> dict:
         """A copy of everything the estimator learned (not its config or run context): arrays and

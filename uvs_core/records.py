@@ -140,6 +140,9 @@ class JacobianEstimate:
         (rows taken as uncorrelated, as in every built-in filter); None for estimators without one
     info : small diagnostics (scalars or short lists) that the record keeps per step, e.g. the
         innovation size or an adapted noise level
+    target_velocity : optional, shape (m,), px/s: the estimated image velocity of the target at
+        fixed joints (df ~= J_hat dq + target_velocity dt), from estimators that tell target motion
+        from arm motion; None for the others (a static target)
     """
 
     J: np.ndarray
@@ -148,6 +151,7 @@ class JacobianEstimate:
     updates: int = 0
     covariance: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    target_velocity: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from uvs_core.stages import CameraDriver, Needs
 
 from ..sapien_sim.frame_stream import FrameStream
 from ..sapien_sim.geometry.camera_spec import Intrinsics
+from ..sapien_sim.geometry.projection import DotTarget
 from ..sapien_sim.rendered_image import RenderedImageConfig
 from . import frame_codec
 from .arm import WORLD_KEY
@@ -87,11 +88,11 @@ class ProjectedCamera(CameraDriver[ProjectedCameraConfig]):
         """True intrinsics (ground truth; uncalibrated stages must not use them)."""
         return self._require_connected(self.world).intrinsics
 
-    def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, str | None]:
-        """What white_blobs would report at joint positions q (n,): f (8,) px (NaN where lost),
-        valid (4,) and the lost reason."""
+    def measure(self, q: np.ndarray, target: DotTarget | None = None) -> tuple[np.ndarray, np.ndarray, str | None]:
+        """What white_blobs would report at joint positions q (n,) of `target` (default: the
+        world's now): f (8,) px (NaN where lost), valid (4,) and the lost reason."""
         world = self._require_connected(self.world)
-        images = dot_images(world.truth, q)
+        images = dot_images(world.truth, q, target)
         seen = visibility(images, self.config.camera_spec)
         points = images.centroid.copy()
         if self._model is not None:
@@ -107,9 +108,9 @@ class ProjectedCamera(CameraDriver[ProjectedCameraConfig]):
     def capture(self) -> tuple[np.ndarray, float]:
         """The frame's image (the encoded measurement) and its capture sim time."""
         world = self._require_connected(self.world)
-        with world.lock:
-            q, captured = world.joint_positions(), world.sim_time
-        f, valid, reason = self.measure(q)
+        with world.lock:  # the board where it was at capture (the physics thread may move it meanwhile)
+            q, captured, target = world.joint_positions(), world.sim_time, world.truth.target
+        f, valid, reason = self.measure(q, target)
         intrinsics = self.config.intrinsics
         return frame_codec.encode(f, valid, reason, intrinsics.width, intrinsics.height), captured
 

@@ -10,20 +10,22 @@ import numpy as np
 
 from ..sapien_sim.geometry.camera_spec import CameraSpec
 from ..sapien_sim.geometry.disc_image import DiscImages, disc_images
-from ..sapien_sim.geometry.projection import TruthModel
+from ..sapien_sim.geometry.projection import DotTarget, TruthModel
 
 # white_blobs' default border_margin_px: a blob with a pixel this close to the edge is clipped.
 BORDER_MARGIN_PX = 2.0
 
 
-def dot_images(truth: TruthModel, q: np.ndarray) -> DiscImages:
-    """The four dots' images at joint positions q (n,), rad, through truth.intrinsics."""
+def dot_images(truth: TruthModel, q: np.ndarray, target: DotTarget | None = None) -> DiscImages:
+    """The four dots' images at joint positions q (n,), rad, through truth.intrinsics, of
+    `target` (default: truth.target)."""
     assert truth.intrinsics is not None, "the camera mounts its intrinsics first"
+    target = target if target is not None else truth.target
     T = truth.cam2world(q)
     R = T[:3, :3]
-    centers = (truth.target.centers_world - T[:3, 3]) @ R
-    normal = R.T @ truth.target.board_pose[:3, 2]  # the board's up, in the optical frame
-    return disc_images(centers, np.tile(normal, (len(centers), 1)), truth.target.radii, truth.intrinsics)
+    centers = (target.centers_world - T[:3, 3]) @ R
+    normal = R.T @ target.board_pose[:3, 2]  # the board's up, in the optical frame
+    return disc_images(centers, np.tile(normal, (len(centers), 1)), target.radii, truth.intrinsics)
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,8 @@ class ProjectedWorld:
                 self._check_open()
                 self.drive.step(self._command)
                 self._steps += 1
+                if self.geometry.target_moves:
+                    self.truth.target = self.geometry.target_at(self.sim_time)
 
     def _check_open(self) -> None:
         if self.closed:
@@ -111,15 +113,17 @@ class ProjectedWorld:
     # ----- ground truth ------------------------------------------------------------------------
     def ground_truth(self) -> GroundTruth:
         """As SimWorld.ground_truth: pose, projections of the dot centres and Jacobian at q;
-        extra: q, depths_m, intrinsics, sim_time."""
+        extra: q, depths_m, intrinsics, sim_time (and, for a moving board, target_pose and
+        target_image_velocity_px_s)."""
         with self.lock:
             q, t = self.joint_positions(), self.sim_time
         if self.truth.intrinsics is None:
             raise DeviceError("projected_arm: ground truth needs the camera's intrinsics; connect a projected_camera")
         cam2world, features, jacobian, points = self.truth.evaluate(q)
-        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian,
-                           extra={"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix,
-                                  "sim_time": t})
+        extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
+        if self.geometry.target_moves:
+            extra.update(self.geometry.target_truth(self.truth, q, t))
+        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def close(self) -> None:
         if self.closed:

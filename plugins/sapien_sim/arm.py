@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from uvs_core.errors import ConfigError, DeviceError
 from uvs_core.records import GroundTruth, JointState, as_vector, clamp_preserving_direction
@@ -14,6 +14,7 @@ from uvs_core.resources import Resources
 from uvs_core.stages import ArmDriver, StageConfig
 
 from .geometry.scenario import StartDistribution, random_start, scenario_truth
+from .geometry.target_motion import follow_speed_limit_m_s
 from .geometry.world_config import WorldConfig, WorldGeometry
 from .rendered_image import RenderedImageConfig
 
@@ -33,6 +34,22 @@ class SapienArmConfig(StageConfig):
         if not all(math.isfinite(v) and v > 0 for v in np.atleast_1d(value)):
             raise ValueError(f"every limit must be positive and finite, got {value}")
         return value
+
+    @model_validator(mode="after")
+    def _target_can_be_followed(self):
+        motion, world = self.world.target_motion, self.world
+        if motion is None:
+            return self
+        base_limit = float(np.atleast_1d(self.joint_velocity_limit_rad_s)[0])
+        fastest = follow_speed_limit_m_s(world.board_center_xy, world.robot_base_xyz, base_limit)
+        if motion.peak_speed_m_s() > fastest:
+            raise ValueError(f"world.target_motion: the board's peak speed {motion.peak_speed_m_s():.3f} m/s is beyond "
+                             f"what the arm can follow ({fastest:.3f} m/s: the base joint's limit {base_limit} rad/s "
+                             "times the board's distance from the base axis)")
+        if motion.peak_yaw_rate_rad_s() > base_limit:
+            raise ValueError(f"world.target_motion: the board turns at {motion.peak_yaw_rate_rad_s()} rad/s, beyond "
+                             f"the joint limit {base_limit} rad/s")
+        return self
 
 
 class SapienArm(ArmDriver[SapienArmConfig]):

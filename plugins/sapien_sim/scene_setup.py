@@ -94,8 +94,9 @@ def setup_drives(robot, config: WorldConfig) -> None:
         joint.set_drive_properties(config.drive_stiffness, config.drive_damping, mode="acceleration")
 
 
-def add_props(sapien, scene, geometry: WorldGeometry) -> None:
-    """Visual-only floor, pedestal, dark board and white dots (nothing collides)."""
+def add_props(sapien, scene, geometry: WorldGeometry):
+    """Visual-only floor, pedestal, dark board and white dots (nothing collides); returns the
+    board's actor (kinematic when world.target_motion moves it, else static)."""
     cfg, Pose = geometry.config, sapien.Pose
 
     def static(name, add):
@@ -117,7 +118,11 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
                                         float(radius), DOT_HALF_THICKNESS, DOT)
         builder.set_initial_pose(board_pose)
 
-    static("target_board", board)
+    builder = scene.create_actor_builder()
+    board(builder)
+    if geometry.target_moves:
+        return builder.build_kinematic(name="target_board")
+    return builder.build_static(name="target_board")
 
 
 def mount_camera(sapien, scene, link_entity, camera: CameraSpec):

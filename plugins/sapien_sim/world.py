@@ -39,7 +39,7 @@ class SimWorld:
         self.robot = scene_setup.load_robot(sapien, self.scene, self.geometry)
         self.robot.set_sleep_threshold(0.0)  # a sleeping articulation ignores tiny velocity commands
         scene_setup.setup_drives(self.robot, self.config)
-        scene_setup.add_props(sapien, self.scene, self.geometry)
+        self._board = scene_setup.add_props(sapien, self.scene, self.geometry)
         self._joints = self.robot.get_active_joints()
         self._camera_link = self.robot.find_link_by_name(self.config.camera_link)
         self.dt = 1.0 / self.config.physics_rate_hz
@@ -127,6 +127,14 @@ class SimWorld:
             robot.set_qf(robot.compute_passive_force(True, True))
         scene.step()
         self._steps += 1
+        if self.geometry.target_moves:
+            self._move_board(self.sim_time)
+
+    def _move_board(self, t: float) -> None:
+        """Put the (kinematic) board where its trajectory has it at sim time t, for the renderer
+        and the truth alike."""
+        self.truth.target = self.geometry.target_at(t)
+        self._board.set_pose(self._sapien.Pose(self.truth.target.board_pose.astype(np.float32)))
 
     def _apply_drive(self, velocity: np.ndarray) -> None:
         for joint, target, speed in zip(self._joints, self._reference, velocity, strict=True):
@@ -162,6 +170,9 @@ class SimWorld:
         renderer = self._renderer
         if renderer is None:
             raise DeviceError("sapien_camera: no camera mounted in this world")
+        if self.geometry.target_moves:
+            raise DeviceError("sapien_camera: the render process renders a still copy of the world, and this "
+                              "world's board moves (world.target_motion): set camera.render_process: never")
         if self._render_process is None:
             self._render_process = RenderProcess(self.config, renderer.camera)
 
@@ -179,15 +190,17 @@ class SimWorld:
     # ----- ground truth ------------------------------------------------------------------------
     def ground_truth(self) -> GroundTruth:
         """True optical-frame pose, projections and joint-image Jacobian at the current q.
-        extra: q (n,), depths_m (4,) of the dot centres, intrinsics (3, 3), sim_time."""
+        extra: q (n,), depths_m (4,) of the dot centres, intrinsics (3, 3), sim_time (and, for a
+        moving board, target_pose (4, 4) and target_image_velocity_px_s (8,))."""
         with self.lock:
             q, t = self.joint_positions(), self.sim_time
         if self.truth.intrinsics is None:
             raise DeviceError("sapien_arm: ground truth needs the camera's intrinsics; connect a sapien_camera")
         cam2world, features, jacobian, points = self.truth.evaluate(q)
-        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian,
-                           extra={"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix,
-                                  "sim_time": t})
+        extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
+        if self.geometry.target_moves:
+            extra.update(self.geometry.target_truth(self.truth, q, t))
+        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def link_pose(self) -> np.ndarray:
         """SAPIEN's (float32) pose (4, 4) of the camera link, for cross-checking the float64 chain."""

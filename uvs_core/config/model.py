@@ -45,9 +45,30 @@ class StartPose(Strict):
                                                                  "omit to start where the arm is")
 
 
+class TrackingConfig(Strict):
+    """A tracking task (a moving target): servo for duration_s, then stop; scored after the error
+    first settles (uvs_core/runtime/tracking_score.py, docs/tracking.md)."""
+
+    duration_s: float = Field(gt=0, description="servo this long from the first control step, s, whatever the "
+                                                "error; tolerance_px, hold_steps and max_steps do not apply")
+    settle_px: float = Field(default=2.0, gt=0, description="settled: the error ||f* - f|| below this, px, ...")
+    settle_hold_s: float = Field(default=0.5, ge=0, description="... for this long, s")
+    lost_px: float = Field(default=20.0, gt=0, description="after settling, the error rising above this (or the "
+                                                           "features lost) is a lost-track event, px")
+
+    @model_validator(mode="after")
+    def _lost_beyond_settled(self):
+        if self.lost_px <= self.settle_px:
+            raise ValueError(f"lost_px ({self.lost_px}) must exceed settle_px ({self.settle_px})")
+        return self
+
+
 class TaskConfig(Strict):
     desired: DesiredFeatures
     start: StartPose = StartPose()
+    track: TrackingConfig | None = Field(default=None, description="a tracking task instead of regulation: run "
+                                         "for a duration and score the error after settling (null: stop at "
+                                         "convergence)")
     tolerance_px: float = Field(default=0.1, gt=0,
                                 description="stop when ||f* - f||_2 over all coordinates is below this, px")
     hold_steps: int = Field(default=3, ge=1,

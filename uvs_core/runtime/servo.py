@@ -93,6 +93,8 @@ class Commander:
     motion since their frame was captured, f + J_hat (q_now - q_capture), instead of f as seen.
     A frame's age then stops acting as a delay inside the loop (which is what destabilises a
     proportional law on a slow camera); J_hat's error only scales the correction, which is small.
+    With an estimate of the target's image velocity d_hat, the target's motion over the frame's
+    age is added too: f + J_hat (q_now - q_capture) + d_hat (now - t_capture).
     """
 
     controller: Controller
@@ -119,6 +121,8 @@ class Commander:
         f = sample.features.f
         if self.compensate_latency:
             f = f + estimate.J @ (joints.q - sample.joints.q)
+            if estimate.target_velocity is not None:
+                f = f + estimate.target_velocity * age
         inputs = ControlInput(f, self.f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
                               self.goal_jacobian)
         u = np.asarray(self.controller.command(inputs), dtype=float)

@@ -174,7 +174,8 @@ class ServoRun:
             reprobes=judge.reprobes if judge is not None else [],
             timing=self.timer.summary_ms(),
             schedule_timing=self._schedule_timing,
-            stop_failures=self.session.stop_failures)
+            stop_failures=self.session.stop_failures,
+            tracking=judge.tracking.result() if judge is not None and judge.tracking is not None else None)
 
     def close(self) -> None:
         """After the arm's last stop: the commands not yet recorded go to commands.jsonl."""

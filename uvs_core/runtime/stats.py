@@ -31,6 +31,7 @@ class RunStats:
     timing: dict = field(default_factory=dict)
     schedule_timing: dict | None = None
     stop_failures: list = field(default_factory=list)
+    tracking: dict | None = None  # a tracking task's score (tracking_score.py)
 
 
 def build_summary(stats: RunStats, error: BaseException | None, exit_code: int, wall_s: float) -> dict:
@@ -69,4 +70,5 @@ def build_summary(stats: RunStats, error: BaseException | None, exit_code: int, 
         "timing": stats.timing,
         "schedule_timing": stats.schedule_timing,
         "stop_failures": stats.stop_failures,
+        **({"tracking": stats.tracking} if stats.tracking is not None else {}),
     }

@@ -56,6 +56,8 @@ class StepRecorder:
                "J_std": (None if estimate.covariance is None
                          else np.sqrt(np.diagonal(estimate.covariance, axis1=1, axis2=2))),
                "estimator_info": estimate.info, "zero_reason": zero_reason}
+        if estimate.target_velocity is not None:  # only estimators of target motion add the column
+            row["target_velocity_hat"] = estimate.target_velocity
         if init_probes is not None:
             row["estimator_init"] = {"probes": [increment_row(p) for p in init_probes]}
         row["increments"] = [increment_row(i) for i in increments]

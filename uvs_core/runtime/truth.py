@@ -8,6 +8,8 @@ import numpy as np
 
 from ..records import GroundTruth
 
+MOVING_TARGET_KEYS = ("target_pose", "target_image_velocity_px_s")
+
 
 def pose_error(cam2world: np.ndarray, goal_cam2world: np.ndarray) -> tuple[float, float]:
     """Translation error in mm and rotation error in degrees of a camera pose against the goal's."""
@@ -19,6 +21,9 @@ def pose_error(cam2world: np.ndarray, goal_cam2world: np.ndarray) -> tuple[float
 
 def truth_row(truth: GroundTruth, goal: GroundTruth | None) -> dict:
     row: dict[str, Any] = {"cam2world": truth.cam2world, "f": truth.features, "J": truth.jacobian}
+    for key in MOVING_TARGET_KEYS:  # a world whose target moves says where it is and how fast its image moves
+        if key in truth.extra:
+            row[key] = truth.extra[key]
     if goal is not None:
         row["error_px"] = float(np.linalg.norm(goal.features - truth.features))
         row["translation_error_mm"], row["rotation_error_deg"] = pose_error(truth.cam2world, goal.cam2world)

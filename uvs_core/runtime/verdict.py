@@ -10,6 +10,8 @@ In order, for a step at time `now` with error `error` px (NaN when unmeasured) a
   5. task.max_steps steps: failed, exit 1;
   6. the error not down by schedule.stall_ratio over schedule.stall_window_s (stall recovery on,
      re-probes left, an estimator that probes): re-probe.
+A tracking task (task.track) replaces 4-6: each step is scored (tracking_score.py) and the run
+ends after task.track.duration_s: converged when the error settled, else failed, exit 1.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 
 from ..config.model import PipelineConfig
 from ..errors import ExitCode
+from .tracking_score import TrackingScorer
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ class Judge:
         self._zero_since: float | None = None
         self._errors: list[float] = []  # since the start or the last re-probe, for the stall test
         self._step = 0
+        self.tracking = TrackingScorer(self.task.track) if self.task.track is not None else None
 
     def judge(self, step: int, now: float, error: float, zero_reason: str | None,
               truth: dict | None = None) -> Verdict:
@@ -70,6 +74,10 @@ class Judge:
         if limit_s is not None and now - self.t_start > limit_s:
             return Verdict.failed(f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
                                   f"error {error:.3f} px", ExitCode.NOT_CONVERGED)
+        if self.tracking is not None:
+            ended = self._tracked(now, error, zero_reason, truth)
+            if ended is not None:
+                return ended
         if zero_reason is not None:
             self._zero_since = now if self._zero_since is None else self._zero_since
             timeout = self.schedule.feature_loss_timeout_s
@@ -78,6 +86,8 @@ class Judge:
                                       f"schedule.feature_loss_timeout_s ({timeout} s)", ExitCode.ABORTED)
             return CONTINUE
         self._zero_since = None
+        if self.tracking is not None:
+            return CONTINUE
         task = self.task
         self._below_tolerance = self._below_tolerance + 1 if error < task.tolerance_px else 0
         if self._below_tolerance >= task.hold_steps:
@@ -89,6 +99,23 @@ class Judge:
         if self._below_tolerance == 0 and self._stalled(error):
             return REPROBE
         return CONTINUE
+
+    def _tracked(self, now: float, error: float, zero_reason: str | None, truth: dict | None) -> Verdict | None:
+        """Score a tracking step; the verdict that ends the run once task.track.duration_s passed."""
+        scorer, track = self.tracking, self.task.track
+        assert scorer is not None and track is not None
+        scorer.add(now, error if zero_reason is None else float("nan"), (truth or {}).get("error_px"),
+                   lost=zero_reason is not None)
+        if scorer.elapsed(now) < track.duration_s:
+            return None
+        score = scorer.result()
+        if not score["settled"]:
+            return Verdict.failed(f"tracking: never settled below {track.settle_px} px for {track.settle_hold_s} s "
+                                  f"in {track.duration_s} s (error {error:.3f} px)", ExitCode.NOT_CONVERGED)
+        rms = score["rms_error_px"]
+        return Verdict("converged", f"tracking: {track.duration_s} s, settled after {score['time_to_settle_s']:.2f} s, "
+                                    f"RMS {'-' if rms is None else f'{rms:.3f}'} px after, "
+                                    f"{score['lost_track_events']} lost-track events")
 
     def _left_workspace(self, step: int, truth: dict | None) -> str | None:
         workspace = self.safety.workspace

@@ -71,6 +71,13 @@ class TruthModel:
         """True projections (8,) px, [u1, v1, ..., u4, v4]; NaN for a dot behind the camera."""
         return self.evaluate(q)[1]
 
+    def features_of(self, q: np.ndarray, target: DotTarget) -> np.ndarray:
+        """The projections (8,) px of another target's dots (a moved board) at joint positions q."""
+        K = self._need_intrinsics()
+        T = self.cam2world(q)
+        P = (target.centers_world - T[:3, 3]) @ T[:3, :3]
+        return np.column_stack([K.fx * P[:, 0] / P[:, 2] + K.cx, K.fy * P[:, 1] / P[:, 2] + K.cy]).reshape(-1)
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """True joint-image Jacobian (8, n), px/rad: L(s, Z) times the optical frame's body Jacobian."""
         return self.evaluate(q)[2]

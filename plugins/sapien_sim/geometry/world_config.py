@@ -14,7 +14,8 @@ from uvs_core.errors import ConfigError
 from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
-from .projection import DotTarget
+from .projection import DotTarget, TruthModel
+from .target_motion import IMAGE_VELOCITY_STEP_S, TargetMotion, moved_board_pose
 
 BUILTIN_PREFIX = "builtin:"
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the built-in URDFs ship with the plugin
@@ -49,6 +50,9 @@ class WorldConfig(StageConfig):
     dot_spacing_m: float = Field(default=0.10, gt=0, description="side of the square of dot centres, m")
     dot_radius_m: float = Field(default=0.011, gt=0, description="radius of dots 2-4, m")
     big_dot_scale: float = Field(default=1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
+    target_motion: TargetMotion | None = Field(default=None, description="how the board moves (geometry/"
+                                               "target_motion.py): linear, circular, stop_and_go or random_walk; "
+                                               "null: it stays put")
     render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
@@ -87,6 +91,27 @@ class WorldGeometry:
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
         self.target = DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
                                        config.big_dot_scale)
+
+    @property
+    def target_moves(self) -> bool:
+        return self.config.target_motion is not None
+
+    def target_at(self, t: float) -> DotTarget:
+        """The dots at sim time t, s (the static target when the board does not move)."""
+        motion = self.config.target_motion
+        if motion is None:
+            return self.target
+        c = self.config
+        return DotTarget.square(moved_board_pose(self.board_pose, motion, t), c.dot_spacing_m, c.dot_radius_m,
+                                c.big_dot_scale)
+
+    def target_truth(self, truth: TruthModel, q: np.ndarray, t: float) -> dict:
+        """For the ground truth of a moving board: its pose (4, 4) at t and the true image velocity
+        of the target at fixed q, px/s (8,): central differences of the projections over
+        +-IMAGE_VELOCITY_STEP_S."""
+        h = IMAGE_VELOCITY_STEP_S
+        after, before = (truth.features_of(q, self.target_at(t + s)) for s in (h, -h))
+        return {"target_pose": self.target_at(t).board_pose, "target_image_velocity_px_s": (after - before) / (2 * h)}
 
     def view_pose(self, distance_m: float, roll_deg: float = 0.0) -> np.ndarray:
         """Optical-frame pose (4, 4) on the board normal through the board centre, looking at it
