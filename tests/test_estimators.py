@@ -10,6 +10,7 @@ import pytest
 
 from uvs_core.context import RunContext
 from uvs_core.errors import ConfigError
+from uvs_core.estimation import Estimator
 from uvs_core.jacobian import relative_error
 from uvs_core.records import Increment
 from uvs_core.testing.conformance import LinearWorld
@@ -312,10 +313,12 @@ def test_robust_kalman_resists_feature_outliers(loss):
 
 # --- e. the shared guards ---------------------------------------------------------------------
 
-PROBED = [cls.name for cls in ESTIMATORS if cls is not OracleJacobian]
+PROBED = [cls.name for cls in ESTIMATORS if not issubclass(cls, OracleJacobian)]
+# the estimators of a moving target learn its image velocity from every increment, dq = 0 too
+SKIPPING = [name for name in PROBED if BY_NAME[name].target_velocity is Estimator.target_velocity]
 
 
-@pytest.mark.parametrize("name", PROBED)
+@pytest.mark.parametrize("name", SKIPPING)
 def test_small_moves_are_skipped_without_changing_anything(name):
     rng = np.random.default_rng(2)
     J_true = rng.normal(scale=200.0, size=(M, N))

@@ -32,7 +32,7 @@ class DynamicBroydenConfig(EstimatorConfig):
                                          description="w: joint speed at which the residual is split half to J, "
                                                      "half to the target's image velocity, rad/s")
     max_condition: float | None = Field(default=1e4, gt=1,
-                                        description="revert an update that makes cond(J) larger than this (null: never)")
+                                        description="revert an update that makes cond(J) exceed this (null: never)")
 
 
 class DynamicBroyden(Estimator[DynamicBroydenConfig]):

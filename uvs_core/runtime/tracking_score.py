@@ -21,6 +21,8 @@ import numpy as np
 
 from ..config.model import TrackingConfig
 
+TIME_TOLERANCE_S = 1e-9  # step times are sums of periods: 15 x 0.02 - 0.2 falls short of 0.1
+
 
 class TrackingScorer:
     def __init__(self, track: TrackingConfig):
@@ -70,7 +72,7 @@ class TrackingScorer:
             self._below_since = None
             return
         self._below_since = t if self._below_since is None else self._below_since
-        if t - self._below_since >= self.track.settle_hold_s:
+        if t - self._below_since >= self.track.settle_hold_s - TIME_TOLERANCE_S:
             self.settled_at = t
 
     def _joint_use(self, t: float, u: np.ndarray, q_dot: np.ndarray | None) -> None:
