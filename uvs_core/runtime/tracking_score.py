@@ -3,6 +3,8 @@ and is scored after it first settles.
 
     settled     the error stayed below settle_px for settle_hold_s (the first time: time_to_settle_s,
                 from the first control step)
+    all steps   RMS of the measured error from the first step (rms_error_all_px: a number for a
+                run that never settles too)
     after it    RMS and max of the error (px), measured (the features) and true (the simulator's
                 projections, when there is a ground truth), and lost-track events: each time the
                 error rises above lost_px, or the features are lost, from a step where it was not
@@ -31,6 +33,7 @@ class TrackingScorer:
         self.settled_at: float | None = None
         self._below_since: float | None = None
         self._errors: list[float] = []
+        self._all_errors: list[float] = []  # from the first step: a score for a run that never settles
         self._true_errors: list[float] = []
         self._lost = False
         self.lost_events = 0
@@ -53,6 +56,8 @@ class TrackingScorer:
         features were lost, and optionally the command sent and the measured joint speeds."""
         self.t_first = t if self.t_first is None else self.t_first
         lost = lost or not math.isfinite(error_px)
+        if not lost:
+            self._all_errors.append(error_px)
         if not self.settled:
             self._wait_for_settle(t, error_px, lost)
             self._u_prev = None if u is None else (t, np.asarray(u, float))
@@ -99,6 +104,7 @@ class TrackingScorer:
         return {"settled": self.settled,
                 "time_to_settle_s": None if self.settled_at is None else self.elapsed(self.settled_at),
                 "rms_error_px": rms(self._errors), "max_error_px": peak(self._errors),
+                "rms_error_all_px": rms(self._all_errors),
                 "rms_true_error_px": rms(self._true_errors), "max_true_error_px": peak(self._true_errors),
                 "lost_track_events": self.lost_events, "scored_steps": len(self._errors),
                 "peak_joint_velocity_rad_s": joints(self._u_peak),

@@ -1,0 +1,80 @@
+"""The tracking table (docs/tracking.md): examples/track_moving.yaml at target image speeds of about
+10, 30, 60 and 100 px/s (the board at 1/1200 of that in m/s: 0.5 m below a 600 px focal length),
+with added camera latency 0 / 33 / 66 ms (the fault camera's latency, on from the first frame), and
+three estimator + law cells: `ff` (tracking_kalman, feed-forward), `no_ff` (today's pipeline: the
+kalman filter and the plain proportional law) and `oracle` (the true J and target velocity, fed
+forward). Lockstep on the projection backend, so each run is deterministic.
+
+    nice -n 10 python benchmarks/tracking_bench.py [--seeds 1] [--speeds 10 30 60 100]
+
+writes benchmarks/results/tracking.json: per cell the tracking score and the median J_hat error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_file import write_results  # noqa: E402
+
+from uvs_core.config.load import load_pipeline  # noqa: E402
+from uvs_core.host import PluginHost  # noqa: E402
+from uvs_core.runtime.recorder import read_steps  # noqa: E402
+from uvs_core.runtime.runner import run_pipeline  # noqa: E402
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "track_moving.yaml"
+PX_S_PER_M_S = 1200.0  # measured: 0.025 m/s -> 30.0 px/s at the goal view
+CELLS = {"ff": [],
+         "no_ff": ["estimator={type: kalman, measurement_noise_px: 0.05}", "controller.feed_forward=false"],
+         "oracle": ["estimator={type: tracking_oracle}"]}
+
+
+def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
+    overrides = [f"arm.world.target_motion.velocity_m_s=[0.0, {speed_px_s / PX_S_PER_M_S:.6f}]",
+                 f"schedule.seed={seed}", f"record.dir={runs}", f"record.name={cell}_{speed_px_s:g}_{latency_ms}_{seed}",
+                 "record.progress=false", *CELLS[cell]]
+    if latency_ms:
+        overrides += ["faults.camera.latency.rate=1.0", f"faults.camera.latency.delay_s={latency_ms / 1000}",
+                      "faults.camera.latency.duration_s=1000"]
+    pipeline = load_pipeline(EXAMPLE, host, overrides)
+    result = run_pipeline(pipeline, progress_stream=None)
+    rows = read_steps(result.run_dir)
+    truth = [r["truth"] for r in rows if r.get("truth")]
+    v = np.array([t["target_image_velocity_px_s"] for t in truth])
+    return {"speed_px_s": speed_px_s, "latency_ms": latency_ms, "cell": cell, "seed": seed,
+            "exit_code": result.exit_code, "end_reason": result.summary["end_reason"],
+            "true_image_speed_px_s": float(np.median(np.linalg.norm(v.reshape(len(v), -1, 2), axis=2))),
+            "J_hat_error_median": float(np.median([t["J_hat_error"] for t in truth])),
+            "record_lines_lost": max(0, result.summary["steps"] - len(rows)),
+            **result.summary["tracking"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--speeds", type=float, nargs="+", default=[10, 30, 60, 100])
+    parser.add_argument("--latencies", type=int, nargs="+", default=[0, 33, 66])
+    args = parser.parse_args()
+    host = PluginHost()
+    rows = []
+    with tempfile.TemporaryDirectory() as runs:
+        for speed in args.speeds:
+            for latency in args.latencies:
+                for cell in CELLS:
+                    for seed in range(args.seeds):
+                        row = run_cell(host, speed, latency, cell, seed, Path(runs))
+                        rows.append(row)
+                        print(json.dumps({k: row[k] for k in ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
+                                                              "max_error_px", "lost_track_events",
+                                                              "J_hat_error_median")}), flush=True)
+    write_results("tracking", {"pipeline": "examples/track_moving.yaml", "rows": rows})
+
+
+if __name__ == "__main__":
+    main()
