@@ -37,8 +37,8 @@ CELLS = {"ff": [],
 
 def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
     overrides = [f"arm.world.target_motion.velocity_m_s=[0.0, {speed_px_s / PX_S_PER_M_S:.6f}]",
-                 f"schedule.seed={seed}", f"record.dir={runs}", f"record.name={cell}_{speed_px_s:g}_{latency_ms}_{seed}",
-                 "record.progress=false", *CELLS[cell]]
+                 f"schedule.seed={seed}", f"record.dir={runs}",
+                 f"record.name={cell}_{speed_px_s:g}_{latency_ms}_{seed}", "record.progress=false", *CELLS[cell]]
     if latency_ms:
         overrides += ["faults.camera.latency.rate=1.0", f"faults.camera.latency.delay_s={latency_ms / 1000}",
                       "faults.camera.latency.duration_s=1000"]
@@ -70,9 +70,9 @@ def main() -> None:
                     for seed in range(args.seeds):
                         row = run_cell(host, speed, latency, cell, seed, Path(runs))
                         rows.append(row)
-                        print(json.dumps({k: row[k] for k in ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
-                                                              "max_error_px", "lost_track_events",
-                                                              "J_hat_error_median")}), flush=True)
+                        shown = ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
+                                 "max_error_px", "lost_track_events", "J_hat_error_median")
+                        print(json.dumps({k: row[k] for k in shown}), flush=True)
     write_results("tracking", {"pipeline": "examples/track_moving.yaml", "rows": rows})
 
 
