@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -43,25 +44,26 @@ class CommandRelay:
     """Between the arm's joint samples: the controller's commands to the arm, and a stop when
     the controller falls silent for `hold_s` (wall seconds) while the arm moves. The stop goes
     through the command path like any command, so the controller's next command is ramped from
-    rest, not from the speed before the silence."""
+    rest, not from the speed before the silence. `clock` is the wall clock (a test's own)."""
 
-    def __init__(self, commands: ArmCommands, state: SharedState, hold_s: float, metrics: RealtimeMetrics):
-        self.commands, self.state, self.hold_s, self.metrics = commands, state, hold_s, metrics
+    def __init__(self, commands: ArmCommands, state: SharedState, hold_s: float, metrics: RealtimeMetrics,
+                 clock: Callable[[], float] = time.perf_counter):
+        self.commands, self.state, self.hold_s, self.metrics, self.clock = commands, state, hold_s, metrics, clock
         self.seen = state.command.latest_seq()  # commands from before a re-probe are not sent again
         self.moving_since: float | None = None  # when the last non-zero command was sent
 
     def forward_until(self, deadline: float) -> None:
-        command = self.state.command.wait_newer(self.seen, max(0.0, deadline - time.perf_counter()))
+        command = self.state.command.wait_newer(self.seen, max(0.0, deadline - self.clock()))
         if command is not None:
             self.metrics.commands_superseded += command.seq - self.seen - 1  # published while a driver call ran
             self.seen = command.seq
             sent = self.commands.forward(command.value)
             if sent is not None:
-                self.metrics.command_latency.append(time.perf_counter() - command.published_at)
+                self.metrics.command_latency.append(self.clock() - command.published_at)
                 self.state.sent.publish(command.seq, command.timestamp)
-                self.moving_since = time.perf_counter() if np.any(sent) else None
-        elif self.moving_since is not None and time.perf_counter() - self.moving_since > self.hold_s:
-            silent_ms = (time.perf_counter() - self.moving_since) * 1000.0
+                self.moving_since = self.clock() if np.any(sent) else None
+        elif self.moving_since is not None and self.clock() - self.moving_since > self.hold_s:
+            silent_ms = (self.clock() - self.moving_since) * 1000.0
             self.commands.forward(self.commands.safety_zero(f"no command for {silent_ms:.0f} ms", cause="watchdog"))
             self.metrics.watchdog_stops += 1
             self.moving_since = None
