@@ -20,7 +20,8 @@ from uvs_core.runtime.recorder import read_steps
 pytest.importorskip("rosbags", reason="the `export` extra (rosbags, mcap) is not installed")
 pytest.importorskip("mcap", reason="the `export` extra (rosbags, mcap) is not installed")
 
-ROOT = Path(__file__).resolve().parent.parent
+from checkout import ROOT  # noqa: E402
+
 STEPS = 20
 
 

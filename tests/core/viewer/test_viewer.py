@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from checkout import ROOT  # noqa: E402
 from rrd_contents import entity_rows
 
 from uvs_core.cli import main
@@ -20,7 +21,6 @@ from uvs_core.errors import ExitCode
 from uvs_core.records import Frame
 from uvs_core.runtime.recorder import read_steps
 
-ROOT = Path(__file__).resolve().parent.parent
 SHORT_RUN = ["--set", "task.max_steps=40", "--set", "record.plots=false", "--set", "record.progress=false",
              "--set", "record.video=true"]
 
