@@ -54,7 +54,7 @@ class DriveModel:
 
     def place(self, q: np.ndarray) -> None:
         """At rest at q (n,): the reference is what the joints hold (float32)."""
-        self.q = as_float32(q)
+        self.q = as_float32(np.asarray(q, np.float64))
         self.q_dot = np.zeros(self.n)
         self.reference = self.q.copy()
         self.error, self.error_before = np.zeros(self.n), np.zeros(self.n)
@@ -63,10 +63,11 @@ class DriveModel:
     def step(self, command: np.ndarray) -> None:
         """One physics step under joint velocity command (n,), rad/s."""
         wanted = self.reference + command * self.dt
-        self.reference = np.clip(wanted, self.lower, self.upper)
+        self.reference = np.minimum(np.maximum(wanted, self.lower), self.upper)
         feed_forward = np.where(self.reference == wanted, command, 0.0)  # a joint at its limit stops
-        jolt = self.B @ (feed_forward - self.feed_forward) * self.dt
-        error = self.a1 * self.error + self.a2 * self.error_before + jolt
+        error = self.a1 * self.error + self.a2 * self.error_before
+        if (feed_forward != self.feed_forward).any():  # within a control period the command holds: no jolt
+            error += self.B @ (feed_forward - self.feed_forward) * self.dt
         q = as_float32(self.reference + error)
         self.q_dot = as_float32((q - self.q) / self.dt)
         self.q, self.feed_forward = q, feed_forward
@@ -75,4 +76,4 @@ class DriveModel:
 
 def as_float32(values: np.ndarray) -> np.ndarray:
     """float64 values rounded to float32, as an articulation holds its joint state."""
-    return np.asarray(values, np.float64).astype(np.float32).astype(np.float64)
+    return values.astype(np.float32).astype(np.float64)

@@ -155,6 +155,8 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     from ..runtime.runner import run_pipeline
     overrides = [*trial.overrides, f"schedule.seed={trial.seed}", "record.plots=false", "record.progress=false",
                  f"record.dir={run_dir.parent}", f"record.name={run_dir.name}"]
+    if trial.keep_run == "none":  # nobody reads the run directory: its rows need not be serialised
+        overrides.append("record.rows=memory")
     start = None
     if trial.random_start is not None:
         base = _load(trial, overrides)
@@ -171,9 +173,11 @@ def _run(trial: Trial, run_dir: Path) -> dict:
     if result.exit_code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
-    rows = read_steps(result.run_dir)
-    return {**metrics(summary, rows, pipeline.config.task.tolerance_px, read_commands(result.run_dir)),
-            "start_joints": start}
+    if result.steps is not None:
+        rows, commands = result.steps, result.commands
+    else:
+        rows, commands = read_steps(result.run_dir), read_commands(result.run_dir)
+    return {**metrics(summary, rows, pipeline.config.task.tolerance_px, commands), "start_joints": start}
 
 
 def metrics(summary: dict, rows: list[dict], tolerance_px: float, commands: list[dict] | None = None) -> dict:
@@ -183,6 +187,7 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float, commands: list
     success = converged and (true_error is None or true_error < tolerance_px)
     j_error = np.array([r["truth"]["J_hat_error"] for r in rows
                         if (r.get("truth") or {}).get("J_hat_error") is not None])
+    j_error = j_error[np.isfinite(j_error)]  # rows kept in memory hold NaN where steps.jsonl holds null
     per_step = summary.get("wall_ms_per_control_step") or {}
     path = None
     if j_error.size:

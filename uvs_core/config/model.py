@@ -171,6 +171,9 @@ class RecordConfig(Strict):
     video: bool = Field(default=False,
                         description="also write the camera frames to camera.avi (MJPG) in the run directory")
     progress: bool = Field(default=True, description="live progress line on the terminal")
+    rows: Literal["file", "memory"] = Field(default="file", description="'memory': steps.jsonl and commands.jsonl "
+                                            "are not written, their rows stay in memory for the caller (uvs bench "
+                                            "and uvs tune when no run directory is kept)")
 
 
 class PipelineConfig(Strict):

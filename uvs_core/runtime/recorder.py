@@ -53,6 +53,10 @@ def make_run_dir(config: RecordConfig, max_steps: int) -> Path:
 def to_jsonable(value):
     """numpy arrays and scalars to lists and floats; non-finite floats to None (JSON has no NaN)."""
     if isinstance(value, np.ndarray):
+        # the per-step cost of a record: a finite float (or int, bool) array's tolist() is already
+        # JSON's value, so only an array holding NaN or inf needs walking element by element
+        if value.dtype.kind in "biu" or (value.dtype.kind == "f" and np.isfinite(value).all()):
+            return value.tolist()
         return to_jsonable(value.tolist())
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
@@ -77,14 +81,30 @@ class RunObserver(Protocol):
 
 
 class RunRecorder:
-    def __init__(self, run_dir: Path, observer: RunObserver | None = None):
+    """Writes the run directory's files. With `in_memory` (record.rows: memory) the step and
+    command rows are kept as they come (numpy values, NaN as NaN) in `kept_steps` and
+    `kept_commands` instead of being serialised: the cost of a record where nobody reads the file."""
+
+    def __init__(self, run_dir: Path, observer: RunObserver | None = None, in_memory: bool = False):
         self.run_dir = run_dir
-        self._steps = open(run_dir / "steps.jsonl", "w", buffering=1)  # line-buffered: each step reaches disk
-        self._commands = open(run_dir / COMMANDS_FILE, "w", buffering=1)
+        self.in_memory = in_memory
+        self.kept_steps: list[dict] = []
+        self.kept_commands: list[dict] = []
+        if in_memory:
+            (run_dir / "steps.jsonl").unlink(missing_ok=True)  # make_run_dir's writability check
+        else:
+            self._steps = open(run_dir / "steps.jsonl", "w", buffering=1)  # line-buffered: each step reaches disk
+            self._commands = open(run_dir / COMMANDS_FILE, "w", buffering=1)
         self.rows = 0
         self.observer = observer
 
     def step(self, row: dict) -> None:
+        if self.in_memory:
+            self.kept_steps.append(_snapshot(row))
+            self.rows += 1
+            if self.observer is not None:
+                self.observer.row(to_jsonable(row))  # type: ignore[arg-type]  # a dict stays a dict
+            return
         data: dict = to_jsonable(row)  # type: ignore[assignment]  # a dict stays a dict
         try:
             self._steps.write(json.dumps(data) + "\n")
@@ -97,6 +117,9 @@ class RunRecorder:
 
     def commands(self, received: list[dict]) -> None:
         """Append the commands the arm received (ArmCommands.take_received) to commands.jsonl."""
+        if self.in_memory:
+            self.kept_commands += [_snapshot(entry) for entry in received]
+            return
         try:
             self._commands.writelines(json.dumps(to_jsonable(entry)) + "\n" for entry in received)
         except OSError as exc:
@@ -119,9 +142,16 @@ class RunRecorder:
         return path
 
     def close(self) -> None:
+        if self.in_memory:
+            return
         for file in (self._steps, self._commands):
             if not file.closed:
                 file.close()
+
+
+def _snapshot(row: dict) -> dict:
+    """The row with its top-level arrays copied: a stage may reuse an array it handed on."""
+    return {key: value.copy() if isinstance(value, np.ndarray) else value for key, value in row.items()}
 
 
 def read_steps(run_dir: Path) -> list[dict]:

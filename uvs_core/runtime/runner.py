@@ -28,6 +28,8 @@ class RunResult:
     summary: dict
     exit_code: int
     error: BaseException | None = None
+    steps: list[dict] | None = None  # record.rows: memory: the step rows (numpy values), else in steps.jsonl
+    commands: list[dict] | None = None  # and the commands the arm received, else in commands.jsonl
 
 
 def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None, observer: RunObserver | None = None) -> RunResult:
@@ -36,7 +38,7 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None, observer: Ru
         run_dir = make_run_dir(config.record, config.task.max_steps)
     except ConfigError as exc:
         raise exc.located(pipeline.where) from None
-    recorder = RunRecorder(run_dir, observer)
+    recorder = RunRecorder(run_dir, observer, in_memory=config.record.rows == "memory")
     recorder.write_text("pipeline.yaml", yaml.safe_dump(to_jsonable(config.model_dump()), sort_keys=False))
     progress = Progress(config.record.progress, progress_stream)
     wall_start = time.perf_counter()
@@ -66,8 +68,12 @@ def run_pipeline(pipeline: ValidatedPipeline, progress_stream=None, observer: Ru
         recorder.write_json("summary.json", summary)
     except OSError as exc:  # the run is over and the arm stopped: report, do not lose the result
         print(f"warning: could not write {run_dir / 'summary.json'}: {exc.strerror}", file=sys.stderr)
-        return RunResult(run_dir, summary, exit_code, error)
-    if config.record.plots and recorder.rows:
+        return RunResult(run_dir, summary, exit_code, error, *_kept(recorder))
+    if config.record.plots and recorder.rows and not recorder.in_memory:
         from .plots import plot_run
         plot_run(run_dir)
-    return RunResult(run_dir, summary, exit_code, error)
+    return RunResult(run_dir, summary, exit_code, error, *_kept(recorder))
+
+
+def _kept(recorder: RunRecorder) -> tuple[list[dict] | None, list[dict] | None]:
+    return (recorder.kept_steps, recorder.kept_commands) if recorder.in_memory else (None, None)

@@ -29,9 +29,23 @@ def transform(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     """4x4 rotation by `angle` rad about the unit vector `axis` (Rodrigues)."""
+    return _rodrigues(rotation_terms(axis), angle)
+
+
+def rotation_terms(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cross-product matrix K of the unit vector `axis` and K @ K: Rodrigues' terms that do
+    not depend on the angle (a chain computes them once per joint)."""
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return K, K @ K
+
+
+_EYE3 = np.eye(3)
+
+
+def _rodrigues(terms: tuple[np.ndarray, np.ndarray], angle: float) -> np.ndarray:
+    K, KK = terms
     T = np.eye(4)
-    T[:3, :3] = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
+    T[:3, :3] = _EYE3 + math.sin(angle) * K + (1 - math.cos(angle)) * KK
     return T
 
 
@@ -69,6 +83,7 @@ class SerialChain:
         self.root_link, self.tip_link = link, tip_link
         self.joints: list[ChainJoint] = path[::-1]
         self.active = [j for j in self.joints if j.axis is not None]
+        self._rotation_terms = [None if j.axis is None else rotation_terms(j.axis) for j in self.joints]
 
     @staticmethod
     def _parse_joint(element) -> ChainJoint:
@@ -111,11 +126,11 @@ class SerialChain:
         if q.shape != (self.n,):
             raise ValueError(f"joint positions: expected shape ({self.n},), got {q.shape}")
         T, axes, k = np.eye(4) if base is None else np.array(base, dtype=float), [], 0
-        for joint in self.joints:
+        for joint, terms in zip(self.joints, self._rotation_terms, strict=True):
             T = T @ joint.origin
-            if joint.axis is not None:
+            if terms is not None:
                 axes.append((T[:3, :3] @ joint.axis, T[:3, 3].copy()))
-                T = T @ axis_rotation(joint.axis, q[k])
+                T = T @ _rodrigues(terms, q[k])
                 k += 1
         return T, axes
 
