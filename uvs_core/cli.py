@@ -53,6 +53,11 @@ def build_parser(host) -> argparse.ArgumentParser:
     bench_command.add_arguments(bench)
     bench.set_defaults(handler=bench_command.cmd_bench)
 
+    from .tune import command as tune_command
+    tune = commands.add_parser("tune", help="an Optuna search over pipeline options, scored by a bench suite")
+    tune_command.add_arguments(tune)
+    tune.set_defaults(handler=tune_command.cmd_tune)
+
     replay = commands.add_parser("replay", help="feed a recorded run's increments through an estimator, offline")
     replay_command.add_arguments(replay)
     replay.set_defaults(handler=replay_command.cmd_replay)

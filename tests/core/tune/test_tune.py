@@ -1,0 +1,111 @@
+"""`uvs tune`: a small study on the projection backend runs, resumes from its SQLite storage and
+writes a pipeline that validates; bad tune files exit 2 naming file:line."""
+
+import json
+import sqlite3
+
+import pytest
+from checkout import ROOT
+from cli import uvs
+
+from uvs_core.config import load_pipeline
+from uvs_core.tune.space import yaml_value
+from uvs_core.tune.spec import Objective
+from uvs_core.tune.study import score
+
+pytest.importorskip("optuna")
+
+SUITE = f"""\
+name: tiny
+pipeline: {ROOT / "examples" / "four_dots_fast.yaml"}
+world: projected
+set: [task.max_steps=60]
+trials: 1
+keep_runs: none
+variants: [{{name: fast}}]
+scenarios:
+  - name: wide
+    start: {{random: {{roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.1, distance_m: [0.35, 1.0]}}}}
+"""
+
+TUNE = """\
+name: tiny
+suite: suite.yaml
+trials: 5
+space:
+  controller.gain: [0.2, 2.0]
+  estimator.state_noise_per_rad: {log: [10, 1.0e4]}
+  excitation.amplitude: [0.0, 1.0]
+objective: {success_at_least: 0.5}
+"""
+
+
+def trial_count(db) -> int:
+    with sqlite3.connect(db) as connection:
+        return connection.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'").fetchone()[0]
+
+
+@pytest.mark.slow
+def test_a_five_trial_study_runs_resumes_and_writes_a_pipeline_that_validates(uvs_host, tmp_path):
+    (tmp_path / "suite.yaml").write_text(SUITE)
+    (tmp_path / "tune.yaml").write_text(TUNE)
+    out = tmp_path / "out"
+    first = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--out", str(out), cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    assert trial_count(out / "tiny.db") == 5
+    assert "trial 0:" in first.stderr and "trial 4:" in first.stderr
+    again = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--trials", "7", "--out", str(out), cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "5 of 7 trials" in again.stderr and "trial 4:" not in again.stderr and "trial 6:" in again.stderr
+    assert trial_count(out / "tiny.db") == 7
+    best = out / "tiny-best.yaml"
+    pipeline = load_pipeline(best, uvs_host)  # a ready pipeline: the SAPIEN world of the suite's pipeline
+    assert pipeline.stage_classes["arm"].name == "sapien_arm"
+    tuned = {line.split("=")[0].strip("# "): float(line.split("=")[1]) for line in best.read_text().splitlines()
+             if line.startswith("#   ")}
+    assert tuned.keys() == {"controller.gain", "estimator.state_noise_per_rad", "excitation.amplitude"}
+    assert pipeline.stage_configs["controller"].gain == tuned["controller.gain"]
+    assert pipeline.config.excitation.amplitude == tuned["excitation.amplitude"]
+
+
+@pytest.mark.parametrize("space, message", [
+    ("  controller.gian: [0.2, 2.0]", "space.controller.gian at tune.yaml:6:3: the pipeline refuses "
+                                      "controller.gian=0.2: unknown key"),
+    ("  controller.gain: [2.0, 2.0]", "space.controller.gain at tune.yaml:6:3: range: the range [2.0, 2.0] is empty"),
+    ("  controller.gain: {log: [-1, 2.0]}", "space.controller.gain at tune.yaml:6:3: log range: both bounds must "
+                                            "be > 0"),
+    ("  controller.gain: [0.2]", "space.controller.gain at tune.yaml:6:3: range: give [low, high], got 1 values"),
+    ("  controller.gain: {int: [3, 1]}", "space.controller.gain at tune.yaml:6:3: int range: the range [3, 1] "
+                                         "is empty"),
+])
+def test_a_bad_space_exits_2_naming_its_line(tmp_path, space, message):
+    (tmp_path / "suite.yaml").write_text(SUITE)
+    text = TUNE.replace("  controller.gain: [0.2, 2.0]\n  estimator.state_noise_per_rad: {log: [10, 1.0e4]}\n"
+                        "  excitation.amplitude: [0.0, 1.0]", space)
+    (tmp_path / "tune.yaml").write_text("# a tune file\n" + text)
+    result = uvs("tune", "tune.yaml", "--jobs", "1", "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr, result.stderr
+
+
+def test_an_unknown_tune_key_exits_2_naming_its_line(tmp_path):
+    (tmp_path / "tune.yaml").write_text(TUNE + "trails: 3\n")
+    result = uvs("tune", "tune.yaml", cwd=tmp_path)
+    assert result.returncode == 2
+    assert "trails at tune.yaml:9:1: unknown key; did you mean 'trials'?" in result.stderr, result.stderr
+
+
+def test_the_score_ranks_every_set_that_reaches_the_success_rate_above_any_that_does_not():
+    def rows(times):
+        return [{"key": f"k{i}", "success": t is not None, "time_to_converge_s": t} for i, t in enumerate(times)]
+    objective = Objective(success_at_least=0.75)
+    fast_but_failing, _ = score(rows([1.0, 1.0, None, None]), objective, failure_time_s=50.0)
+    slow_but_sure, info = score(rows([40.0, 45.0, 48.0, None]), objective, failure_time_s=50.0)
+    assert slow_but_sure == 46.5 and info["success_rate"] == 0.75 and info["failed"] == ["k3"]
+    assert fast_but_failing > 50.0 > slow_but_sure
+
+
+def test_values_reach_the_pipeline_as_numbers():
+    assert [yaml_value(v) for v in (1e-05, 2.0, 1e20, 3, True, "blend")] == ["1.0e-05", "2.0", "1.0e+20", "3",
+                                                                             "true", "blend"]
+    assert json.loads("[" + ",".join(yaml_value(v) for v in (1e-05, 1e20)) + "]") == [1e-05, 1e20]
