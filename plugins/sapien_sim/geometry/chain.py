@@ -128,7 +128,7 @@ class SerialChain:
         T, axes, k = np.eye(4) if base is None else np.array(base, dtype=float), [], 0
         for joint, terms in zip(self.joints, self._rotation_terms, strict=True):
             T = T @ joint.origin
-            if terms is not None:
+            if terms is not None and joint.axis is not None:
                 axes.append((T[:3, :3] @ joint.axis, T[:3, 3].copy()))
                 T = T @ _rodrigues(terms, q[k])
                 k += 1

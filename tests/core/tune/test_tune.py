@@ -64,7 +64,7 @@ def test_a_five_trial_study_runs_resumes_and_writes_a_pipeline_that_validates(uv
     tuned = {line.split("=")[0].strip("# "): float(line.split("=")[1]) for line in best.read_text().splitlines()
              if line.startswith("#   ")}
     assert tuned.keys() == {"controller.gain", "estimator.state_noise_per_rad", "excitation.amplitude"}
-    assert pipeline.stage_configs["controller"].gain == tuned["controller.gain"]
+    assert pipeline.stage_configs["controller"].model_dump()["gain"] == tuned["controller.gain"]
     assert pipeline.config.excitation.amplitude == tuned["excitation.amplitude"]
 
 
