@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from uvs_core.stages import StageConfig
 
@@ -36,16 +36,18 @@ class MarkersConfig(StageConfig):
     track_margin_px: float = Field(default=20.0, gt=0.0, description=(
         "How far the markers may move between frames while tracked in a window, px."))
 
-    @model_validator(mode="after")
-    def _ids_are_in_the_dictionary_and_unique(self):
-        count = marker_count(self.dictionary)
-        wrong = [i for i in self.ids if not 0 <= i < count]
+    @field_validator("ids")
+    @classmethod
+    def _ids_are_in_the_dictionary_and_unique(cls, ids: list[int], info: ValidationInfo) -> list[int]:
+        name = info.data.get("dictionary")  # absent when the dictionary was refused: that error is enough
+        count = marker_count(name) if name is not None else None
+        wrong = [i for i in ids if count is not None and not 0 <= i < count]
         if wrong:
-            raise ValueError(f"ids {wrong} are not in {self.dictionary} (ids 0 to {count - 1})")
-        repeated = sorted({i for i in self.ids if self.ids.count(i) > 1})
+            raise ValueError(f"ids {wrong} are not in {name} (ids 0 to {count - 1})")
+        repeated = sorted({i for i in ids if ids.count(i) > 1})
         if repeated:
             raise ValueError(f"ids {repeated} are listed more than once (each marker is one set of 4 corners)")
-        return self
+        return ids
 
     @property
     def sorted_ids(self) -> list[int]:

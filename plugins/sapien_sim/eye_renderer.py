@@ -12,6 +12,9 @@ point shifted so that its pixels are exactly the full k x render's pixels there 
 grid), then box-filtered and pasted over the 1x image. Inside the windows the image equals a
 full k x render; outside them it is the 1x render, which has no bright edge (a bright region
 too large or too many of them for the windows makes the frame fall back to one full k x render).
+A marker target is many bright regions close together (its margin and white cells): a renderer
+given `union_window_px` then tries one window of that side over all of them before the full
+render.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ MAX_WINDOWS = 8
 class EyeRenderer:
     """Renders the grey (H, W) uint8 image of a camera mounted on `link_entity`."""
 
-    def __init__(self, sapien, scene, link_entity, camera: CameraSpec):
+    def __init__(self, sapien, scene, link_entity, camera: CameraSpec, union_window_px: int = 0):
         self.scene, self.camera = scene, camera
         self.intrinsics, self.k = camera.intrinsics, camera.supersample
         mount = lambda spec: scene_setup.mount_camera(sapien, scene, link_entity, spec)  # noqa: E731
@@ -43,6 +46,9 @@ class EyeRenderer:
         windowed = self.k > 1 and min(self.intrinsics.width, self.intrinsics.height) >= WINDOW_PX
         window = replace(camera, intrinsics=self.window_size)
         self.windows = [mount(window) for _ in range(MAX_WINDOWS)] if windowed else []
+        fits = 0 < union_window_px <= min(self.intrinsics.width, self.intrinsics.height)
+        self.union_size = Intrinsics(union_window_px, union_window_px, self.intrinsics.fx, self.intrinsics.fy)
+        self.union = mount(replace(camera, intrinsics=self.union_size)) if windowed and fits else None
         self.full_renders = 0  # frames that fell back to one full k x render
 
     def render(self) -> np.ndarray:
@@ -53,8 +59,7 @@ class EyeRenderer:
             return image
         corners = window_corners(image, self.intrinsics) if self.windows else None
         if corners is None:
-            self.full_renders += 1
-            return self.render_full()
+            return self._render_union(image)
         # one window per bright region: with fewer regions than windows, the rest stay unused
         for camera, (x0, y0) in zip(self.windows, corners, strict=False):
             # full k x camera: cx = k W / 2; the window's pixel (0, 0) is the full one's (k x0, k y0)
@@ -63,6 +68,18 @@ class EyeRenderer:
         for camera, (x0, y0) in zip(self.windows, corners, strict=False):
             image[y0:y0 + WINDOW_PX, x0:x0 + WINDOW_PX] = scene_setup.picture_to_grey(
                 camera.get_picture("Color"), self.k, self.window_size)
+        return image
+
+    def _render_union(self, image: np.ndarray) -> np.ndarray:
+        """One union window over every bright region pasted on the 1x image, else the full k x render."""
+        corner = union_corner(image, self.intrinsics, self.union_size.width) if self.union is not None else None
+        if self.union is None or corner is None:
+            self.full_renders += 1
+            return self.render_full()
+        x0, y0 = corner
+        self.union.set_principal_point(self.k * (self.intrinsics.cx - x0), self.k * (self.intrinsics.cy - y0))
+        side = self.union_size.width
+        image[y0:y0 + side, x0:x0 + side] = self._picture(self.union, self.k, self.union_size)
         return image
 
     def render_full(self) -> np.ndarray:
@@ -90,3 +107,17 @@ def window_corners(image: np.ndarray, intrinsics: Intrinsics) -> list[tuple[int,
         y0 = int(np.clip(y + h // 2 - WINDOW_PX // 2, 0, intrinsics.height - WINDOW_PX))
         corners.append((x0, y0))
     return corners
+
+
+def union_corner(image: np.ndarray, intrinsics: Intrinsics, side: int) -> tuple[int, int] | None:
+    """Top-left corner (x0, y0) of one side x side window over every bright pixel with its margin,
+    or None if they do not fit in one."""
+    rows, cols = np.nonzero(image >= BRIGHT_LEVEL)
+    if rows.size == 0:
+        return None
+    (x, x1), (y, y1) = (cols.min(), cols.max() + 1), (rows.min(), rows.max() + 1)
+    if max(x1 - x, y1 - y) + 2 * WINDOW_MARGIN_PX > side:
+        return None
+    x0 = int(np.clip((x + x1) // 2 - side // 2, 0, intrinsics.width - side))
+    y0 = int(np.clip((y + y1) // 2 - side // 2, 0, intrinsics.height - side))
+    return x0, y0

@@ -11,6 +11,7 @@ import numpy as np
 from uvs_core.errors import DependencyNotInstalled, DeviceError
 
 from .geometry.camera_spec import CameraSpec, Intrinsics
+from .geometry.marker_target import LAYER_HALF_THICKNESS_M, marker_patches
 from .geometry.world_config import WorldConfig, WorldGeometry
 
 # SAPIEN's camera entity looks along its x with y left and z up; this rotation (columns: camera
@@ -20,6 +21,7 @@ OPTICAL_TO_SAPIEN_CAMERA = np.array([[0, -1, 0], [0, 0, -1], [1, 0, 0]], dtype=f
 X_TO_Z = [np.sqrt(0.5), 0.0, -np.sqrt(0.5), 0.0]
 # Grey levels under the trivial shader: everything but the dots stays far below white.
 FLOOR, PEDESTAL, BOARD, DOT = (0.2, 0.2, 0.2), (0.3, 0.3, 0.32), (0.1, 0.1, 0.1), (1.0, 1.0, 1.0)
+MARKER_BLACK = (0.05, 0.05, 0.05)
 DOT_HALF_THICKNESS = 0.05e-3  # 0.1 mm discs: thick ones show side walls off axis and bias centroids
 
 
@@ -111,6 +113,10 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
 
     def board(builder):
         builder.add_box_visual(Pose([0, 0, -cfg.board_thickness_m / 2]), [half, half, cfg.board_thickness_m / 2], BOARD)
+        if cfg.target == "marker":
+            add_marker(builder, Pose, cfg.marker)
+            builder.set_initial_pose(board_pose)
+            return
         for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
             local = geometry.board_pose[:3, :3].T @ (center - geometry.board_pose[:3, 3])
             builder.add_cylinder_visual(Pose([local[0], local[1], DOT_HALF_THICKNESS], X_TO_Z),
@@ -118,6 +124,15 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
         builder.set_initial_pose(board_pose)
 
     static("target_board", board)
+
+
+def add_marker(builder, Pose, marker) -> None:
+    """The printed marker as flat boxes in layers (margin, black square, white cells): exact edges under the
+    trivial shader, where a texture on SAPIEN's box or plane primitives covers only part of a face."""
+    for patch in marker_patches(marker):
+        z = patch.top_m - LAYER_HALF_THICKNESS_M
+        builder.add_box_visual(Pose([*patch.centre, z]), [*patch.half, LAYER_HALF_THICKNESS_M],
+                               DOT if patch.white else MARKER_BLACK)
 
 
 def mount_camera(sapien, scene, link_entity, camera: CameraSpec):

@@ -23,6 +23,8 @@ from .geometry.world_config import WorldConfig, WorldGeometry
 from .physics_thread import PhysicsThread
 from .render_process import RenderProcess
 
+MARKER_WINDOW_PX = 240  # one supersampled window over the marker: its print up to ~220 px across (0.10 m tag at 0.35 m)
+
 
 class SimWorld:
     """The simulated arm, target and camera. Joint vectors are (n,) float64, rad and rad/s.
@@ -145,7 +147,8 @@ class SimWorld:
         with self.lock:
             if self._renderer is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
-            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, camera)
+            union = MARKER_WINDOW_PX if self.config.target == "marker" else 0
+            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, camera, union)
             self.truth.intrinsics = camera.intrinsics
 
     @property

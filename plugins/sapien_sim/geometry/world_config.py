@@ -14,6 +14,7 @@ from uvs_core.errors import ConfigError
 from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
+from .marker_target import MarkerTargetConfig, marker_target
 from .projection import DotTarget
 
 BUILTIN_PREFIX = "builtin:"
@@ -49,6 +50,10 @@ class WorldConfig(StageConfig):
     dot_spacing_m: float = Field(default=0.10, gt=0, description="side of the square of dot centres, m")
     dot_radius_m: float = Field(default=0.011, gt=0, description="radius of dots 2-4, m")
     big_dot_scale: float = Field(default=1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
+    target: Literal["dots", "marker"] = Field(default="dots", description="what the board shows: 'dots' (4 white "
+                                              "dots, the paper's target) or 'marker' (one fiducial marker, `marker:`)")
+    marker: MarkerTargetConfig = Field(default_factory=MarkerTargetConfig, description="with target: marker, the "
+                                       "marker printed on the board (dictionary, id, size, margin)")
     render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
@@ -85,8 +90,9 @@ class WorldGeometry:
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
-        self.target = DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
-                                       config.big_dot_scale)
+        self.target = (marker_target(self.board_pose, config.marker) if config.target == "marker" else
+                       DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
+                                        config.big_dot_scale))
 
     def view_pose(self, distance_m: float, roll_deg: float = 0.0) -> np.ndarray:
         """Optical-frame pose (4, 4) on the board normal through the board centre, looking at it
