@@ -19,7 +19,8 @@ camera:
   type: sapien_camera           # 640x480 on the flange; its intrinsics stay inside the simulator
   width: 640
   height: 480
-  supersample: 2                # anti-aliasing for sub-pixel corners
+  supersample: 4                # anti-aliasing: a straight edge on the pixel grid moves in 1/k px steps,
+                                # so 4 (2 suits dots, whose rims average the steps out)
 
 features:
   type: markers                 # corners 0-3 of each id (top-left, top-right, bottom-right, bottom-left)
