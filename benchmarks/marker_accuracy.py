@@ -50,7 +50,8 @@ def start_joints(poses: int) -> list[np.ndarray]:
 def render(starts, frames: int, target: str, supersample: int):
     """Per start pose, `frames` (image, true points (4, 2), depth m, tilt deg) along a small motion."""
     resources = Resources()
-    arm = SapienArm(SapienArm.Config(world={"target": target}))
+    world = {"target": target, "marker": {"yaw_deg": 8.0}} if target == "marker" else {}
+    arm = SapienArm(SapienArm.Config(world=world))
     camera = SapienCamera(SapienCamera.Config(supersample=supersample))
     arm.connect(resources)
     camera.connect(resources)

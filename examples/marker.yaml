@@ -13,14 +13,14 @@ arm:
   joint_velocity_limit_rad_s: 3.15
   world:
     target: marker              # one marker on the board instead of the dots
-    marker: {dictionary: apriltag_36h11, id: 0, size_m: 0.10}
+    marker: {dictionary: apriltag_36h11, id: 0, size_m: 0.10, yaw_deg: 8}  # edges off the pixel grid
 
 camera:
   type: sapien_camera           # 640x480 on the flange; its intrinsics stay inside the simulator
   width: 640
   height: 480
-  supersample: 4                # anti-aliasing: a straight edge on the pixel grid moves in 1/k px steps,
-                                # so 4 (2 suits dots, whose rims average the steps out)
+  supersample: 4                # anti-aliasing: a straight edge moves in 1/k px steps where it lies on
+                                # the pixel grid (dots' rims average the steps out at 2)
 
 features:
   type: markers                 # corners 0-3 of each id (top-left, top-right, bottom-right, bottom-left)

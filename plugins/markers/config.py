@@ -42,7 +42,7 @@ class MarkersConfig(StageConfig):
         name = info.data.get("dictionary")  # absent when the dictionary was refused: that error is enough
         count = marker_count(name) if name is not None else None
         wrong = [i for i in ids if count is not None and not 0 <= i < count]
-        if wrong:
+        if wrong and count is not None:
             raise ValueError(f"ids {wrong} are not in {name} (ids 0 to {count - 1})")
         repeated = sorted({i for i in ids if ids.count(i) > 1})
         if repeated:

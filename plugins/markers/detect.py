@@ -27,21 +27,34 @@ class Sighting:
 
 
 @lru_cache(maxsize=None)
-def detector(name: str) -> cv2.aruco.ArucoDetector:
-    """The detector of dictionary `name`, without its own corner refinement (refine() does it)."""
+def detector(name: str, threshold_window_px: int | None = None) -> cv2.aruco.ArucoDetector:
+    """The detector of dictionary `name`, without its own corner refinement (refine() does it).
+    threshold_window_px: one adaptive-threshold window of this odd side instead of OpenCV's three
+    (3, 13 and 23 px: for markers of any size, at three times the cost)."""
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+    if threshold_window_px is not None:
+        params.adaptiveThreshWinSizeMin = params.adaptiveThreshWinSizeMax = threshold_window_px
     return cv2.aruco.ArucoDetector(dictionary(name), params)
 
 
-def detect(grey: np.ndarray, name: str, origin: tuple[int, int] = (0, 0)) -> list[Sighting]:
+def threshold_window_for(corners: np.ndarray, name: str) -> int:
+    """An adaptive-threshold window for a marker imaged with these corners (k, 2): about two of its
+    cells, so that it always spans an edge between black and white, odd, in [7, 51] px."""
+    cell = float(np.ptp(corners, axis=0).max()) / marker_cells(name)
+    return int(np.clip(2 * round(cell) + 1, 7, 51))
+
+
+def detect(grey: np.ndarray, name: str, origin: tuple[int, int] = (0, 0),
+           threshold_window_px: int | None = None) -> list[Sighting]:
     """Every marker of dictionary `name` decoded in `grey` (a region of a frame whose top-left
     pixel is the frame's pixel `origin` = (x0, y0)), corners in the frame's px."""
-    corners, ids, _ = detector(name).detectMarkers(grey)
+    corners, ids, _ = detector(name, threshold_window_px).detectMarkers(grey)
     if ids is None:
         return []
     shift = np.array([origin[0] + 0.5, origin[1] + 0.5])
-    return [Sighting(int(i), np.asarray(c, float).reshape(4, 2) + shift) for c, i in zip(corners, ids.ravel(), strict=True)]
+    return [Sighting(int(i), np.asarray(c, float).reshape(4, 2) + shift)
+            for c, i in zip(corners, ids.ravel(), strict=True)]
 
 
 def half_window_px(corners: np.ndarray, name: str, window_cells: float) -> int:
@@ -63,46 +76,59 @@ def refine(grey: np.ndarray, corners: np.ndarray, half: int, passes: int = 2) ->
     step from black b to white w, the edge lies where the area above b, (w - b) times the
     distance to the profile's white end, has been reached.
     """
-    image = grey.astype(np.float32)
+    height, width = grey.shape
+    x0, y0, x1, y1 = region_around(corners, half + 3.0, width, height)
+    patch = grey[y0:y1, x0:x1].astype(np.float32)  # only the marker's box is read
+    origin = np.array([x0, y0], float)
     for _ in range(passes):
-        lines = [_edge_line(image, corners[i], corners[(i + 1) % 4], corners.mean(axis=0), half) for i in range(4)]
-        corners = np.array([_intersect(lines[(i - 1) % 4], lines[i]) for i in range(4)])
+        middles, directions = _edge_lines(patch, corners - origin, half)
+        corners = _intersections(middles, directions) + origin
     return corners
 
 
 PROFILE_STEP_PX = 0.25
 ALONG = np.linspace(0.12, 0.88, 24)  # where along a side its profiles are taken (clear of the corners)
+MIN_CONTRAST = 10.0  # grey levels between a profile's ends: less is no edge (covered, cut)
 
 
-def _edge_line(image: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray, half: int):
-    """(point, direction) of the straight edge near the side a-b: edge points from profiles across it."""
-    along = (b - a) / np.linalg.norm(b - a)
-    normal = np.array([along[1], -along[0]])
-    if np.dot(normal, (a + b) / 2 - centre) < 0:
-        normal = -normal  # outward: from the black border to the white margin
+def _edge_lines(image: np.ndarray, corners: np.ndarray, half: int) -> tuple[np.ndarray, np.ndarray]:
+    """(points on, directions of) the 4 straight edges near sides 0-1, 1-2, 2-3, 3-0: (4, 2) each."""
+    a, b = corners, np.roll(corners, -1, axis=0)
+    along = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    normal = np.column_stack([along[:, 1], -along[:, 0]])
+    outward = np.sign(np.einsum("ij,ij->i", normal, (a + b) / 2 - corners.mean(axis=0)))
+    normal *= outward[:, None]  # from the black border to the white margin
     offsets = np.arange(-half, half + 1e-9, PROFILE_STEP_PX)
-    bases = a + np.outer(ALONG, b - a)
-    points = bases[:, None, :] + offsets[None, :, None] * normal  # (profiles, samples, 2)
-    maps = (points - 0.5).astype(np.float32)  # OpenCV samples pixel centres at whole numbers
+    bases = a[:, None, :] + ALONG[None, :, None] * (b - a)[:, None, :]  # (4, profiles, 2)
+    points = bases[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]
+    maps = (points - 0.5).astype(np.float32).reshape(-1, offsets.size, 2)  # OpenCV: pixel centres on whole numbers
     profiles = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    dark, bright = profiles[:, :2].mean(axis=1), profiles[:, -2:].mean(axis=1)
+    profiles = profiles.reshape(4, ALONG.size, offsets.size)
+    dark, bright = profiles[..., :2].mean(axis=2), profiles[..., -2:].mean(axis=2)
     contrast = bright - dark
-    usable = contrast > 10.0  # a profile across no edge (covered, cut) tells nothing
-    if usable.sum() < 4:
-        return (a + b) / 2, along
-    level = np.clip((profiles[usable] - dark[usable, None]) / contrast[usable, None], 0.0, 1.0)
+    usable = contrast > MIN_CONTRAST
+    level = np.clip((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0, 1.0)
     # trapezoid area of the rise, measured from the white end: the edge's distance from it
-    area = PROFILE_STEP_PX * (level[:, 1:] + level[:, :-1]).sum(axis=1) / 2
-    edge = bases[usable] + (offsets[-1] - area)[:, None] * normal
-    middle = edge.mean(axis=0)
-    _, _, vt = np.linalg.svd(edge - middle)  # total least squares: the line's direction
-    return middle, vt[0]
+    area = PROFILE_STEP_PX * (level[..., 1:] + level[..., :-1]).sum(axis=2) / 2
+    edges = bases + (offsets[-1] - area)[..., None] * normal[:, None, :]  # (4, profiles, 2)
+    weights = usable.astype(float)
+    counts = weights.sum(axis=1)
+    middles = np.where(counts[:, None] >= 4, (edges * weights[..., None]).sum(axis=1) / np.maximum(counts, 1)[:, None],
+                       (a + b) / 2)
+    centred = (edges - middles[:, None, :]) * weights[..., None]
+    scatter = np.einsum("spi,spj->sij", centred, centred)
+    _, vectors = np.linalg.eigh(scatter)  # total least squares: the line along the largest spread
+    directions = np.where(counts[:, None] >= 4, vectors[:, :, 1], along)
+    return middles, directions
 
 
-def _intersect(line1, line2) -> np.ndarray:
-    (p, d), (q, e) = line1, line2
-    t = np.linalg.solve(np.column_stack([d, -e]), q - p)
-    return p + t[0] * d
+def _intersections(middles: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Corner i where edge i - 1 (side i-1 to i) meets edge i (side i to i+1): (4, 2)."""
+    p, d = np.roll(middles, 1, axis=0), np.roll(directions, 1, axis=0)
+    q, e = middles, directions
+    system = np.stack([d, -e], axis=2)  # (4, 2, 2): columns d and -e
+    t = np.linalg.solve(system, (q - p)[..., None])[..., 0]
+    return p + t[:, :1] * d
 
 
 def region_around(corners: np.ndarray, grow_px: float, width: int, height: int) -> tuple[int, int, int, int]:

@@ -11,7 +11,7 @@ from uvs_core.stages import FeatureExtractor
 
 from ..white_blobs.measure import as_grey_uint8
 from .config import MarkersConfig
-from .detect import Sighting, detect, half_window_px, refine, region_around
+from .detect import Sighting, detect, half_window_px, refine, region_around, threshold_window_for
 
 CORNERS = 4
 
@@ -82,7 +82,8 @@ class Markers(FeatureExtractor[MarkersConfig]):
         size = float(np.ptp(corners, axis=0).max())
         height, width = grey.shape
         x0, y0, x1, y1 = region_around(corners, self.config.track_margin_px + size / 4, width, height)
-        sightings = detect(np.ascontiguousarray(grey[y0:y1, x0:x1]), self.config.dictionary, (x0, y0))
+        window = threshold_window_for(corners, self.config.dictionary)  # one scale: the markers' size is known
+        sightings = detect(np.ascontiguousarray(grey[y0:y1, x0:x1]), self.config.dictionary, (x0, y0), window)
         seen = [s.marker_id for s in sightings]
         return sightings if all(seen.count(i) == 1 for i in self._ids) else None
 

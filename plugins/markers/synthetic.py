@@ -36,7 +36,8 @@ def draw_marker(image: np.ndarray, name: str, marker_id: int, corners, supersamp
     w = to_marker[2, 0] * uu + to_marker[2, 1] * vv + to_marker[2, 2]
     px = (to_marker[0, 0] * uu + to_marker[0, 1] * vv + to_marker[0, 2]) / w
     py = (to_marker[1, 0] * uu + to_marker[1, 1] * vv + to_marker[1, 2]) / w
-    in_margin = (px >= -margin_cells) & (px < cells + margin_cells) & (py >= -margin_cells) & (py < cells + margin_cells)
+    reach = cells + margin_cells
+    in_margin = (px >= -margin_cells) & (px < reach) & (py >= -margin_cells) & (py < reach)
     in_square = (px >= 0) & (px < cells) & (py >= 0) & (py < cells)
     col, row = np.clip(np.floor(px), 0, cells - 1).astype(int), np.clip(np.floor(py), 0, cells - 1).astype(int)
     is_white = np.where(in_square, bits[row, col], True)

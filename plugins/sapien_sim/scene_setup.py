@@ -129,9 +129,11 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
 def add_marker(builder, Pose, marker) -> None:
     """The printed marker as flat boxes in layers (margin, black square, white cells): exact edges under the
     trivial shader, where a texture on SAPIEN's box or plane primitives covers only part of a face."""
+    half_turn = np.radians(marker.yaw_deg) / 2
+    turn = [float(np.cos(half_turn)), 0.0, 0.0, float(np.sin(half_turn))]  # about the board normal
     for patch in marker_patches(marker):
         z = patch.top_m - LAYER_HALF_THICKNESS_M
-        builder.add_box_visual(Pose([*patch.centre, z]), [*patch.half, LAYER_HALF_THICKNESS_M],
+        builder.add_box_visual(Pose([*patch.centre, z], turn), [*patch.half, LAYER_HALF_THICKNESS_M],
                                DOT if patch.white else MARKER_BLACK)
 
 

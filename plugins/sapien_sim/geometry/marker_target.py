@@ -32,10 +32,13 @@ class MarkerTargetConfig(StageConfig):
     size_m: float = Field(default=0.10, gt=0, description="side of the marker's black square (its corners are the "
                           "target's points), m; 0.10: the corners where the dots' centres are")
     margin_cells: float = Field(default=1.0, ge=0.5, description="white margin around the black square, in cells")
+    yaw_deg: float = Field(default=0.0, ge=-45.0, le=45.0, description="the marker turned on the board about its "
+                           "centre, deg: a few degrees keep its edges off the pixel grid, where a rendered straight "
+                           "edge moves in 1/supersample px steps (a real camera's does not)")
 
     @model_validator(mode="after")
     def _marker_exists(self):
-        from uvs_plugins.markers.dictionaries import DICTIONARY_NAMES, marker_count
+        from ...markers.dictionaries import DICTIONARY_NAMES, marker_count
         if self.dictionary not in DICTIONARY_NAMES:
             raise ValueError(f"unknown dictionary {self.dictionary!r}; one of: {', '.join(DICTIONARY_NAMES)}")
         if self.id >= marker_count(self.dictionary):
@@ -48,7 +51,7 @@ class Patch:
     """A flat rectangle of the print in the board frame: centre (x, y), half sizes, top height, white or not."""
 
     centre: tuple[float, float]
-    half: tuple[float, float]
+    half: tuple[float, float]  # along the marker's own axes, which are turned by yaw_deg
     top_m: float
     white: bool
 
@@ -56,7 +59,14 @@ class Patch:
 def marker_corners_local(config: MarkerTargetConfig) -> np.ndarray:
     """Corners 0-3 of the black square (4, 3) in the board frame, m, on its top face."""
     h = config.size_m / 2
-    return np.array([[h, h, BLACK_TOP_M], [h, -h, BLACK_TOP_M], [-h, -h, BLACK_TOP_M], [-h, h, BLACK_TOP_M]])
+    square = np.array([[h, h], [h, -h], [-h, -h], [-h, h]]) @ yaw(config).T
+    return np.column_stack([square, np.full(4, BLACK_TOP_M)])
+
+
+def yaw(config: MarkerTargetConfig) -> np.ndarray:
+    """The marker's turn on the board (2, 2)."""
+    a = np.radians(config.yaw_deg)
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
 
 
 def marker_target(board_pose: np.ndarray, config: MarkerTargetConfig) -> DotTarget:
@@ -69,7 +79,7 @@ def marker_patches(config: MarkerTargetConfig) -> list[Patch]:
     """The print as rectangles: the margin, the black square, and each row's runs of white cells.
     Cell (r, c) (row 0 the printed top) covers board x in [h - (r + 1) s, h - r s] and y in
     [h - (c + 1) s, h - c s], h half the square's side, s the cell."""
-    from uvs_plugins.markers.dictionaries import marker_bits
+    from ...markers.dictionaries import marker_bits
     bits = marker_bits(config.dictionary, config.id)
     cells = bits.shape[0]
     s, h = config.size_m / cells, config.size_m / 2
@@ -84,8 +94,7 @@ def marker_patches(config: MarkerTargetConfig) -> list[Patch]:
             end = c
             while end < cells and bits[r, end]:
                 end += 1
-            x = h - (r + 0.5) * s
-            y = h - (c + end) / 2 * s
-            patches.append(Patch((x, y), (s / 2, (end - c) * s / 2), CELLS_TOP_M, True))
+            x, y = yaw(config) @ (h - (r + 0.5) * s, h - (c + end) / 2 * s)
+            patches.append(Patch((float(x), float(y)), (s / 2, (end - c) * s / 2), CELLS_TOP_M, True))
             c = end
     return patches

@@ -37,7 +37,8 @@ def test_refined_corners_are_within_a_few_hundredths_of_a_pixel_of_the_truth():
     refined, polygon = Markers(), Markers.from_options(refine=False)
     errors, coarse = [], []
     for _ in range(20):
-        truth = tilted((rng.uniform(220, 420), rng.uniform(170, 310)), rng.uniform(50, 150), rng.uniform(-180, 180), rng)
+        centre = (rng.uniform(220, 420), rng.uniform(170, 310))
+        truth = tilted(centre, rng.uniform(50, 150), rng.uniform(-180, 180), rng)
         image = marker_frame(SHAPE, {0: truth}, noise_std=1.0, rng=rng)
         refined.reset(), polygon.reset()
         errors += list(np.linalg.norm(refined.extract(frame(image)).points - truth, axis=1))
@@ -94,7 +95,8 @@ def test_the_tracking_window_gives_the_full_frame_corners_and_falls_back_when_th
         centre += (12.0, 6.0)
         image = marker_frame(SHAPE, {0: square_corners(centre, 100, 5 * seq)}, noise_std=1.0, rng=rng)
         a, b = windowed.extract(frame(image, seq)), full.extract(frame(image, seq))
-        np.testing.assert_allclose(a.f, b.f, atol=1e-9)
+        # the window thresholds at one scale, so its polygon differs a little; refined, < 0.005 px apart
+        np.testing.assert_allclose(a.f, b.f, atol=0.005)
         assert windowed.diagnostics().search == ("full" if seq == 1 else "windows")
     jumped = marker_frame(SHAPE, {0: square_corners((150, 380), 100)})  # 250 px away: outside the window
     assert windowed.extract(frame(jumped, 9)).all_valid and windowed.diagnostics().search == "full"

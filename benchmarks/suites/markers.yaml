@@ -1,0 +1,25 @@
+# yaml-language-server: $schema=../../schemas/suite.schema.json
+#
+# The marker pipeline (examples/marker.yaml: an AprilTag's 4 corners, markers extractor) against
+# the dot pipeline (examples/four_dots.yaml) on the same seeded starts of the wide distribution,
+# plus the paper's start for each. Same estimator, controller and task in both.
+#
+#   nice -n 10 uvs bench benchmarks/suites/markers.yaml --jobs 2
+#
+# Size: 12 seeds per pipeline here (a shared 2-core machine); the issue's >= 50 seeds is
+# `--set trials=50` (about 4x the time).
+name: markers
+pipeline: ../../examples/marker.yaml
+trials: 12
+baseline: dots
+variants:
+  - name: marker
+  - name: dots
+    pipeline: ../../examples/four_dots.yaml
+scenarios:
+  - name: paper
+    start: pipeline
+    trials: 1
+  - name: wide                      # rolls to +-120 deg, tilts to 20 deg, 0.1 m lateral, 0.35-1.0 m away
+    start:
+      random: {roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.10, distance_m: [0.35, 1.0], margin_px: 30}
