@@ -1,0 +1,51 @@
+"""The marker target in SAPIEN: rendered corners against the ground truth, and the closed loop
+of examples/marker.yaml on the paper's scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from simulator import needs_sim
+
+from uvs_core.config import load_pipeline
+from uvs_core.records import Frame
+from uvs_core.resources import Resources
+from uvs_core.runtime.runner import run_pipeline
+from uvs_plugins.markers import Markers
+
+pytestmark = [pytest.mark.sim, needs_sim]
+
+
+def test_rendered_corners_match_the_ground_truth_at_the_paper_poses():
+    from uvs_plugins.sapien_sim import SapienArm, SapienCamera
+    from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS
+    resources = Resources()
+    arm = SapienArm(SapienArm.Config(world={"target": "marker", "marker": {"yaw_deg": 8.0}}))
+    camera = SapienCamera(SapienCamera.Config(supersample=4))
+    arm.connect(resources)
+    camera.connect(resources)
+    try:
+        for q in (PAPER_DESIRED_JOINTS, PAPER_START_JOINTS):
+            arm.place(q)
+            extractor = Markers()
+            features = extractor.extract(Frame(image=camera.read().image, timestamp=0.0, seq=1))
+            assert features.all_valid, features.lost_reason
+            errors = np.linalg.norm(features.points - arm.ground_truth().features.reshape(-1, 2), axis=1)
+            assert errors.max() < 0.1
+        assert arm.world.renderer.full_renders == 0  # the one window over the marker served every frame
+    finally:
+        camera.close()
+        arm.close()
+        resources.close()
+
+
+@pytest.mark.slow
+def test_the_marker_example_converges_on_the_paper_scenario(uvs_host, tmp_path):
+    pipeline = load_pipeline("examples/marker.yaml", uvs_host,
+                             [f"record.dir={tmp_path}", "record.name=marker", "record.progress=false",
+                              "record.plots=false"])
+    result = run_pipeline(pipeline)
+    summary = result.summary
+    assert result.exit_code == 0, summary["end_reason"]
+    assert summary["converged"] and summary["reprobes"] == []
+    assert summary["final_true_error_px"] < 0.1
