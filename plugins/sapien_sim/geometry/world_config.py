@@ -14,6 +14,7 @@ from uvs_core.errors import ConfigError
 from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
+from .marker_target import MarkerTargetConfig, marker_target
 from .projection import DotTarget, TruthModel
 from .target_motion import IMAGE_VELOCITY_STEP_S, TargetMotion, moved_board_pose
 
@@ -53,6 +54,10 @@ class WorldConfig(StageConfig):
     target_motion: TargetMotion | None = Field(default=None, description="how the board moves (geometry/"
                                                "target_motion.py): linear, circular, stop_and_go or random_walk; "
                                                "null: it stays put")
+    target: Literal["dots", "marker"] = Field(default="dots", description="what the board shows: 'dots' (4 white "
+                                              "dots, the paper's target) or 'marker' (one fiducial marker, `marker:`)")
+    marker: MarkerTargetConfig = Field(default_factory=MarkerTargetConfig, description="with target: marker, the "
+                                       "marker printed on the board (dictionary, id, size, margin)")
     render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
@@ -89,8 +94,14 @@ class WorldGeometry:
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
-        self.target = DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
-                                       config.big_dot_scale)
+        self.target = self._target_on(self.board_pose)
+
+    def _target_on(self, board_pose: np.ndarray) -> DotTarget:
+        """The configured target (the dots, or the marker's corners) on a board at `board_pose`."""
+        c = self.config
+        if c.target == "marker":
+            return marker_target(board_pose, c.marker)
+        return DotTarget.square(board_pose, c.dot_spacing_m, c.dot_radius_m, c.big_dot_scale)
 
     @property
     def target_moves(self) -> bool:
@@ -101,9 +112,7 @@ class WorldGeometry:
         motion = self.config.target_motion
         if motion is None:
             return self.target
-        c = self.config
-        return DotTarget.square(moved_board_pose(self.board_pose, motion, t), c.dot_spacing_m, c.dot_radius_m,
-                                c.big_dot_scale)
+        return self._target_on(moved_board_pose(self.board_pose, motion, t))
 
     def target_truth(self, truth: TruthModel, q: np.ndarray, t: float) -> dict:
         """For the ground truth of a moving board: its pose (4, 4) at t and the true image velocity
