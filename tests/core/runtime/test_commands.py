@@ -193,3 +193,39 @@ def test_every_send_and_stop_of_a_run_goes_through_the_command_path(uvs_host, tm
     assert "send_velocity" in spy.calls and "stop" in spy.calls
     assert spy.strays == []
     assert np.all(WORLDS[-1].commands[-1][2] == 0)
+
+
+def test_every_zero_for_safety_is_counted_and_logged_with_its_cause_and_reason():
+    arm = RecordingArm()
+    commands = commands_for(arm)
+    commands.forward(commands.safety_zero("features lost: dot 2"))
+    commands.forward(commands.safety_zero("no command for 70 ms", cause="watchdog"))
+    assert commands.counts.safety_zeros == 2
+    received = commands.take_received()
+    assert [(c["cause"], c["reason"]) for c in received] == [("safety_zero", "features lost: dot 2"),
+                                                              ("watchdog", "no command for 70 ms")]
+    assert commands.take_received() == []  # taken once
+
+
+def test_a_zero_for_safety_made_stale_by_a_stop_is_still_a_zero_and_no_bad_command():
+    arm = RecordingArm()
+    commands = commands_for(arm, a_max=10.0)
+    zero = commands.safety_zero("features lost")
+    commands.stop()  # a newer epoch: the zero is limited again when forwarded
+    np.testing.assert_array_equal(commands.forward(zero), [0.0, 0.0])
+    assert commands.counts.relimited_after_stop == 1 and commands.guard.counts.not_finite == 0
+    assert [c["cause"] for c in commands.take_received()] == ["stop", "safety_zero"]
+
+
+def test_the_commands_received_are_stamped_with_the_runs_clock():
+    arm = RecordingArm()
+    commands = commands_for(arm)
+    commands.send(np.array([0.1, 0.1]), np.zeros(2))  # before a clock: no time
+    clock = iter([1.5, 2.5])
+    commands.stamp_with(lambda: next(clock))
+    commands.send_at_present(np.array([0.2, 0.2]), "probe")
+    commands.halt()
+    received = commands.take_received()
+    assert [(c["t"], c["cause"]) for c in received] == [(None, "control"), (1.5, "probe"), (2.5, "halt")]
+    np.testing.assert_array_equal(received[1]["u"], [0.2, 0.2])
+    assert "reason" not in received[0] and "relimited_after_stop" not in received[0]
