@@ -82,9 +82,9 @@ class RecordingRun:
     def command(self, sample, estimate, joints, now):
         assert now == self.clock.now() == joints.timestamp
         self.record("control", now, sample, estimate)
-        return SimpleNamespace(u=np.array([1.0]), reason="servo")
+        return SimpleNamespace(u=np.array([1.0]), reason="servo", position_limited=())
 
-    def end_step(self, now, sample, joints, sent, reason, estimate):
+    def end_step(self, now, sample, joints, sent, reason, estimate, limited=()):
         self.record("after", now, float(sent[0]), reason, estimate)
         controls = len([e for e in self.events if e[0] == "control"])
         if controls >= self.controls:

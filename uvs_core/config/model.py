@@ -45,6 +45,29 @@ class StartPose(Strict):
                                                                  "omit to start where the arm is")
 
 
+class JointLimitsConfig(Strict):
+    """What to do when a joint at its limit blocks the way (docs/limits.md)."""
+
+    blocked_after_s: float | None = Field(default=2.0, gt=0,
+                                          description="blocked: for this long the guard held the same joint at its "
+                                          "limit and the error fell by less than schedule.stall_ratio; then unwind "
+                                          "it or end the run (exit 3); null: never judge it")
+    unwind: bool = Field(default=False, description="turn a blocked revolute joint whose range spans more than "
+                         "2 pi by 2 pi away from its limit (the same pose), features held, then go on")
+    unwind_speed_rad_s: float = Field(default=1.0, gt=0,
+                                      description="joint speed of the turn (the arm's limit bounds it)")
+    max_unwinds: int = Field(default=2, ge=0, description="at most this many unwinds per run")
+
+
+class ImagePathConfig(Strict):
+    """Intermediate image goals along a rotation of the features about their centroid, with scale,
+    for large rotations about the optical axis (docs/limits.md)."""
+
+    max_rotation_deg: float = Field(default=30.0, gt=0, le=90, description="largest rotation between goals, deg")
+    switch_px: float = Field(default=10.0, gt=0, description="move to the next goal once the error to this one "
+                             "is below this, px (the last goal is f*, judged with tolerance_px)")
+
+
 class TaskConfig(Strict):
     desired: DesiredFeatures
     start: StartPose = StartPose()
@@ -56,6 +79,9 @@ class TaskConfig(Strict):
     goal_probe_step_rad: float = Field(default=0.01, gt=0, le=0.2,
                                        description="when the controller uses the goal Jacobian "
                                        "J*: the move of each joint that probes it at task.desired.from_joints, rad")
+    limits: JointLimitsConfig = JointLimitsConfig()
+    path: ImagePathConfig | None = Field(default=None, description="plan intermediate image goals from the first "
+                                         "image (null: servo straight to f*)")
 
 
 class ScheduleConfig(Strict):

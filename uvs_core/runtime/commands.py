@@ -44,7 +44,8 @@ class GuardedCommand:
     q : (n,) rad, the joint positions it was limited at
     epoch : the epoch of ArmCommands it was limited in
     reason : why it is a zero for safety (None for a command of the law)
-    cause : what asked for it, for commands.jsonl ("control", "probe", "brake", "safety_zero", "watchdog")
+    cause : what asked for it, for commands.jsonl ("control", "probe", "brake", "unwind", "safety_zero", "watchdog")
+    position_limited : the joints the guard held back by their position bound (indices)
     """
 
     u: np.ndarray
@@ -53,6 +54,7 @@ class GuardedCommand:
     epoch: int
     reason: str | None = None
     cause: str = "control"
+    position_limited: tuple[int, ...] = ()
 
 
 @dataclass
@@ -88,7 +90,9 @@ class ArmCommands:
     def limit(self, u, q: np.ndarray, cause: str = "control") -> GuardedCommand:
         """`u` (n,) rad/s limited by the guard at joint positions `q` (n,) rad."""
         with self._guard_lock:
-            return GuardedCommand(self.guard.limit(u, q), np.asarray(u, float), q, self._epoch, cause=cause)
+            u_limited = self.guard.limit(u, q)
+            return GuardedCommand(u_limited, np.asarray(u, float), q, self._epoch, cause=cause,
+                                  position_limited=self.guard.position_limited)
 
     def safety_zero(self, reason: str, cause: str = "safety_zero") -> GuardedCommand:
         """A zero for safety: not ramped (moving on along a command computed from features that

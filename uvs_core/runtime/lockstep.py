@@ -11,6 +11,7 @@ from .servo import FeatureSample
 from .servo_run import ServoRun
 from .session import RunSession
 from .timebase import SimulatedTime
+from .verdict import CONTINUE
 
 EPS = 1e-9
 HISTORY_SAMPLES = 256  # two states per control period: seconds of history, more than any frame's age
@@ -53,11 +54,14 @@ def run_lockstep(session: RunSession, config: PipelineConfig, run: ServoRun) -> 
                 command = run.command(sample, estimate, joints, now)
             sent = run.commands.forward(command)
             assert sent is not None, "only ending the run halts the command path"
-            verdict = run.end_step(now, sample, joints, sent, command.reason, estimate)
+            verdict = run.end_step(now, sample, joints, sent, command.reason, estimate, command.position_limited)
+            if verdict.unwind:
+                verdict = run.unwind(clock, verdict)
             if verdict.ends_run:
                 run.end(verdict)
                 return
             if verdict.reprobe:
                 estimate = run.reprobe(clock) or estimate
+            if verdict is not CONTINUE:  # the arm moved without samples: start afresh
                 sample = None
                 t0, ticks = clock.now(), dict.fromkeys(periods, 0)

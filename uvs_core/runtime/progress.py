@@ -16,6 +16,11 @@ class Progress:
         self._last_print = 0.0
         self._start = time.perf_counter()
         self._line = ""
+        self._limits_note: str | None = None
+
+    def note_limits(self, note: str | None) -> None:
+        """The joints the guard holds at their limits this step (None: none), shown with the next line."""
+        self._limits_note = note
 
     def start(self) -> None:
         self._start = time.perf_counter()
@@ -29,7 +34,7 @@ class Progress:
         self._last_print = now
         rate = step / max(now - self._start, 1e-9)
         truth = f"  true {true_error:9.4f} px" if true_error is not None else ""
-        note = f"  [{reason}]" if reason else ""
+        note = f"  [{reason}]" if reason else f"  [{self._limits_note}]" if self._limits_note else ""
         self._line = f"step {step:6d}  t {sim_t:7.2f} s  error {error:9.4f} px{truth}  {rate:6.1f} steps/s{note}"
         if self.tty:
             self.stream.write("\r" + self._line[:150].ljust(110))

@@ -7,6 +7,7 @@ joint and per control period dt:
   - the joint inside its range shrunk by safety.position_margin_rad, with room left to brake at
     a_max: a joint moving toward a limit goes no faster than it can still stop before it, and a
     joint at its limit is never driven further.
+`position_limited` names the joints of the last command held back by their position bound.
 A command that is not finite or has the wrong shape is taken as a request to stop (ramped at
 a_max like any other). A stop for safety (features lost or stale, the run ending, an error,
 a signal) is not ramped: it is sent at once through the driver's stop(), because moving on
@@ -56,6 +57,9 @@ class CommandGuard:
     hold_s: float | None = None  # s, the longest a command can stay in force (None: dt); the room it needs
     previous: np.ndarray = field(init=False)
     counts: GuardCounts = field(init=False, default_factory=GuardCounts)
+    # the joints the last command asked to move toward a limit faster than they can still stop
+    # before it (the judge's blocked-by-limit test reads them; they change no number here)
+    position_limited: tuple[int, ...] = field(init=False, default=())
 
     def __post_init__(self):
         self.velocity_limits = np.asarray(self.velocity_limits, float)
@@ -86,6 +90,8 @@ class CommandGuard:
         within_speed = clamp_preserving_direction(u, self.velocity_limits)
         self.counts.velocity += int(not np.array_equal(within_speed, u))
         low, high = self._position_bounds(np.asarray(q, float))
+        self.position_limited = tuple(int(i) for i in np.flatnonzero((within_speed > high + TOLERANCE)
+                                                                     | (within_speed < low - TOLERANCE)))
         within_range = self._slow_toward_limits(within_speed, low, high)
         command, step_low, step_high = within_range, -self.velocity_limits, self.velocity_limits
         if self.max_acceleration is not None:

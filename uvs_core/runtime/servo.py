@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..config.model import ImagePathConfig
 from ..records import ControlInput, Features, Increment, JacobianEstimate, JointState, clamp_preserving_direction
 from ..stages import Controller, JacobianEstimator
 from .excitation import Excitation
+from .image_path import ImagePath
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,8 @@ class Commander:
     compensate_latency: bool = False
     goal_jacobian: np.ndarray | None = None
     excitation: Excitation | None = None
+    path: ImagePathConfig | None = None
+    planned: ImagePath | None = field(default=None, init=False)
 
     def command(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,
                 now: float) -> tuple[np.ndarray, str | None]:
@@ -119,7 +123,12 @@ class Commander:
         f = sample.features.f
         if self.compensate_latency:
             f = f + estimate.J @ (joints.q - sample.joints.q)
-        inputs = ControlInput(f, self.f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
+        f_star = self.f_star
+        if self.path is not None:
+            if self.planned is None:
+                self.planned = ImagePath(f, self.f_star, self.path)
+            f_star = self.planned.goal_for(f)
+        inputs = ControlInput(f, f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
                               self.goal_jacobian)
         u = np.asarray(self.controller.command(inputs), dtype=float)
         if u.shape != zero.shape or not np.all(np.isfinite(u)):

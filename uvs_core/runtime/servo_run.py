@@ -5,8 +5,9 @@
           ──steps──► a row of steps.jsonl ──judge──► Verdict
 
 A schedule (lockstep.py, realtime/) decides when each part runs and on which thread, passes the
-values between them, and acts on the verdict: go on, end the run (`end`), or re-probe
-(`reprobe`). The parts never reach into each other.
+values between them, and acts on the verdict: go on, end the run (`end`), re-probe
+(`reprobe`), or unwind a joint blocked at its limit (`unwind`, unwind.py). The parts never
+reach into each other.
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import numpy as np
 
 from ..config.model import PipelineConfig
 from ..context import seeded_rng
+from ..errors import ExitCode
 from ..faults.camera import injected_counts
 from ..records import Frame, JacobianEstimate, JointState
 from ..stages import CameraDriver
 from .commands import GuardedCommand
 from .estimator_feed import EstimatorFeed
 from .excitation import Excitation
+from .limit_block import limit_note
 from .progress import Progress
 from .recorder import RunRecorder
 from .sampler import FeatureSampler
@@ -31,7 +34,8 @@ from .step_rows import StepRecorder, increment_row
 from .task import Goal, go_to_start, teach_goal
 from .timing import SectionTimer
 from .truth import truth_row
-from .verdict import Judge, Verdict
+from .unwind import turn_joint
+from .verdict import CONTINUE, Judge, Verdict
 from .video import FrameVideo
 
 MAX_BRAKING_STEPS = 1000  # the guard ramps to zero in v_max / (a_max dt) steps; this only bounds a bug
@@ -73,9 +77,10 @@ class ServoRun:
             config.schedule.control_period_s, config.schedule.max_feature_age_s, config.schedule.latency_compensation,
             goal.jacobian,
             Excitation(excitation, seeded_rng(config.schedule.seed, "excitation"))
-            if excitation.amplitude > 0 else None)
+            if excitation.amplitude > 0 else None, config.task.path)
         self._steps = StepRecorder(self._recorder, self._progress, session.controller, goal, session.truth, self.timer)
-        self._judge = Judge(config, t_start, bool(session.estimator.probe_moves(session.arm.n_joints)))
+        self._judge = Judge(config, t_start, bool(session.estimator.probe_moves(session.arm.n_joints)),
+                            self.commands.guard.hard_limits)
         self._recorder.write_json("goal.json", {
             "f_star": goal.f_star, "probes": [increment_row(p) for p in probes], "J0": estimate.J,
             "goal_jacobian": goal.jacobian, "goal_probes": [increment_row(p) for p in goal.probes],
@@ -100,13 +105,15 @@ class ServoRun:
         return self.commands.limit(u, joints.q)
 
     def end_step(self, now: float, sample: FeatureSample | None, joints: JointState, sent: np.ndarray,
-                 zero_reason: str | None, estimate: JacobianEstimate) -> Verdict:
-        """Record the step commanded at `now` (`sent`, computed with `estimate`) and judge it."""
+                 zero_reason: str | None, estimate: JacobianEstimate, limited: tuple[int, ...] = ()) -> Verdict:
+        """Record the step commanded at `now` (`sent`, computed with `estimate`; `limited`: the
+        joints the guard held back by their position bound) and judge it."""
         steps, judge = self._steps, self._judge
         assert steps is not None and judge is not None, "prepare() runs first"
         self._recorder.commands(self.commands.take_received())
+        self._progress.note_limits(limit_note(limited, joints.q, self.commands.guard.hard_limits))
         recorded = steps.record(now, sample, joints, sent, zero_reason, estimate, *self.feed.take_for_record())
-        return judge.judge(recorded.step, now, recorded.error_px, zero_reason, recorded.truth)
+        return judge.judge(recorded.step, now, recorded.error_px, zero_reason, recorded.truth, limited, joints.q)
 
     def end(self, verdict: Verdict) -> None:
         """The run is over: halt the arm (later commands are dropped) and keep the verdict."""
@@ -137,6 +144,25 @@ class ServoRun:
             judge.reprobe_skipped(str(exc))
             self.feed.break_chain()  # but not the last sample: the arm moved since
             return None
+
+    # ----- a joint blocked at its limit --------------------------------------------------------------
+    def unwind(self, clock, verdict: Verdict) -> Verdict:
+        """Turn the blocked joint by verdict.turn_rad (2 pi: the same pose) with the features held:
+        no estimator update, the goal and J_hat unchanged. CONTINUE once it is turned and every
+        point is seen again; a failed verdict (exit 3) when the points do not come back."""
+        judge, blocked = self._judge, verdict.blocked
+        assert judge is not None and blocked is not None, "the judge's unwind verdict names the joint"
+        self._brake(clock)
+        outcome = turn_joint(self.commands, self.session, self.sampler, clock, self.config, blocked.joint,
+                             verdict.turn_rad)
+        self.commands.stop()
+        self.sampler.restart()
+        self.feed.break_chain()  # no increment spans the turn: q moved 2 pi, the image did not
+        judge.unwind_ended(outcome.as_dict())
+        if outcome.lost_at_end is not None:
+            return Verdict.failed(f"after unwinding joint {blocked.joint + 1}: {outcome.lost_at_end}",
+                                  ExitCode.ABORTED)
+        return CONTINUE
 
     def _brake(self, clock) -> None:
         """Come to rest within the acceleration limit (a re-probe is no emergency), then stop."""
@@ -172,6 +198,7 @@ class ServoRun:
             command_path=commands.counts.as_dict(),
             safety_limits=commands.guard.limits(),
             reprobes=judge.reprobes if judge is not None else [],
+            blocked_by_limit=judge.blocked if judge is not None else [],
             timing=self.timer.summary_ms(),
             schedule_timing=self._schedule_timing,
             stop_failures=self.session.stop_failures)

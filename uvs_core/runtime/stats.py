@@ -28,6 +28,7 @@ class RunStats:
     command_path: dict = field(default_factory=dict)
     safety_limits: dict | None = None
     reprobes: list = field(default_factory=list)
+    blocked_by_limit: list = field(default_factory=list)  # each block by a joint at its limit and what was done
     timing: dict = field(default_factory=dict)
     schedule_timing: dict | None = None
     stop_failures: list = field(default_factory=list)
@@ -66,6 +67,7 @@ def build_summary(stats: RunStats, error: BaseException | None, exit_code: int, 
         "wall_ms_per_control_step": {name: t["total_s"] * 1000.0 / max(stats.steps, 1)
                                      for name, t in stats.timing.items()},
         "reprobes": stats.reprobes,
+        "blocked_by_limit": stats.blocked_by_limit,
         "timing": stats.timing,
         "schedule_timing": stats.schedule_timing,
         "stop_failures": stats.stop_failures,

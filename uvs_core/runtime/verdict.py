@@ -1,5 +1,5 @@
 """After each recorded control step, the judge's verdict: go on, converged, failed (with the reason
-and the exit status), or re-probe. Schedules act on the verdict; the judge only decides.
+and the exit status), re-probe, or unwind a joint. Schedules act on the verdict; the judge only decides.
 
 In order, for a step at time `now` with error `error` px (NaN when unmeasured) and `zero_reason`
 (why the command was a zero for safety, or None):
@@ -8,7 +8,9 @@ In order, for a step at time `now` with error `error` px (NaN when unmeasured) a
   3. a zero for safety for longer than schedule.feature_loss_timeout_s: failed, exit 3;
   4. the error below task.tolerance_px for task.hold_steps steps in a row: converged;
   5. task.max_steps steps: failed, exit 1;
-  6. the error not down by schedule.stall_ratio over schedule.stall_window_s (stall recovery on,
+  6. blocked by a joint at its limit for task.limits.blocked_after_s (limit_block.py): unwind it
+     (task.limits.unwind, a joint it can help), else failed, exit 3, naming the joint;
+  7. the error not down by schedule.stall_ratio over schedule.stall_window_s (stall recovery on,
      re-probes left, an estimator that probes): re-probe.
 """
 
@@ -20,13 +22,16 @@ import numpy as np
 
 from ..config.model import PipelineConfig
 from ..errors import ExitCode
+from .limit_block import BlockDetector, Blocked, unwind_turn
 
 
 @dataclass(frozen=True)
 class Verdict:
-    kind: str  # "continue", "converged", "failed" or "reprobe"
+    kind: str  # "continue", "converged", "failed", "reprobe" or "unwind"
     reason: str = ""
     exit_code: int = ExitCode.OK
+    blocked: Blocked | None = None  # unwind: the joint to turn
+    turn_rad: float = 0.0  # unwind: by how much (+-2 pi)
 
     @property
     def ends_run(self) -> bool:
@@ -40,6 +45,10 @@ class Verdict:
     def reprobe(self) -> bool:
         return self.kind == "reprobe"
 
+    @property
+    def unwind(self) -> bool:
+        return self.kind == "unwind"
+
     @classmethod
     def failed(cls, reason: str, exit_code: int) -> "Verdict":
         return cls("failed", reason, exit_code)
@@ -50,7 +59,8 @@ REPROBE = Verdict("reprobe")
 
 
 class Judge:
-    def __init__(self, config: PipelineConfig, t_start: float, can_probe: bool):
+    def __init__(self, config: PipelineConfig, t_start: float, can_probe: bool,
+                 position_limits: np.ndarray | None = None):
         self.task, self.schedule, self.safety = config.task, config.schedule, config.safety
         self.t_start = t_start  # clock time of the first exploratory move at the start pose
         self.can_probe = can_probe  # the estimator has exploratory moves to re-run
@@ -59,9 +69,16 @@ class Judge:
         self._zero_since: float | None = None
         self._errors: list[float] = []  # since the start or the last re-probe, for the stall test
         self._step = 0
+        self.hard_limits = position_limits  # (n, 2) rad: without them no joint is judged blocked
+        window_s = config.task.limits.blocked_after_s if position_limits is not None else None
+        self._blocks = BlockDetector(window_s, config.schedule.stall_ratio, position_limits) \
+            if window_s is not None and position_limits is not None else None
+        self.blocked: list[dict] = []  # each time a joint at its limit blocked the run, and what was done
+        self._unwound: set[int] = set()
 
     def judge(self, step: int, now: float, error: float, zero_reason: str | None,
-              truth: dict | None = None) -> Verdict:
+              truth: dict | None = None, limited: tuple[int, ...] = (), q: np.ndarray | None = None) -> Verdict:
+        """`limited`: the joints the guard held back by their position bound this step, at `q` (n,) rad."""
         self._step = step
         left = self._left_workspace(step, truth)
         if left is not None:
@@ -86,6 +103,9 @@ class Judge:
         if step >= task.max_steps:
             return Verdict.failed(f"not converged after {task.max_steps} steps (error {error:.3f} px)",
                                   ExitCode.NOT_CONVERGED)
+        blocked = self._blocks.update(now, error, limited, q) if self._blocks is not None else None
+        if blocked is not None:
+            return self._at_limit(step, blocked)
         if self._below_tolerance == 0 and self._stalled(error):
             return REPROBE
         return CONTINUE
@@ -107,6 +127,35 @@ class Judge:
         return (schedule.reprobe_on_stall and len(self.reprobes) < schedule.max_reprobes
                 and len(self._errors) > window and error > schedule.stall_ratio * self._errors[-window - 1]
                 and self.can_probe)
+
+    def _at_limit(self, step: int, blocked: Blocked) -> Verdict:
+        """Unwind the blocking joint where that can help, else end the run naming it."""
+        limits = self.task.limits
+        turn, why_not = unwind_turn(blocked, self.hard_limits, self.safety.position_margin_rad) \
+            if limits.unwind else (None, "task.limits.unwind is off")
+        if turn is not None and blocked.joint in self._unwound:
+            turn, why_not = None, "it was unwound before and is blocked again"
+        if turn is not None and len(self._unwound) >= limits.max_unwinds:
+            turn, why_not = None, f"task.limits.max_unwinds ({limits.max_unwinds}) are spent"
+        event = {"step": step, **blocked.as_dict()}
+        self.blocked.append(event)
+        held = (f"held there {blocked.held_s:.1f} s while the error stayed at {blocked.error_px:.3f} px")
+        if turn is None:
+            event["action"] = f"ended: {why_not}"
+            return Verdict.failed(f"blocked at step {step} by {blocked.describe()} ({held}); unwinding cannot "
+                                  f"help: {why_not}", ExitCode.ABORTED)
+        event["action"] = f"unwind by {turn:+.4f} rad"
+        self._unwound.add(blocked.joint)
+        self.unwind_ended({})  # steps a realtime controller computed before it paused judge afresh
+        return Verdict("unwind", f"blocked at step {step} by {blocked.describe()} ({held}): unwinding it by "
+                                 f"{turn:+.3f} rad", blocked=blocked, turn_rad=turn)
+
+    def unwind_ended(self, outcome: dict) -> None:
+        """The unwind is over: how it went (for the summary), and the tests start afresh."""
+        self.blocked[-1].update(outcome)
+        if self._blocks is not None:
+            self._blocks.clear()
+        self._errors.clear()
 
     def reprobe_started(self) -> None:
         """A re-probe begins: note it, and judge the stall afresh after it."""

@@ -35,10 +35,12 @@ class FakeWorld:
     """q (n,) integrated from the commanded velocity at physics_rate_hz of sim time.
 
     image(q) = SQUARE + A q + B sin(q) px: a Jacobian A + B diag(cos q) that changes with q, so
-    the estimator has something to track.
+    the estimator has something to track. With `pinhole`, a camera instead (pinhole_points):
+    the same pose every 2 pi of the last joint, a roll about the optical axis.
     """
 
-    def __init__(self, physics_rate_hz: float):
+    def __init__(self, physics_rate_hz: float, pinhole: bool = False):
+        self.pinhole = pinhole
         rng = np.random.default_rng(7)
         self.A = rng.normal(0.0, 150.0, (8, N_JOINTS))
         self.B = rng.normal(0.0, 40.0, (8, N_JOINTS))
@@ -59,6 +61,8 @@ class FakeWorld:
         return self.steps * self.dt
 
     def image_points(self, q: np.ndarray) -> np.ndarray:
+        if self.pinhole:
+            return pinhole_points(q - Q_GOAL)
         return SQUARE + self.A @ (q - Q_GOAL) + self.B @ np.sin(q - Q_GOAL)
 
     def step(self, count: int) -> None:
@@ -99,6 +103,10 @@ class FakeWorld:
 class FakeArmConfig(StageConfig):
     physics_rate_hz: float = 1000.0
     velocity_limit_rad_s: float = 2.0
+    pinhole: bool = Field(False, description="the camera is a pinhole whose pose the joints set (pinhole_points): "
+                          "the last joint rolls it about its optical axis, the same image every 2 pi")
+    wrist_limits_rad: tuple[float, float] | None = Field(None, description="[low, high] of the last joint, rad "
+                                                         "(default [-pi, pi], as every joint)")
     stop_raises: bool = Field(False, description="stop() commands zero, then raises DeviceError (a driver "
                               "that cannot confirm the stop)")
 
@@ -118,7 +126,8 @@ class FakeArm(ArmDriver[FakeArmConfig]):
         return self._require_connected(self.world)
 
     def _connect(self, resources) -> None:
-        self.world = resources.get_or_create(WORLD_KEY, lambda: FakeWorld(self.config.physics_rate_hz),
+        self.world = resources.get_or_create(WORLD_KEY, lambda: FakeWorld(self.config.physics_rate_hz,
+                                                                           self.config.pinhole),
                                              close=FakeWorld.close)
 
     def _close(self) -> None:
@@ -134,7 +143,10 @@ class FakeArm(ArmDriver[FakeArmConfig]):
 
     @property
     def position_limits(self) -> np.ndarray:
-        return np.tile([-np.pi, np.pi], (N_JOINTS, 1))
+        limits = np.tile([-np.pi, np.pi], (N_JOINTS, 1))
+        if self.config.wrist_limits_rad is not None:
+            limits[-1] = self.config.wrist_limits_rad
+        return limits
 
     def read_state(self) -> JointState:
         with self._world.lock:
@@ -275,9 +287,9 @@ class FakeDots(FeatureExtractor[FakeDotsConfig]):
         self.frames += 1
         if self.config.raise_at_frame is not None and self.frames >= self.config.raise_at_frame:
             raise RuntimeError(f"fake_dots: bug at frame {self.frames}")
-        valid = np.ones(4, bool)
         f = np.array(typing.cast(PointsFrame, frame).points, float)
-        reason = None
+        valid = np.isfinite(f).reshape(4, 2).all(axis=1)  # a pinhole camera's point outside the image is NaN
+        reason = None if valid.all() else f"dot {int(np.argmin(valid)) + 1} left the image"
         if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
             valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"
         lost = self.config.lose_frames
@@ -290,6 +302,31 @@ class FakeDots(FeatureExtractor[FakeDotsConfig]):
                 valid[2], f[4:6], reason = False, np.nan, "dot 3 hidden"
         return Features(f=f, valid=valid, timestamp=frame.timestamp, seq=self.frames, frame_seq=frame.seq,
                         lost_reason=reason)
+
+
+# pinhole: the square's corners (in SQUARE's order) 0.5 m in front of the goal's camera
+BOARD = np.array([[-0.05, -0.05, 0.5], [-0.05, 0.05, 0.5], [0.05, 0.05, 0.5], [0.05, -0.05, 0.5]])
+FOCAL_PX, CENTER_PX, IMAGE_PX = 600.0, np.array([320.0, 240.0]), np.array([640.0, 480.0])
+
+
+def _rotation(axis: int, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+def pinhole_points(d: np.ndarray) -> np.ndarray:
+    """The board's corners (8,) px seen by a camera at d[:3] m from the goal's, rotated by
+    Rx(d[3]) Ry(d[4]) Rz(d[5]) (the last about its own optical axis); NaN for a corner outside the image."""
+    R = _rotation(0, d[3]) @ _rotation(1, d[4]) @ _rotation(2, d[5])
+    in_camera = (BOARD - d[:3]) @ R  # R^T (P - c), row by row
+    depth = in_camera[:, 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = CENTER_PX + FOCAL_PX * in_camera[:, :2] / depth
+    seen = (depth[:, 0] > 0.05) & np.all((uv >= 0) & (uv <= IMAGE_PX), axis=1)
+    return np.where(seen[:, None], uv, np.nan).ravel()
 
 
 STAGES = (FakeArm, FakeCamera, FakeDots)

@@ -1,7 +1,7 @@
 """The realtime schedule: the paper's structure of independent threads exchanging data through
 shared memory (shared_state.py), each at its own fixed period on the wall clock.
 
-    RealtimeRun (here)   the manager: staged start, re-probe pauses, shutdown
+    RealtimeRun (here)   the manager: staged start, re-probe and unwind pauses, shutdown
     workers.py           the thread bodies: arm, features, estimator, controller
     supervisor.py        spawns and joins the threads, keeps the first failure
     steps.py             the main thread records and judges each control step
@@ -120,7 +120,15 @@ class RealtimeRun:
                 # the threads are joined: the main thread owns the drivers
                 latest = self.state.estimate.latest()
                 assert latest is not None, "the threads start from a published estimate"
-                self.estimate = self.servo.reprobe(self.clock) or latest.value
+                verdict = self.steps.verdict
+                if verdict.unwind:  # the estimate stays as it was
+                    verdict = self.servo.unwind(self.clock, verdict)
+                    if verdict.ends_run:
+                        self.servo.end(verdict)
+                        break
+                    self.estimate = latest.value
+                else:
+                    self.estimate = self.servo.reprobe(self.clock) or latest.value
         except BaseException:
             self._shutdown()  # keeps going through a second Ctrl-C; the first error is the one raised
             raise
@@ -159,7 +167,7 @@ class RealtimeRun:
         """When the judge asked for a re-probe: stop and join the threads and record their last
         steps; True if the re-probe should go ahead."""
         supervisor = self.supervisor
-        if not self.steps.verdict.reprobe or supervisor.failure is not None:
+        if not (self.steps.verdict.reprobe or self.steps.verdict.unwind) or supervisor.failure is not None:
             return False
         supervisor.stop.set()
         supervisor.join()

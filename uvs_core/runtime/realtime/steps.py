@@ -34,6 +34,7 @@ class ControlStep:
     reason: str | None
     estimate: JacobianEstimate
     command_seq: int
+    position_limited: tuple[int, ...] = ()  # the joints the guard held back by their position bound
 
 
 class ControlSteps:
@@ -77,7 +78,8 @@ class ControlSteps:
         if self.verdict.ends_run:
             self.metrics.steps_after_stop_decision += 1  # computed before the stop decision reached the controller
             return
-        verdict = self.run.end_step(step.now, step.sample, step.joints, step.u, step.reason, step.estimate)
+        verdict = self.run.end_step(step.now, step.sample, step.joints, step.u, step.reason, step.estimate,
+                                    step.position_limited)
         if verdict.ends_run:
             self.run.end(verdict)
         if verdict is not CONTINUE:

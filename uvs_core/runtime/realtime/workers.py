@@ -129,7 +129,8 @@ def controller_worker(run: ServoRun, state: SharedState, ticker: PeriodicTicker,
         with run.timer.section("controller"):
             command = run.command(sample, estimate.value, joints.value, now)
         published = state.command.publish(command, now)
-        steps.put(ControlStep(now, sample, joints.value, command.u, command.reason, estimate.value, published.seq))
+        steps.put(ControlStep(now, sample, joints.value, command.u, command.reason, estimate.value, published.seq,
+                              command.position_limited))
         if sample is not None:
             metrics.feature_use.append(now - sample.features.timestamp)
         ticker.done(started)
