@@ -34,7 +34,7 @@ def _complex(f: np.ndarray) -> np.ndarray:
 
 
 def _flat(z: np.ndarray) -> np.ndarray:
-    return np.column_stack([z.real, z.imag]).ravel()
+    return np.column_stack([np.real(z), np.imag(z)]).ravel()
 
 
 def similarity(f0: np.ndarray, f1: np.ndarray) -> tuple[float, float]:

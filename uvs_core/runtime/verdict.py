@@ -131,6 +131,7 @@ class Judge:
     def _at_limit(self, step: int, blocked: Blocked) -> Verdict:
         """Unwind the blocking joint where that can help, else end the run naming it."""
         limits = self.task.limits
+        assert self.hard_limits is not None, "a joint is judged blocked only against its limits"
         turn, why_not = unwind_turn(blocked, self.hard_limits, self.safety.position_margin_rad) \
             if limits.unwind else (None, "task.limits.unwind is off")
         if turn is not None and blocked.joint in self._unwound:

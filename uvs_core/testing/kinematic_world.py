@@ -288,7 +288,7 @@ class FakeDots(FeatureExtractor[FakeDotsConfig]):
         if self.config.raise_at_frame is not None and self.frames >= self.config.raise_at_frame:
             raise RuntimeError(f"fake_dots: bug at frame {self.frames}")
         f = np.array(typing.cast(PointsFrame, frame).points, float)
-        valid = np.isfinite(f).reshape(4, 2).all(axis=1)  # a pinhole camera's point outside the image is NaN
+        valid: np.ndarray = np.asarray(np.isfinite(f).reshape(4, 2).all(axis=1))  # pinhole: NaN outside the image
         reason = None if valid.all() else f"dot {int(np.argmin(valid)) + 1} left the image"
         if self.config.lose_after_frames is not None and self.frames > self.config.lose_after_frames:
             valid[2], f[4:6], reason = False, np.nan, "dot 3 left the image"

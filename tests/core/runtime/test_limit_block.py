@@ -20,6 +20,7 @@ def test_a_joint_held_at_its_limit_while_the_error_stands_still_is_blocked_after
     assert feed(detector, [50.0] * 50, (1,)) is None  # 0.98 s: not yet
     blocked = detector.update(1.0, 50.0, (1,), np.array([0.0, -6.26]))
     assert blocked == Blocked(1, -6.26, -2 * np.pi, "lower", 50.0, 1.0)
+    assert blocked is not None
     assert blocked.describe() == "joint 2 (q[1]) at its lower limit: q = -6.260 rad, limit -6.283 rad"
 
 
