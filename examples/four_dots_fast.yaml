@@ -60,6 +60,8 @@ task:
   tolerance_px: 0.1
   hold_steps: 50
   max_steps: 3000
+  limits:
+    unwind: true                # a wrist blocked at its +-2 pi limit turns by 2 pi the other way (docs/limits.md)
 
 schedule:
   mode: lockstep
