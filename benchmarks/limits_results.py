@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import collections
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -48,6 +49,9 @@ def summarise(rows: list[dict]) -> dict:
                                                                     if t["success"]]))
                       if any(t["success"] for t in trials) else None,
                       "blocked_ends": sum("blocked at step" in t["end_reason"] for t in trials),
+                      "held_at_limit_before_the_end_s": sorted({float(m.group(1)) for t in trials
+                                                                if (m := re.search(r"held there ([0-9.]+) s",
+                                                                                   t["end_reason"]))}),
                       "max_retreat_m": retreats and {"median": float(np.median(retreats)),
                                                      "max": float(max(retreats))} or None}
     return table
