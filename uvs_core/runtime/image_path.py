@@ -14,7 +14,8 @@ image alone, from the first image f0 and the goal f* (no calibration):
 
 Each goal is a rotation of at most max_rotation from the one before, which the plain law
 reaches turning, not retreating; the law servos to goal k until its error is below switch_px,
-then to the next; the last goal is f* itself. Failure cases (docs/limits.md): theta is
+then to the next; the last goal is f* itself. J* (probed at f*) is the Jacobian of the last goal
+only: toward an intermediate one the law gets J_hat in its place. Failure cases (docs/limits.md): theta is
 ambiguous at exactly 180 deg (either way is taken, the joint limits are not known here); a
 path whose intermediate poses leave the image or the arm's range is not detected in advance.
 """
@@ -65,6 +66,11 @@ class ImagePath:
         self.rotation_rad, self.scale = theta, scale
         self.switch_px = config.switch_px
         self.index = 0
+
+    @property
+    def at_last(self) -> bool:
+        """Whether the goal now is f* itself."""
+        return self.index == len(self.goals) - 1
 
     def goal_for(self, f: np.ndarray) -> np.ndarray:
         """The goal to servo to at features f (m,): the next one once f is within switch_px of this."""

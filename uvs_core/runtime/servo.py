@@ -123,13 +123,15 @@ class Commander:
         f = sample.features.f
         if self.compensate_latency:
             f = f + estimate.J @ (joints.q - sample.joints.q)
-        f_star = self.f_star
+        f_star, goal_jacobian = self.f_star, self.goal_jacobian
         if self.path is not None:
             if self.planned is None:
                 self.planned = ImagePath(f, self.f_star, self.path)
             f_star = self.planned.goal_for(f)
+            if not self.planned.at_last:  # J* is f*'s Jacobian; at an intermediate goal J_hat stands in
+                goal_jacobian = estimate.J
         inputs = ControlInput(f, f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
-                              self.goal_jacobian)
+                              goal_jacobian)
         u = np.asarray(self.controller.command(inputs), dtype=float)
         if u.shape != zero.shape or not np.all(np.isfinite(u)):
             return zero, f"controller {self.controller.name!r} gave a non-finite or mis-shaped command {u.tolist()}"
