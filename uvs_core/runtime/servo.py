@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..config.model import ImagePathConfig
 from ..records import ControlInput, Features, Increment, JacobianEstimate, JointState, clamp_preserving_direction
 from ..stages import Controller, JacobianEstimator
 from .excitation import Excitation
+from .image_path import ImagePath
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,8 @@ class Commander:
     compensate_latency: bool = False
     goal_jacobian: np.ndarray | None = None
     excitation: Excitation | None = None
+    path: ImagePathConfig | None = None
+    planned: ImagePath | None = field(default=None, init=False)
 
     def command(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,
                 now: float) -> tuple[np.ndarray, str | None]:
@@ -123,8 +127,15 @@ class Commander:
             f = f + estimate.J @ (joints.q - sample.joints.q)
             if estimate.target_velocity is not None:
                 f = f + estimate.target_velocity * age
-        inputs = ControlInput(f, self.f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
-                              self.goal_jacobian)
+        f_star, goal_jacobian = self.f_star, self.goal_jacobian
+        if self.path is not None:
+            if self.planned is None:
+                self.planned = ImagePath(f, self.f_star, self.path)
+            f_star = self.planned.goal_for(f)
+            if not self.planned.at_last:  # J* is f*'s Jacobian; at an intermediate goal J_hat stands in
+                goal_jacobian = estimate.J
+        inputs = ControlInput(f, f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
+                              goal_jacobian)
         u = np.asarray(self.controller.command(inputs), dtype=float)
         if u.shape != zero.shape or not np.all(np.isfinite(u)):
             return zero, f"controller {self.controller.name!r} gave a non-finite or mis-shaped command {u.tolist()}"
