@@ -2,12 +2,12 @@
 # Install uvs from this checkout: system packages (Vulkan CPU driver for SAPIEN), then a virtual
 # environment .venv with uvs and its built-in plugins; with --test also the test tools and the
 # optional extras the tests exercise (Ray for `uvs bench --engine ray`, rerun for the live view,
-# rosbags and mcap for `uvs export`, gymnasium for uvs_plugins.gym_env).
+# rosbags and mcap for `uvs export`, gymnasium for uvs_plugins.gym_env, MkDocs for the docs site).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 extras="sim"
 case "${1:-}" in
-  --test) extras="sim,dev,ray,viewer,export,gym" ;;
+  --test) extras="sim,dev,ray,viewer,export,gym,docs" ;;
   "") ;;
   *) echo "usage: scripts/install.sh [--test]" >&2; exit 2 ;;
 esac
