@@ -19,10 +19,8 @@ BORDER_MARGIN_PX = 2.0
 def dot_images(truth: TruthModel, q: np.ndarray) -> DiscImages:
     """The four dots' images at joint positions q (n,), rad, through truth.intrinsics."""
     assert truth.intrinsics is not None, "the camera mounts its intrinsics first"
-    T = truth.cam2world(q)
-    R = T[:3, :3]
-    centers = (truth.target.centers_world - T[:3, 3]) @ R
-    normal = R.T @ truth.target.board_pose[:3, 2]  # the board's up, in the optical frame
+    centers = truth.points_in_camera(q)
+    normal = truth.board_normal_in_camera(q)  # the board's (or the tool plate's) up, in the optical frame
     return disc_images(centers, np.tile(normal, (len(centers), 1)), truth.target.radii, truth.intrinsics)
 
 

@@ -16,7 +16,6 @@ from uvs_core.errors import DeviceError
 from uvs_core.records import GroundTruth
 
 from ..sapien_sim.geometry.camera_spec import CameraSpec, Intrinsics
-from ..sapien_sim.geometry.projection import TruthModel
 from ..sapien_sim.geometry.world_config import WorldConfig, WorldGeometry
 from ..sapien_sim.physics_thread import PhysicsThread
 from .drive import DriveModel, load_drive_model
@@ -36,7 +35,7 @@ class ProjectedWorld:
         self.drive = DriveModel(load_drive_model(self.config, options_key), self.lower, self.upper, self.dt)
         if self.drive.n != self.n:
             raise DeviceError(f"projected_arm: the drive model has {self.drive.n} joints, the URDF {self.n}")
-        self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
+        self.truth = self.geometry.truth_model()
         self.camera: CameraSpec | None = None
         self._steps = 0
         self._command = np.zeros(self.n)

@@ -94,8 +94,10 @@ def setup_drives(robot, config: WorldConfig) -> None:
         joint.set_drive_properties(config.drive_stiffness, config.drive_damping, mode="acceleration")
 
 
-def add_props(sapien, scene, geometry: WorldGeometry) -> None:
-    """Visual-only floor, pedestal, dark board and white dots (nothing collides)."""
+def add_props(sapien, scene, geometry: WorldGeometry):
+    """Visual-only floor, pedestal, and the dark board with white dots, or, for a fixed camera,
+    its stand and the tool's plate (eye_to_hand_props.py); nothing collides. Returns None, or
+    the fixed camera's (mount entity, plate actor)."""
     cfg, Pose = geometry.config, sapien.Pose
 
     def static(name, add):
@@ -106,6 +108,9 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
     static("floor", lambda b: b.add_box_visual(Pose([0, 0, -0.01]), [3, 3, 0.01], FLOOR))
     x, y, z = cfg.robot_base_xyz
     static("pedestal", lambda b: b.add_box_visual(Pose([x, y, z / 2]), [0.1, 0.1, z / 2], PEDESTAL))
+    if geometry.fixed_camera is not None:
+        from .eye_to_hand_props import add_fixed_camera_props
+        return add_fixed_camera_props(sapien, scene, geometry, BOARD, DOT, DOT_HALF_THICKNESS, X_TO_Z)
     half = cfg.board_size_m / 2
     board_pose = Pose(geometry.board_pose.astype(np.float32))
 
@@ -118,10 +123,12 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> None:
         builder.set_initial_pose(board_pose)
 
     static("target_board", board)
+    return None
 
 
 def mount_camera(sapien, scene, link_entity, camera: CameraSpec):
-    """A camera rendering supersample x the image size, mounted on the optical-frame link."""
+    """A camera rendering supersample x the image size, mounted on the optical-frame link (or
+    the fixed camera's mount entity)."""
     pose = np.eye(4)
     pose[:3, :3] = OPTICAL_TO_SAPIEN_CAMERA
     size, k = camera.intrinsics, camera.supersample

@@ -17,8 +17,8 @@ from uvs_core.records import GroundTruth
 
 from . import scene_setup
 from .eye_renderer import EyeRenderer
+from .eye_to_hand_props import place_plate
 from .geometry.camera_spec import CameraSpec, Intrinsics
-from .geometry.projection import TruthModel
 from .geometry.world_config import WorldConfig, WorldGeometry
 from .physics_thread import PhysicsThread
 from .render_process import RenderProcess
@@ -39,13 +39,15 @@ class SimWorld:
         self.robot = scene_setup.load_robot(sapien, self.scene, self.geometry)
         self.robot.set_sleep_threshold(0.0)  # a sleeping articulation ignores tiny velocity commands
         scene_setup.setup_drives(self.robot, self.config)
-        scene_setup.add_props(sapien, self.scene, self.geometry)
+        fixed = scene_setup.add_props(sapien, self.scene, self.geometry)
         self._joints = self.robot.get_active_joints()
         self._camera_link = self.robot.find_link_by_name(self.config.camera_link)
+        # eye-to-hand: the camera on its stand, the plate put at the tool before each render
+        self._camera_mount, self._plate = fixed if fixed is not None else (self._camera_link.entity, None)
         self.dt = 1.0 / self.config.physics_rate_hz
         self.n = len(self._joints)
         self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
-        self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
+        self.truth = self.geometry.truth_model()
         self._renderer: EyeRenderer | None = None
         self._render_process: RenderProcess | None = None
         self._steps = 0
@@ -141,11 +143,12 @@ class SimWorld:
 
     # ----- camera ------------------------------------------------------------------------------
     def mount_camera(self, camera: CameraSpec) -> None:
-        """Mount the eye-in-hand camera on the optical-frame link (one camera per world)."""
+        """Mount the camera on the optical-frame link, or on its stand for camera_mount 'fixed'
+        (one camera per world)."""
         with self.lock:
             if self._renderer is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
-            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, camera)
+            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_mount, camera)
             self.truth.intrinsics = camera.intrinsics
 
     @property
@@ -172,6 +175,8 @@ class SimWorld:
         with self.lock:
             robot, _ = self._check_open()
             if self._render_process is None:
+                if self._plate is not None:
+                    place_plate(self._sapien, self._plate, self.geometry, robot.get_qpos().astype(np.float64))
                 return self._renderer.render(), self.sim_time
             q, captured = robot.get_qpos(), self.sim_time
         return self._render_process.render(q), captured  # outside the lock: physics goes on meanwhile

@@ -77,6 +77,9 @@ class StartDistribution(BaseModel):
                                             "from 0.5 m in the default world, so 0.6 is 0.1 m farther back)")
     margin_px: float = Field(default=30.0, ge=0,
                              description="every dot's rim at least this far inside the image at the start, px")
+    facing_deg: float = Field(default=90.0, gt=0, le=90,
+                              description="the board's (eye-to-hand: the tool plate's) normal at most this far "
+                              "from the line of sight to the camera at the start, deg (90: any pose that shows it)")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -111,6 +114,26 @@ def sample_start_pose(rng: np.random.Generator, desired_pose: np.ndarray, desire
     return desired_pose @ offset, roll
 
 
+def start_tip_pose(truth: TruthModel, desired_joints: np.ndarray, camera_start: np.ndarray) -> np.ndarray:
+    """The tip pose (4, 4) of a start given as the camera's pose `camera_start` (4, 4) in the goal
+    view's world. Hand mount: that pose itself. Fixed mount: the camera stays; the tool moves the
+    plate so that the camera sees it from where camera_start would: the same camera-to-target
+    pose, so one start description serves both mounts."""
+    if truth.fixed_camera is None:
+        return camera_start
+    camera, tool = truth.fixed_camera, truth.chain.tip_pose(desired_joints, truth.robot_base)
+    # target in camera at the start = inv(camera_start) @ target2world; moved into the real camera
+    return camera @ np.linalg.solve(camera_start, tool)
+
+
+def facing_angle_deg(truth: TruthModel, q: np.ndarray) -> float:
+    """Angle between the board's (plate's) normal and its centre's line of sight to the camera, deg."""
+    camera, target = truth.cam2world(q), truth.target2world(q)
+    to_camera = camera[:3, 3] - target[:3, 3]
+    cos = float(target[:3, 2] @ to_camera / np.linalg.norm(to_camera))
+    return math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+
+
 def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Generator, desired_joints: np.ndarray,
                  distribution: StartDistribution = DEFAULT_STARTS, stats: dict | None = None,
                  max_draws: int = 1000) -> np.ndarray:
@@ -119,22 +142,25 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
     Draws a start optical-frame pose from `distribution` relative to the desired one, solves IK
     from desired_joints with joint 6 turned by the roll, and redraws unless the solution
     converged, stays on the desired's elbow/wrist branch within the joint limits, and shows
-    every dot's rim >= margin_px inside the image. `geometry` and `truth` (a TruthModel with the
+    every dot's rim >= margin_px inside the image, facing the camera within facing_deg. With a
+    fixed camera the draw is the camera-to-target pose, made by moving the plate (start_tip_pose).
+    `geometry` and `truth` (a TruthModel with the
     camera's intrinsics) need no simulator. `stats`, if given, accumulates 'draws' and
-    rejections per reason ('ik', 'branch', 'image'). Raises NoAcceptableStart when none of
+    rejections per reason ('ik', 'branch', 'image', 'facing'). Raises NoAcceptableStart when none of
     max_draws draws is acceptable.
     """
     desired_joints = np.asarray(desired_joints, dtype=float)
     desired_pose = truth.cam2world(desired_joints)
-    board_normal = geometry.board_pose[:3, 2]
-    desired_distance = float((desired_pose[:3, 3] - geometry.board_pose[:3, 3]) @ board_normal)
+    target = truth.target2world(desired_joints)
+    desired_distance = float((desired_pose[:3, 3] - target[:3, 3]) @ target[:3, 2])
     stats = stats if stats is not None else {}
     for _ in range(max_draws):
         stats["draws"] = stats.get("draws", 0) + 1
         pose, roll = sample_start_pose(rng, desired_pose, desired_distance, distribution)
         seed = desired_joints.copy()
         seed[-1] += roll
-        q, converged = solve_pose(geometry.chain, geometry.robot_base, pose, seed)
+        q, converged = solve_pose(geometry.chain, geometry.robot_base, start_tip_pose(truth, desired_joints, pose),
+                                  seed)
         if not converged:
             reason = "ik"
         elif (np.sign(q[2]) != np.sign(desired_joints[2])
@@ -142,6 +168,8 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
             reason = "branch"
         elif not truth.inside_image(q, distribution.margin_px):
             reason = "image"
+        elif facing_angle_deg(truth, q) > distribution.facing_deg:
+            reason = "facing"
         else:
             return q
         stats[reason] = stats.get(reason, 0) + 1
@@ -150,7 +178,8 @@ def random_start(geometry: WorldGeometry, truth: TruthModel, rng: np.random.Gene
 
 REJECTIONS = {"ik": "the arm cannot reach the camera pose (IK did not converge)",
               "branch": "the arm reaches the pose only on another elbow/wrist branch than the goal's",
-              "image": "a dot's rim is less than margin_px inside the image (or out of it)"}
+              "image": "a dot's rim is less than margin_px inside the image (or out of it)",
+              "facing": "the board (plate) turns more than facing_deg away from the camera"}
 
 
 class NoAcceptableStart(RuntimeError):
@@ -170,4 +199,4 @@ def scenario_truth(world: WorldConfig | None = None,
     seen by a camera with `intrinsics` (default: sapien_camera's defaults), for drawing starts."""
     geometry = WorldGeometry(world if world is not None else WorldConfig())
     intrinsics = intrinsics if intrinsics is not None else DEFAULT_INTRINSICS
-    return geometry, TruthModel(geometry.chain, geometry.robot_base, geometry.target, intrinsics)
+    return geometry, geometry.truth_model(intrinsics)

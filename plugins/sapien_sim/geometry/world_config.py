@@ -14,7 +14,8 @@ from uvs_core.errors import ConfigError
 from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
-from .projection import DotTarget
+from .mount import FixedCamera, ToolPlate
+from .projection import DotTarget, TruthModel
 
 BUILTIN_PREFIX = "builtin:"
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the built-in URDFs ship with the plugin
@@ -49,6 +50,14 @@ class WorldConfig(StageConfig):
     dot_spacing_m: float = Field(default=0.10, gt=0, description="side of the square of dot centres, m")
     dot_radius_m: float = Field(default=0.011, gt=0, description="radius of dots 2-4, m")
     big_dot_scale: float = Field(default=1.5, gt=1, description="radius of dot 1 / radius of dots 2-4 (the label cue)")
+    camera_mount: Literal["hand", "fixed"] = Field(default="hand", description="'hand': the camera on the "
+                                                  "camera_link, looking at the dots on the floor board (eye-in-hand); "
+                                                  "'fixed': the camera on a stand at fixed_camera, watching the dots "
+                                                  "on the plate the camera_link carries (eye-to-hand; no floor board)")
+    fixed_camera: FixedCamera = Field(default_factory=FixedCamera, description="camera_mount 'fixed': the camera's "
+                                      "pose on its stand")
+    tool_plate: ToolPlate = Field(default_factory=ToolPlate, description="camera_mount 'fixed': the plate with the "
+                                  "dots, carried by the camera_link")
     render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
@@ -85,8 +94,15 @@ class WorldGeometry:
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
-        self.target = DotTarget.square(self.board_pose, config.dot_spacing_m, config.dot_radius_m,
-                                       config.big_dot_scale)
+        self.fixed_camera = config.fixed_camera.pose() if config.camera_mount == "fixed" else None
+        # the dots' frame: the board in world (hand), or the plate in the tool frame (fixed)
+        self.plate_in_tool = config.tool_plate.pose_in_tool()
+        dots_frame = self.board_pose if self.fixed_camera is None else self.plate_in_tool
+        self.target = DotTarget.square(dots_frame, config.dot_spacing_m, config.dot_radius_m, config.big_dot_scale)
+
+    def truth_model(self, intrinsics=None) -> TruthModel:
+        """The ground truth of this world seen by a camera with `intrinsics` (None: mounted later)."""
+        return TruthModel(self.chain, self.robot_base, self.target, intrinsics, self.fixed_camera)
 
     def view_pose(self, distance_m: float, roll_deg: float = 0.0) -> np.ndarray:
         """Optical-frame pose (4, 4) on the board normal through the board centre, looking at it
