@@ -4,8 +4,9 @@
 # tool carries (docs/eye-to-hand.md). The paper's task seen from there: the goal shows the plate
 # 0.5 m in front of the camera, facing it (the eye-in-hand goal image); the start has the
 # plate rolled 90 deg about the optical axis and 0.8 m away. Everything after the world is
-# examples/four_dots_fast.yaml, unchanged: an uncalibrated Jacobian does not care where the
-# camera is (plugins/sapien_sim/geometry/eye_to_hand.py derives the joints).
+# examples/four_dots_fast.yaml: an uncalibrated Jacobian does not care where the
+# camera is (plugins/sapien_sim/geometry/eye_to_hand.py derives the joints), but for the dither,
+# which is off (benchmarks/suites/eye_to_hand.yaml compares both).
 #
 #   uvs run examples/eye_to_hand.yaml
 #   uvs run examples/eye_to_hand.yaml --set arm.type=projected_arm --set camera.type=projected_camera \
@@ -49,7 +50,7 @@ controller:
   max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
 
 excitation:
-  amplitude: 0.6                # dither speed = 0.6 x the commanded speed, at right angles to it
+  amplitude: 0.0                # no dither here: with four_dots_fast's 0.6 the paper start stalls at ~5 px
   period_s: 0.08
   fade_below_px: 5.0
 

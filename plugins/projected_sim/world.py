@@ -116,9 +116,10 @@ class ProjectedWorld:
         if self.truth.intrinsics is None:
             raise DeviceError("projected_arm: ground truth needs the camera's intrinsics; connect a projected_camera")
         cam2world, features, jacobian, points = self.truth.evaluate(q)
-        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian,
-                           extra={"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix,
-                                  "sim_time": t})
+        extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
+        if self.truth.fixed_camera is not None:  # the target moves with the tool
+            extra["target2world"] = self.truth.target2world(q)
+        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def close(self) -> None:
         if self.closed:

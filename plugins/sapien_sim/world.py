@@ -190,9 +190,10 @@ class SimWorld:
         if self.truth.intrinsics is None:
             raise DeviceError("sapien_arm: ground truth needs the camera's intrinsics; connect a sapien_camera")
         cam2world, features, jacobian, points = self.truth.evaluate(q)
-        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian,
-                           extra={"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix,
-                                  "sim_time": t})
+        extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
+        if self.truth.fixed_camera is not None:  # the target moves with the tool
+            extra["target2world"] = self.truth.target2world(q)
+        return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def link_pose(self) -> np.ndarray:
         """SAPIEN's (float32) pose (4, 4) of the camera link, for cross-checking the float64 chain."""

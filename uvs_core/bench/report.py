@@ -18,9 +18,14 @@ from .provenance import describe as describe_provenance
 from .results import latest_by_key, read_results
 from .trials import PATH_FRACTIONS
 
+# excursion.py's metrics, a median each over a variant's finished trials
+EXCURSIONS = ("feature_excursion_px", "camera_translation_excursion_m", "camera_rotation_excursion_deg",
+              "joint_limit_margin_rad")
+
 COLUMNS = ("variant", "trials", "failed", "success_pct", "time_median_s", "time_p90_s", "ratio_to_baseline",
            "true_error_median_px", "reprobes_median", "J_hat_error_median", "J_hat_error_max", "compute_ms_median",
-           "converged", "ended_clean", "record_lines_lost", "velocity_excess", "acceleration_excess", "position_excess")
+           "converged", "ended_clean", "record_lines_lost", "velocity_excess", "acceleration_excess", "position_excess",
+           *(f"{name}_median" for name in EXCURSIONS))
 HEADER = ("| variant | trials | success | median time s | p90 time s | ratio to baseline | median true error px "
           "| median re-probes | median ‖Ĵ−J‖/‖J‖ | max ‖Ĵ−J‖/‖J‖ | est+ctrl ms/step |")
 
@@ -64,6 +69,7 @@ def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
         "ended_clean": sum(bool(r.get("ended_clean")) for r in ok),
         "record_lines_lost": sum(r.get("record_lines_lost") or 0 for r in ok),
         **{name: _largest(r.get(name) for r in ok) for name in EXCESSES},
+        **{f"{name}_median": _median(r.get(name) for r in ok) for name in EXCURSIONS},
     }
 
 

@@ -9,7 +9,9 @@ exit_code, end_reason, steps, time_to_converge_s (from the first exploratory mov
 to convergence), sim_time_s, goal_probe_time_s, final_error_px, final_true_error_px, reprobes,
 faults_injected, J_hat_error_median / _max / _path (||J_hat - J||_F / ||J||_F over the run, and
 at 21 evenly spaced fractions of its steps), compute_ms (estimator + controller per control
-step), wall_time_s, start_joints; trial_wall_s always; run_dir when the run was kept.
+step), wall_time_s, feature_excursion_px, camera_translation_excursion_m,
+camera_rotation_excursion_deg, joint_limit_margin_rad (excursion.py), start_joints;
+trial_wall_s always; run_dir when the run was kept.
 """
 
 from __future__ import annotations

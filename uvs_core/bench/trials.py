@@ -18,6 +18,7 @@ import numpy as np
 
 from ..capabilities import RandomStarts
 from ..errors import ExitCode
+from .excursion import excursion_metrics
 from .suite import LoadedSuite, RandomStart
 
 # J_hat error along the path is kept at these fractions of a run's control steps (0 = first step)
@@ -172,8 +173,10 @@ def _run(trial: Trial, run_dir: Path) -> dict:
         raise KeyboardInterrupt(result.summary["end_reason"])
     summary = result.summary
     rows = read_steps(result.run_dir)
+    goal_file = Path(result.run_dir) / "goal.json"
+    goal = json.loads(goal_file.read_text()) if goal_file.exists() else {}
     return {**metrics(summary, rows, pipeline.config.task.tolerance_px, read_commands(result.run_dir)),
-            "start_joints": start}
+            **excursion_metrics(rows, goal, summary), "start_joints": start}
 
 
 def metrics(summary: dict, rows: list[dict], tolerance_px: float, commands: list[dict] | None = None) -> dict:

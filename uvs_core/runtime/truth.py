@@ -18,8 +18,18 @@ def pose_error(cam2world: np.ndarray, goal_cam2world: np.ndarray) -> tuple[float
 
 
 def truth_row(truth: GroundTruth, goal: GroundTruth | None) -> dict:
+    """A step's ground truth. A world whose target moves (eye-to-hand: the dots on the tool) puts
+    its pose in truth.extra["target2world"]; the row then has it, and the pose error is of the
+    camera relative to the target, the pose the image depends on."""
     row: dict[str, Any] = {"cam2world": truth.cam2world, "f": truth.features, "J": truth.jacobian}
+    moving = "target2world" in truth.extra
+    if moving:
+        row["target2world"] = truth.extra["target2world"]
     if goal is not None:
         row["error_px"] = float(np.linalg.norm(goal.features - truth.features))
-        row["translation_error_mm"], row["rotation_error_deg"] = pose_error(truth.cam2world, goal.cam2world)
+        if moving and "target2world" in goal.extra:
+            pose, goal_pose = (np.linalg.solve(t.extra["target2world"], t.cam2world) for t in (truth, goal))
+        else:
+            pose, goal_pose = truth.cam2world, goal.cam2world
+        row["translation_error_mm"], row["rotation_error_deg"] = pose_error(pose, goal_pose)
     return row

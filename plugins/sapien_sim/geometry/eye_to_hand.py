@@ -1,7 +1,8 @@
 """The eye-to-hand scenario: the paper's task seen from a camera on a stand.
 
 World: `camera_mount: fixed` with the default fixed_camera (at (-0.35, -0.95, 0.75) m beside
-the arm, looking along world +y and 17 deg down, image up = world up) and tool_plate (0.16 m, dots as on the floor board). Desired: the
+the arm, looking along world +y and 17 deg down, image up = world up) and tool_plate (0.16 m,
+dots as on the floor board). Desired: the
 plate's centre on the optical axis 0.5 m from the camera, facing it, so the goal image is the
 eye-in-hand one (a 120 px square, dot 1 top-left). Start: the paper's relative motion, the
 camera-to-plate pose rolled +90 deg about the optical axis and 0.3 m farther (0.8 m): the
@@ -46,11 +47,11 @@ def solve_relative_start(geometry: WorldGeometry, desired: np.ndarray, offset: n
     (4, 4, in the goal's optical frame), either mount; IK seeded from `desired` with joint 6
     turned by roll_rad unless `seed` is given. RuntimeError when IK does not converge."""
     truth = geometry.truth_model()
+    start_seed = np.array(desired, float) if seed is None else np.asarray(seed, float)
     if seed is None:
-        seed = desired.copy()
-        seed[-1] += roll_rad
+        start_seed[-1] += roll_rad
     tip = start_tip_pose(truth, desired, truth.cam2world(desired) @ offset)
-    q, converged = solve_pose(geometry.chain, geometry.robot_base, tip, seed)
+    q, converged = solve_pose(geometry.chain, geometry.robot_base, tip, start_seed)
     if not converged:
         raise RuntimeError(f"IK did not converge for the tip pose\n{tip}")
     return q

@@ -1,0 +1,73 @@
+"""Write benchmarks/suites/canonical.yaml from the canonical tasks
+(plugins/sapien_sim/geometry/canonical.py): each task's goal and start joints, for the camera on
+the hand and on its stand. Rerun after changing a task, the URDF or the world layout.
+
+    python benchmarks/canonical_suite.py
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from uvs_plugins.sapien_sim.geometry.canonical import canonical_tasks, task_joints
+from uvs_plugins.sapien_sim.geometry.eye_to_hand import DESIRED_SEED as EYE_TO_HAND_SEED
+from uvs_plugins.sapien_sim.geometry.scenario import DESIRED_SEED
+from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig, WorldGeometry
+
+SUITE = Path(__file__).resolve().parent / "suites" / "canonical.yaml"
+MOUNTS = {"hand": ([], DESIRED_SEED),
+          "fixed": (["arm.world.camera_mount=fixed", "excitation.amplitude=0"], EYE_TO_HAND_SEED)}
+HEAD = """# yaml-language-server: $schema=../../schemas/suite.schema.json
+# The field's canonical tasks (docs/results-canonical.md; the tasks: plugins/sapien_sim/geometry/
+# canonical.py), written by benchmarks/canonical_suite.py: do not edit the joints by hand. Each
+# task for the camera on the hand (_hand) and on its stand (_fixed: eye-to-hand, no dither, as
+# examples/eye_to_hand.yaml), every built-in estimator in the fast pipeline and the oracle, on
+# the projection backend. One trial each: the starts are fixed, the seed only moves the
+# measurement noise.
+#
+#   uvs bench benchmarks/suites/canonical.yaml --jobs 2
+#   python scripts/results_canonical.py bench-out/canonical.jsonl
+name: canonical
+pipeline: ../../examples/four_dots_fast.yaml
+world: projected
+set: [task.max_steps=2500, schedule.reprobe_on_stall=false]
+trials: 1
+baseline: oracle
+variants:
+  - name: fast                      # robust_kalman
+  - {name: kalman, set: ["estimator={type: kalman}"]}
+  - {name: adaptive_kalman, set: ["estimator={type: adaptive_kalman, method: fading}"]}
+  - {name: broyden, set: ["estimator={type: broyden}"]}
+  - {name: rls, set: ["estimator={type: rls}"]}
+  - {name: windowed_ls, set: ["estimator={type: windowed_ls}"]}
+  - {name: oracle, set: ["estimator={type: oracle}", excitation.amplitude=0]}
+scenarios:
+"""
+
+
+def joints(q: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.6f}" for v in q) + "]"
+
+
+def main() -> None:
+    lines = [HEAD.rstrip("\n")]
+    for task in canonical_tasks():
+        for mount, (overrides, seed) in MOUNTS.items():
+            geometry = WorldGeometry(WorldConfig(camera_mount=mount))
+            try:
+                desired, start = task_joints(geometry, task, seed)
+            except RuntimeError:
+                lines.append(f"  # {task.name}_{mount}: the arm cannot reach the start ({task.about})")
+                continue
+            sets = [*overrides, f"task.desired.from_joints={joints(desired)}", f"task.start.joints={joints(start)}"]
+            lines.append(f"  - name: {task.name}_{mount}          # {task.about}")
+            lines.append("    set:")
+            lines += [f"      - \"{item}\"" for item in sets]
+    SUITE.write_text("\n".join(lines) + "\n")
+    print(f"wrote {SUITE}")
+
+
+if __name__ == "__main__":
+    main()
