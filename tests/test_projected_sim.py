@@ -227,7 +227,9 @@ def test_world_projected_puts_every_built_in_suite_on_the_projection_backend(uvs
     """`world: projected` validates every (variant, scenario) pipeline of the suite with the
     projection backend's stages in place of the SAPIEN ones."""
     from uvs_core.bench.suite import load_suite
-    text = suite.read_text().replace("\nname:", "\nworld: projected\nname:", 1)
+    text = suite.read_text()
+    if "\nworld: projected\n" not in text:  # suites already on the projection backend stay as they are
+        text = text.replace("\nname:", "\nworld: projected\nname:", 1)
     copy = suite.parent / f".projected-{suite.name}"  # next to the original: its pipelines are relative
     try:
         copy.write_text(text)
