@@ -1,0 +1,57 @@
+"""A docs page of a published suite's tables (benchmarks/results/<suite>.json, written by
+publish_results.py): per scenario, each variant's success, time, paired ratio to the baseline
+and excursions, under the provenance. The prose around the tables lives in the page's intro file.
+
+    .venv/bin/python benchmarks/results_page.py benchmarks/results/eye_to_hand.json \
+        docs/results-eye-to-hand.md --intro benchmarks/results/eye_to_hand.intro.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+COLUMNS = (("variant", "variant", "{}"), ("trials", "trials", "{}"), ("success_pct", "success %", "{:.0f}"),
+           ("time_median_s", "median time s", "{:.2f}"), ("ratio_to_baseline", "paired ratio to baseline", "{:.2f}"),
+           ("true_error_median_px", "median true error px", "{:.3f}"), ("reprobes_median", "re-probes", "{:.0f}"),
+           ("feature_excursion_px_median", "feature excursion px", "{:.1f}"),
+           ("camera_translation_excursion_m_median", "camera excursion mm", "{:.0f}", 1000.0),
+           ("camera_rotation_excursion_deg_median", "camera excursion deg", "{:.1f}"),
+           ("joint_limit_margin_rad_median", "joint-limit margin rad", "{:.2f}"))
+
+
+def cell(row: dict, column: tuple) -> str:
+    value = row.get(column[0])
+    if value is None:
+        return "–"
+    scale = column[3] if len(column) > 3 else 1.0
+    return column[2].format(value * scale if isinstance(value, float) else value)
+
+
+def page(record: dict, intro: str) -> str:
+    lines = [intro.rstrip(), "", f"Suite `{record['suite']}`: `{record['command']}`; {record['trials']} trials, "
+             f"written {record['date']}, {record['machine']['cpus']} CPUs (the commit is in the results file). Medians over each variant's finished trials "
+             "(times over its successes; the ratio over the seeds both it and the baseline solved).", ""]
+    if record.get("note"):
+        lines += [f"Note: {record['note']}", ""]
+    for scenario, table in record["tables"].items():
+        lines += [f"### {scenario}", "", "| " + " | ".join(c[1] for c in COLUMNS) + " |",
+                  "|" + "---|" * len(COLUMNS)]
+        lines += ["| " + " | ".join(cell(row, c) for c in COLUMNS) + " |" for row in table]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("results", type=Path)
+    parser.add_argument("page", type=Path)
+    parser.add_argument("--intro", type=Path, required=True, help="markdown put above the tables")
+    args = parser.parse_args()
+    args.page.write_text(page(json.loads(args.results.read_text()), args.intro.read_text()))
+    print(f"wrote {args.page}")
+
+
+if __name__ == "__main__":
+    main()
