@@ -31,7 +31,8 @@ def cell(row: dict, column: tuple) -> str:
 
 def page(record: dict, intro: str) -> str:
     lines = [intro.rstrip(), "", f"Suite `{record['suite']}`: `{record['command']}`; {record['trials']} trials, "
-             f"written {record['date']}, {record['machine']['cpus']} CPUs (the commit is in the results file). Medians over each variant's finished trials "
+             f"written {record['date']}, {record['machine']['cpus']} CPUs (the commit is in the results "
+             "file). Medians over each variant's finished trials "
              "(times over its successes; the ratio over the seeds both it and the baseline solved).", ""]
     if record.get("note"):
         lines += [f"Note: {record['note']}", ""]
