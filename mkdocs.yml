@@ -58,6 +58,10 @@ nav:
       - Features: features.md
       - Estimators: estimators.md
       - Projected world: projected.md
+  - Tasks:
+      - Moving targets: tracking.md
+      - Eye-to-hand: eye-to-hand.md
+      - Joint limits and large rotations: limits.md
   - Hardware:
       - Arms and cameras: hardware.md
       - Serial protocol: serial-protocol.md
@@ -67,10 +71,12 @@ nav:
       - Fault injection: faults.md
   - Benchmarking:
       - Benchmarking and tuning: benchmarking.md
+      - Tuning with uvs tune: tune.md
       - Results:
           - results/index.md
           - Suites: results/suites.md
           - Benchmarks: results/benchmarks.md
+          - Eye-to-hand: results-eye-to-hand.md
   - Watch, export, learn: view-export-gym.md
   - Testing: testing.md
   - Troubleshooting: troubleshooting.md

@@ -13,7 +13,7 @@ from installed_wheel import ROOT
 from uvs_core import DISTRIBUTION, __version__
 from uvs_core.errors import ExitCode
 
-BUILTIN_PLUGINS = {"estimators", "opencv_camera", "projected_sim", "proportional", "sapien_sim", "serial_arm",
+BUILTIN_PLUGINS = {"estimators", "markers", "opencv_camera", "projected_sim", "proportional", "sapien_sim", "serial_arm",
                    "white_blobs"}
 
 

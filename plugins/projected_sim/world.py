@@ -16,7 +16,6 @@ from uvs_core.errors import DeviceError
 from uvs_core.records import GroundTruth
 
 from ..sapien_sim.geometry.camera_spec import CameraSpec, Intrinsics
-from ..sapien_sim.geometry.projection import TruthModel
 from ..sapien_sim.geometry.world_config import WorldConfig, WorldGeometry
 from ..sapien_sim.physics_thread import PhysicsThread
 from .drive import DriveModel, load_drive_model
@@ -36,7 +35,7 @@ class ProjectedWorld:
         self.drive = DriveModel(load_drive_model(self.config, options_key), self.lower, self.upper, self.dt)
         if self.drive.n != self.n:
             raise DeviceError(f"projected_arm: the drive model has {self.drive.n} joints, the URDF {self.n}")
-        self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
+        self.truth = self.geometry.truth_model()
         self.camera: CameraSpec | None = None
         self._steps = 0
         self._command = np.zeros(self.n)
@@ -123,6 +122,8 @@ class ProjectedWorld:
         extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
         if self.geometry.target_moves:
             extra.update(self.geometry.target_truth(self.truth, q, t))
+        if self.truth.fixed_camera is not None:  # the target moves with the tool
+            extra["target2world"] = self.truth.target2world(q)
         return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def close(self) -> None:

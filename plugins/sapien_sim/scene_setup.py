@@ -97,8 +97,10 @@ def setup_drives(robot, config: WorldConfig) -> None:
 
 
 def add_props(sapien, scene, geometry: WorldGeometry):
-    """Visual-only floor, pedestal, dark board and white dots (nothing collides); returns the
-    board's actor (kinematic when world.target_motion moves it, else static)."""
+    """Visual-only floor, pedestal, and the dark board with white dots (or a marker), or, for a
+    fixed camera, its stand and the tool's plate (eye_to_hand_props.py); nothing collides. Returns
+    the fixed camera's (mount entity, plate actor), else the board's actor (kinematic when
+    world.target_motion moves it, else static)."""
     cfg, Pose = geometry.config, sapien.Pose
 
     def static(name, add):
@@ -109,6 +111,9 @@ def add_props(sapien, scene, geometry: WorldGeometry):
     static("floor", lambda b: b.add_box_visual(Pose([0, 0, -0.01]), [3, 3, 0.01], FLOOR))
     x, y, z = cfg.robot_base_xyz
     static("pedestal", lambda b: b.add_box_visual(Pose([x, y, z / 2]), [0.1, 0.1, z / 2], PEDESTAL))
+    if geometry.fixed_camera is not None:
+        from .eye_to_hand_props import add_fixed_camera_props
+        return add_fixed_camera_props(sapien, scene, geometry, BOARD, DOT, DOT_HALF_THICKNESS, X_TO_Z)
     half = cfg.board_size_m / 2
     board_pose = Pose(geometry.board_pose.astype(np.float32))
 
@@ -143,7 +148,8 @@ def add_marker(builder, Pose, marker) -> None:
 
 
 def mount_camera(sapien, scene, link_entity, camera: CameraSpec):
-    """A camera rendering supersample x the image size, mounted on the optical-frame link."""
+    """A camera rendering supersample x the image size, mounted on the optical-frame link (or
+    the fixed camera's mount entity)."""
     pose = np.eye(4)
     pose[:3, :3] = OPTICAL_TO_SAPIEN_CAMERA
     size, k = camera.intrinsics, camera.supersample

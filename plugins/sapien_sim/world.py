@@ -17,8 +17,8 @@ from uvs_core.records import GroundTruth
 
 from . import scene_setup
 from .eye_renderer import EyeRenderer
+from .eye_to_hand_props import place_plate
 from .geometry.camera_spec import CameraSpec, Intrinsics
-from .geometry.projection import TruthModel
 from .geometry.world_config import WorldConfig, WorldGeometry
 from .physics_thread import PhysicsThread
 from .render_process import RenderProcess
@@ -41,13 +41,17 @@ class SimWorld:
         self.robot = scene_setup.load_robot(sapien, self.scene, self.geometry)
         self.robot.set_sleep_threshold(0.0)  # a sleeping articulation ignores tiny velocity commands
         scene_setup.setup_drives(self.robot, self.config)
-        self._board = scene_setup.add_props(sapien, self.scene, self.geometry)
+        props = scene_setup.add_props(sapien, self.scene, self.geometry)
+        fixed = props if self.geometry.fixed_camera is not None else None
+        self._board = None if fixed is not None else props  # moved by target_motion
         self._joints = self.robot.get_active_joints()
         self._camera_link = self.robot.find_link_by_name(self.config.camera_link)
+        # eye-to-hand: the camera on its stand, the plate put at the tool before each render
+        self._camera_mount, self._plate = fixed if fixed is not None else (self._camera_link.entity, None)
         self.dt = 1.0 / self.config.physics_rate_hz
         self.n = len(self._joints)
         self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
-        self.truth = TruthModel(self.geometry.chain, self.geometry.robot_base, self.geometry.target, None)
+        self.truth = self.geometry.truth_model()
         self._renderer: EyeRenderer | None = None
         self._render_process: RenderProcess | None = None
         self._steps = 0
@@ -151,12 +155,13 @@ class SimWorld:
 
     # ----- camera ------------------------------------------------------------------------------
     def mount_camera(self, camera: CameraSpec) -> None:
-        """Mount the eye-in-hand camera on the optical-frame link (one camera per world)."""
+        """Mount the camera on the optical-frame link, or on its stand for camera_mount 'fixed'
+        (one camera per world)."""
         with self.lock:
             if self._renderer is not None:
                 raise DeviceError("sapien_camera: this world already has a camera; one camera per sapien_arm")
             union = MARKER_WINDOW_PX if self.config.target == "marker" else 0
-            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_link.entity, camera, union)
+            self._renderer = EyeRenderer(self._sapien, self.scene, self._camera_mount, camera, union)
             self.truth.intrinsics = camera.intrinsics
 
     @property
@@ -186,6 +191,8 @@ class SimWorld:
         with self.lock:
             robot, _ = self._check_open()
             if self._render_process is None:
+                if self._plate is not None:
+                    place_plate(self._sapien, self._plate, self.geometry, robot.get_qpos().astype(np.float64))
                 return self._renderer.render(), self.sim_time
             q, captured = robot.get_qpos(), self.sim_time
         return self._render_process.render(q), captured  # outside the lock: physics goes on meanwhile
@@ -203,6 +210,8 @@ class SimWorld:
         extra = {"q": q, "depths_m": points[:, 2], "intrinsics": self.truth.intrinsics.matrix, "sim_time": t}
         if self.geometry.target_moves:
             extra.update(self.geometry.target_truth(self.truth, q, t))
+        if self.truth.fixed_camera is not None:  # the target moves with the tool
+            extra["target2world"] = self.truth.target2world(q)
         return GroundTruth(cam2world=cam2world, features=features, jacobian=jacobian, extra=extra)
 
     def link_pose(self) -> np.ndarray:

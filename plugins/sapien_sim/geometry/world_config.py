@@ -15,6 +15,7 @@ from uvs_core.stages import StageConfig
 
 from .chain import SerialChain, transform
 from .marker_target import MarkerTargetConfig, marker_target
+from .mount import FixedCamera, ToolPlate
 from .projection import DotTarget, TruthModel
 from .target_motion import IMAGE_VELOCITY_STEP_S, TargetMotion, moved_board_pose
 
@@ -58,6 +59,14 @@ class WorldConfig(StageConfig):
                                               "dots, the paper's target) or 'marker' (one fiducial marker, `marker:`)")
     marker: MarkerTargetConfig = Field(default_factory=MarkerTargetConfig, description="with target: marker, the "
                                        "marker printed on the board (dictionary, id, size, margin)")
+    camera_mount: Literal["hand", "fixed"] = Field(default="hand", description="'hand': the camera on the "
+                                                  "camera_link, looking at the dots on the floor board (eye-in-hand); "
+                                                  "'fixed': the camera on a stand at fixed_camera, watching the dots "
+                                                  "on the plate the camera_link carries (eye-to-hand; no floor board)")
+    fixed_camera: FixedCamera = Field(default_factory=FixedCamera, description="camera_mount 'fixed': the camera's "
+                                      "pose on its stand")
+    tool_plate: ToolPlate = Field(default_factory=ToolPlate, description="camera_mount 'fixed': the plate with the "
+                                  "dots, carried by the camera_link")
     render_device: str = Field(default="auto", description="'auto' (CUDA GPU, else SAPIEN's 'cpu' Vulkan device) or "
                                "a sapien.Device alias such as 'cuda:0', 'cpu', 'pci:0000:01:00.0'")
 
@@ -94,7 +103,11 @@ class WorldGeometry:
         self.robot_base = transform(config.robot_base_xyz, (0, 0, math.radians(config.robot_base_yaw_deg)))
         board_top = (*config.board_center_xy, config.board_thickness_m)
         self.board_pose = transform(board_top, (0, 0, math.radians(config.board_yaw_deg)))
-        self.target = self._target_on(self.board_pose)
+        self.fixed_camera = config.fixed_camera.pose() if config.camera_mount == "fixed" else None
+        # the dots' frame: the board in world (hand), or the plate in the tool frame (fixed)
+        self.plate_in_tool = config.tool_plate.pose_in_tool()
+        dots_frame = self.board_pose if self.fixed_camera is None else self.plate_in_tool
+        self.target = self._target_on(dots_frame)
 
     def _target_on(self, board_pose: np.ndarray) -> DotTarget:
         """The configured target (the dots, or the marker's corners) on a board at `board_pose`."""
@@ -121,6 +134,10 @@ class WorldGeometry:
         h = IMAGE_VELOCITY_STEP_S
         after, before = (truth.features_of(q, self.target_at(t + s)) for s in (h, -h))
         return {"target_pose": self.target_at(t).board_pose, "target_image_velocity_px_s": (after - before) / (2 * h)}
+
+    def truth_model(self, intrinsics=None) -> TruthModel:
+        """The ground truth of this world seen by a camera with `intrinsics` (None: mounted later)."""
+        return TruthModel(self.chain, self.robot_base, self.target, intrinsics, self.fixed_camera)
 
     def view_pose(self, distance_m: float, roll_deg: float = 0.0) -> np.ndarray:
         """Optical-frame pose (4, 4) on the board normal through the board centre, looking at it
