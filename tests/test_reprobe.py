@@ -121,7 +121,8 @@ def stall_test(window_s: float, ratio: float):
 
     schedule = SimpleNamespace(stall_window_s=window_s, control_period_s=0.02, reprobe_on_stall=True,
                                max_reprobes=3, stall_ratio=ratio)
-    judge = Judge(SimpleNamespace(task=SimpleNamespace(track=None), schedule=schedule, safety=None), 0.0, can_probe=True)  # type: ignore
+    config = SimpleNamespace(task=SimpleNamespace(track=None), schedule=schedule, safety=None)
+    judge = Judge(config, 0.0, can_probe=True)  # type: ignore[arg-type]
     return judge._stalled
 
 

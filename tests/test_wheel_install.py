@@ -13,8 +13,8 @@ from installed_wheel import ROOT
 from uvs_core import DISTRIBUTION, __version__
 from uvs_core.errors import ExitCode
 
-BUILTIN_PLUGINS = {"estimators", "markers", "opencv_camera", "projected_sim", "proportional", "sapien_sim", "serial_arm",
-                   "white_blobs"}
+BUILTIN_PLUGINS = {"estimators", "markers", "opencv_camera", "projected_sim", "proportional", "sapien_sim",
+                   "serial_arm", "white_blobs"}
 
 
 @pytest.fixture
