@@ -78,7 +78,7 @@ def test_the_options_reference_has_every_plugin_and_option_of_the_schema():
 # page describing the project as it is. Generated pages show the commit each results file names.
 COMMIT = re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,12}\b")
 # Pages other branches are rewriting at the time of writing; checked once their edits are merged.
-NOT_YET_CHECKED = {"features.md", "safety.md", "estimators.md", "benchmarking.md", "projected.md"}
+NOT_YET_CHECKED: set[str] = set()
 
 
 def test_readme_and_docs_name_no_commit():
