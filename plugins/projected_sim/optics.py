@@ -20,16 +20,16 @@ def dot_images(truth: TruthModel, q: np.ndarray, target: DotTarget | None = None
     """The four dots' images at joint positions q (n,), rad, through truth.intrinsics, of
     `target` (default: truth.target)."""
     assert truth.intrinsics is not None, "the camera mounts its intrinsics first"
-    if target is None:  # the world's own target: the board (hand) or the tool's plate (fixed camera)
+    target = target if target is not None else truth.target
+    if truth.fixed_camera is not None:  # eye-to-hand: the world's plate, carried by the tool
         centers = truth.points_in_camera(q)
-        normal = truth.board_normal_in_camera(q)  # the board's (or the tool plate's) up, in the optical frame
-        radii = truth.target.radii
-    else:  # a moved board seen from the hand (target_motion)
+        normal = truth.board_normal_in_camera(q)
+    else:  # the board (where it was at capture, when it moves), seen from the hand
         T = truth.cam2world(q)
         R = T[:3, :3]
         centers = (target.centers_world - T[:3, 3]) @ R
-        normal = R.T @ target.board_pose[:3, 2]
-        radii = target.radii
+        normal = R.T @ target.board_pose[:3, 2]  # the board's up, in the optical frame
+    radii = target.radii
     return disc_images(centers, np.tile(normal, (len(centers), 1)), radii, truth.intrinsics)
 
 

@@ -5,6 +5,8 @@ Every function takes the imported `sapien` module, so importing this file needs 
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import cv2
 import numpy as np
 
@@ -96,11 +98,17 @@ def setup_drives(robot, config: WorldConfig) -> None:
         joint.set_drive_properties(config.drive_stiffness, config.drive_damping, mode="acceleration")
 
 
-def add_props(sapien, scene, geometry: WorldGeometry):
+class Props(NamedTuple):
+    """What the world moves or mounts on after the scene is built (None where it has none)."""
+
+    board: Any = None  # the board's actor: kinematic when world.target_motion moves it
+    camera_mount: Any = None  # camera_mount 'fixed': the stand's entity the camera is mounted on
+    plate: Any = None  # camera_mount 'fixed': the tool's plate actor, placed before each render
+
+
+def add_props(sapien, scene, geometry: WorldGeometry) -> Props:
     """Visual-only floor, pedestal, and the dark board with white dots (or a marker), or, for a
-    fixed camera, its stand and the tool's plate (eye_to_hand_props.py); nothing collides. Returns
-    the fixed camera's (mount entity, plate actor), else the board's actor (kinematic when
-    world.target_motion moves it, else static)."""
+    fixed camera, its stand and the tool's plate (eye_to_hand_props.py); nothing collides."""
     cfg, Pose = geometry.config, sapien.Pose
 
     def static(name, add):
@@ -113,7 +121,8 @@ def add_props(sapien, scene, geometry: WorldGeometry):
     static("pedestal", lambda b: b.add_box_visual(Pose([x, y, z / 2]), [0.1, 0.1, z / 2], PEDESTAL))
     if geometry.fixed_camera is not None:
         from .eye_to_hand_props import add_fixed_camera_props
-        return add_fixed_camera_props(sapien, scene, geometry, BOARD, DOT, DOT_HALF_THICKNESS, X_TO_Z)
+        mount, plate = add_fixed_camera_props(sapien, scene, geometry, BOARD, DOT, DOT_HALF_THICKNESS, X_TO_Z)
+        return Props(camera_mount=mount, plate=plate)
     half = cfg.board_size_m / 2
     board_pose = Pose(geometry.board_pose.astype(np.float32))
 
@@ -132,8 +141,8 @@ def add_props(sapien, scene, geometry: WorldGeometry):
     builder = scene.create_actor_builder()
     board(builder)
     if geometry.target_moves:
-        return builder.build_kinematic(name="target_board")
-    return builder.build_static(name="target_board")
+        return Props(board=builder.build_kinematic(name="target_board"))
+    return Props(board=builder.build_static(name="target_board"))
 
 
 def add_marker(builder, Pose, marker) -> None:

@@ -42,12 +42,12 @@ class SimWorld:
         self.robot.set_sleep_threshold(0.0)  # a sleeping articulation ignores tiny velocity commands
         scene_setup.setup_drives(self.robot, self.config)
         props = scene_setup.add_props(sapien, self.scene, self.geometry)
-        fixed = props if self.geometry.fixed_camera is not None else None
-        self._board = None if fixed is not None else props  # moved by target_motion
+        self._board = props.board  # moved by target_motion
         self._joints = self.robot.get_active_joints()
         self._camera_link = self.robot.find_link_by_name(self.config.camera_link)
         # eye-to-hand: the camera on its stand, the plate put at the tool before each render
-        self._camera_mount, self._plate = fixed if fixed is not None else (self._camera_link.entity, None)
+        self._camera_mount = props.camera_mount if props.camera_mount is not None else self._camera_link.entity
+        self._plate = props.plate
         self.dt = 1.0 / self.config.physics_rate_hz
         self.n = len(self._joints)
         self.lower, self.upper = self.geometry.chain.lower, self.geometry.chain.upper
@@ -140,6 +140,7 @@ class SimWorld:
         """Put the (kinematic) board where its trajectory has it at sim time t, for the renderer
         and the truth alike."""
         self.truth.target = self.geometry.target_at(t)
+        assert self._board is not None, "a moving board is built kinematic (scene_setup.add_props)"
         self._board.set_pose(self._sapien.Pose(self.truth.target.board_pose.astype(np.float32)))
 
     def _apply_drive(self, velocity: np.ndarray) -> None:
