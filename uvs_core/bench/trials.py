@@ -213,7 +213,7 @@ def metrics(summary: dict, rows: list[dict], tolerance_px: float, commands: list
     }
 
 
-RAMPED_CAUSES = ("control", "probe", "brake")  # commands the guard ramps; the others are stops, sent at once
+RAMPED_CAUSES = ("control", "probe", "brake", "unwind")  # commands the guard ramps; the others are stops, sent at once
 
 
 def safety_metrics(summary: dict, rows: list[dict], commands: list[dict] | None = None) -> dict:

@@ -115,6 +115,8 @@ class ArmCommands:
                 if relimited:  # the arm was stopped after this was limited
                     u = self.guard.limit(command.requested, command.q)
                     self.counts.relimited_after_stop += 1
+                if command.reason is not None:  # a zero for safety: the guard starts from rest, as the arm does
+                    self._rest()
             sent = self.arm.send_velocity(u)
             self._keep(sent, command.cause, command.reason, relimited)
         if not np.array_equal(sent, u):
@@ -167,12 +169,22 @@ class ArmCommands:
         self._epoch += 1
 
     def _keep(self, u: np.ndarray, cause: str, reason: str | None = None, relimited: bool = False) -> None:
-        entry = {"t": self._now() if self._now is not None else None, "u": u, "cause": cause}
+        entry = {"t": self._time(), "u": u, "cause": cause}
         if reason is not None:
             entry["reason"] = reason
         if relimited:
             entry["relimited_after_stop"] = True
         self._received.append(entry)
+
+    def _time(self) -> float | None:
+        """The run's clock, or None when it cannot tell (a simulator that failed: halt() runs on
+        error paths and must not raise)."""
+        if self._now is None:
+            return None
+        try:
+            return self._now()
+        except Exception:
+            return None
 
     def take_received(self) -> list[dict]:
         """The commands the driver received since the last call, oldest first (commands.jsonl)."""

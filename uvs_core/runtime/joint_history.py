@@ -49,6 +49,11 @@ class JointHistory:
                 return
             self._samples.append(state)
 
+    def clear(self) -> None:
+        """Forget every sample (after a pause: the arm moved meanwhile without being sampled)."""
+        with self._lock:
+            self._samples.clear()
+
     def __len__(self) -> int:
         with self._lock:
             return len(self._samples)

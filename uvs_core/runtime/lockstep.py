@@ -11,7 +11,6 @@ from .servo import FeatureSample
 from .servo_run import ServoRun
 from .session import RunSession
 from .timebase import SimulatedTime
-from .verdict import CONTINUE
 
 EPS = 1e-9
 HISTORY_SAMPLES = 256  # two states per control period: seconds of history, more than any frame's age
@@ -55,6 +54,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, run: ServoRun) -> 
             sent = run.commands.forward(command)
             assert sent is not None, "only ending the run halts the command path"
             verdict = run.end_step(now, sample, joints, sent, command.reason, estimate, command.position_limited)
+            paused = verdict.reprobe or verdict.unwind  # the arm moves without samples: start afresh after
             if verdict.unwind:
                 verdict = run.unwind(clock, verdict)
             if verdict.ends_run:
@@ -62,6 +62,6 @@ def run_lockstep(session: RunSession, config: PipelineConfig, run: ServoRun) -> 
                 return
             if verdict.reprobe:
                 estimate = run.reprobe(clock) or estimate
-            if verdict is not CONTINUE:  # the arm moved without samples: start afresh
+            if paused:
                 sample = None
                 t0, ticks = clock.now(), dict.fromkeys(periods, 0)

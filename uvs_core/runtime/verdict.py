@@ -184,11 +184,13 @@ class Judge:
         if self._blocks is not None:
             self._blocks.clear()
         self._errors.clear()
+        self._zero_since = None  # the pause is no time of lost features
 
     def reprobe_started(self) -> None:
         """A re-probe begins: note it, and judge the stall afresh after it."""
         self.reprobes.append({"step": self._step, "error_px": self._errors[-1]})
         self._errors.clear()
+        self._zero_since = None  # the pause is no time of lost features
 
     def reprobe_skipped(self, why: str) -> None:
         """The re-probe could not excite every joint: the estimate was kept."""

@@ -229,3 +229,33 @@ def test_the_commands_received_are_stamped_with_the_runs_clock():
     assert [(c["t"], c["cause"]) for c in received] == [(None, "control"), (1.5, "probe"), (2.5, "halt")]
     np.testing.assert_array_equal(received[1]["u"], [0.2, 0.2])
     assert "reason" not in received[0] and "relimited_after_stop" not in received[0]
+
+
+def test_a_halt_never_raises_when_the_runs_clock_cannot_tell_the_time():
+    arm = RecordingArm()
+    commands = commands_for(arm)
+
+    def failed_simulator():
+        raise DeviceError("sapien_arm: realtime physics thread failed")
+    commands.stamp_with(failed_simulator)
+    commands.halt()  # an exit path: it must not raise
+    assert arm.calls == ["stop"] and commands.halted
+    [halt] = commands.take_received()
+    assert halt["t"] is None and halt["cause"] == "halt"
+    np.testing.assert_array_equal(halt["u"], [0.0, 0.0])
+
+
+def test_after_a_zero_for_safety_the_guard_starts_from_rest_even_if_a_late_command_went_before_it():
+    """The relay forwards a command limited before the zero (relimited from rest), then the zero:
+    the arm was told zero last, so the next command ramps from zero, not from the late one."""
+    arm = RecordingArm()
+    commands = commands_for(arm, a_max=10.0)
+    q = np.zeros(2)
+    for _ in range(4):
+        commands.send(np.array([1.0, 1.0]), q)
+    late = commands.limit(np.array([1.0, 1.0]), q)
+    zero = commands.safety_zero("features lost")
+    commands.forward(late)  # relimited from rest: 0.2
+    commands.forward(zero)
+    assert arm.calls[-1] == ("send", [0.0, 0.0]) and commands.at_rest
+    np.testing.assert_allclose(commands.send(np.array([1.0, 1.0]), q), [0.2, 0.2])

@@ -40,8 +40,8 @@ class RecordingRun:
     `repeated` (0-based) give no sample, a re-probe is asked for at control tick `reprobe_at`
     and takes 1 s; the run ends after `controls` control ticks."""
 
-    def __init__(self, controls: int, repeated=(), reprobe_at: int | None = None):
-        self.controls, self.repeated, self.reprobe_at = controls, set(repeated), reprobe_at
+    def __init__(self, controls: int, repeated=(), reprobe_at: int | None = None, unwind_at: int | None = None):
+        self.controls, self.repeated, self.reprobe_at, self.unwind_at = controls, set(repeated), reprobe_at, unwind_at
         self.events: list[tuple] = []
         self.frames = 0
         self.timer = SimpleNamespace(section=self.section)
@@ -89,7 +89,14 @@ class RecordingRun:
         controls = len([e for e in self.events if e[0] == "control"])
         if controls >= self.controls:
             return Verdict("converged", "enough")
+        if controls == self.unwind_at:
+            return Verdict("unwind")
         return REPROBE if controls == self.reprobe_at else CONTINUE
+
+    def unwind(self, clock, verdict):
+        self.record("unwind", clock.now())
+        clock.wait(1.0)
+        return CONTINUE
 
     def end(self, verdict):
         self.ended = verdict
@@ -155,3 +162,13 @@ def test_an_arm_without_simulated_time_is_refused_naming_the_schedule_mode():
     (problem,) = caught.value.problems
     assert (problem.key, problem.message) == ("schedule.mode", "lockstep needs a simulated arm; arm type 'serial_arm' "
                                                                "runs on the wall clock: use schedule.mode=realtime")
+
+
+def test_an_unwind_restarts_every_stage_after_it_with_no_sample():
+    """The turn takes simulated time without samples: the ticks start again from its end, not
+    replaying the ticks it missed at one instant."""
+    events = run(RecordingRun(controls=4, unwind_at=2))
+    assert times(events, "unwind") == [0.52]
+    assert times(events, "control") == [0.5, 0.52, 1.52, 1.54]
+    assert times(events, "features") == [0.5, 1.52]  # the period's grid starts at the unwind's end
+    assert ("control", 1.52, "s1", "J(s1)") in events  # the first frame after it, not one from before

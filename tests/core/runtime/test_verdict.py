@@ -102,3 +102,13 @@ def test_a_reprobe_is_noted_judged_afresh_and_at_most_max_reprobes():
     j.reprobe_skipped("the probes did not excite joint 3")
     assert j.reprobes == [{"step": 2, "error_px": 10.0, "skipped": "the probes did not excite joint 3"}]
     assert run(j, [10.0, 10.0, 10.0]) == [CONTINUE] * 3  # the one re-probe allowed is spent
+
+
+def test_a_pause_is_no_time_of_lost_features():
+    """Steps recorded as zeros while the threads paused for a re-probe must not count toward the
+    feature-loss timeout of the steps after it."""
+    j = judge(schedule={"feature_loss_timeout_s": 0.03, "stall_window_s": DT, "stall_ratio": 0.9})
+    assert run(j, [10.0, 10.0])[-1] == REPROBE
+    assert j.judge(3, 0.04, float("nan"), "not sent: paused to re-probe") == CONTINUE
+    j.reprobe_started()
+    assert j.judge(4, 5.0, float("nan"), "no features yet") == CONTINUE  # 5 s later: the pause does not count

@@ -143,6 +143,7 @@ class RealtimeRun:
         supervisor, state, run, metrics = self.supervisor, self.state, self.servo, self.metrics
         schedule = self.config.schedule
         supervisor.restart()
+        self.history.clear()  # no frame after a pause is paired with joints from before it
         arm_ticker = self._ticker("arm", phase_s=metrics.threads["arm"].period_s / 2)  # off the controller's release
         hold_s = COMMAND_HOLD_PERIODS * schedule.control_period_s / self.clock.rate_factor
         supervisor.spawn("arm", arm_worker, run.commands, self.history, state, arm_ticker, hold_s, metrics,

@@ -63,8 +63,10 @@ class ThreadSupervisor:
         with self._failure_lock:
             if self.failure is None:
                 self.failure = (name, error)
-        self.on_failure()
-        self.stop.set()
+        try:
+            self.on_failure()
+        finally:  # the other threads stop and the main thread sees the failure, whatever on_failure did
+            self.stop.set()
 
     def await_newer(self, signal: Signal, what: str, timeout_s: float) -> bool:
         """True once `signal` has a value newer than now; False if the threads were stopped
