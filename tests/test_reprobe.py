@@ -135,3 +135,24 @@ def test_an_error_that_fell_by_exactly_the_stall_ratio_is_not_a_stall():
     stalled = stall_test(window_s=0.04, ratio=0.5)  # 2 periods
     assert [stalled(e) for e in (10.0, 8.0, 5.0, 4.0, 2.5)] == [False, False, False, False, False]
     assert stalled(1.5) is False and stalled(2.0) is True  # 1.5 < 0.5 * 4.0; 2.0 > 0.5 * 2.5
+
+
+def test_a_reprobe_is_in_the_progress_lines_and_the_printed_summary(fake_host, tmp_path):
+    import io
+
+    from uvs_core.runtime.report import print_summary
+
+    progress = io.StringIO()
+    from uvs_core.config.load import validate_pipeline
+    from uvs_core.config.yaml_positions import parse_yaml
+
+    text = kinematic_world.pipeline_text(str(tmp_path), mode="lockstep", controller=FREEZE, schedule=STALL)
+    pipeline = validate_pipeline(parse_yaml(text, "fake.yaml"), fake_host, ["record.progress=true"])
+    result = run_pipeline(pipeline, progress_stream=progress)
+    reprobe = result.summary["reprobes"][0]
+    assert (f"re-probe 1 at step {reprobe['step']}: the error stalled at {reprobe['error_px']:.3f} px; "
+            "braking and probing again\n") in progress.getvalue()
+    printed = io.StringIO()
+    print_summary(result, printed)
+    assert f"  re-probes {len(result.summary['reprobes'])}: step {reprobe['step']} at {reprobe['error_px']:.3f} px" \
+        in printed.getvalue()

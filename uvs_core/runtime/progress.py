@@ -25,6 +25,13 @@ class Progress:
     def start(self) -> None:
         self._start = time.perf_counter()
 
+    def event(self, text: str) -> None:
+        """A line of its own for something the run did (a re-probe), whatever the interval."""
+        if not self.enabled:
+            return
+        self.stream.write(("\r" + " " * 110 + "\r" if self.tty else "") + text + "\n")
+        self.stream.flush()
+
     def update(self, step: int, sim_t: float, error: float, true_error: float | None, reason: str | None) -> None:
         if not self.enabled:
             return

@@ -31,6 +31,11 @@ def print_summary(result: RunResult, stream=None) -> None:
     per_step = s.get("wall_ms_per_control_step") or {}
     if per_step:
         lines.append("  wall ms per control step: " + "  ".join(f"{k} {v:.2f}" for k, v in per_step.items()))
+    reprobes = s.get("reprobes") or []
+    if reprobes:
+        lines.append(f"  re-probes {len(reprobes)}: " + ", ".join(
+            f"step {r['step']} at {r['error_px']:.3f} px" + (" (skipped)" if r.get("skipped") else "")
+            for r in reprobes))
     lines.extend(format_timing(s.get("schedule_timing")))
     for failure in s.get("stop_failures", []):
         lines.append(f"  WARNING: stop command failed: {failure}")

@@ -134,6 +134,9 @@ class ServoRun:
         judge, goal = self._judge, self._goal
         assert judge is not None and goal is not None, "prepare() runs first"
         judge.reprobe_started()
+        reprobe = judge.reprobes[-1]
+        self._progress.event(f"re-probe {len(judge.reprobes)} at step {reprobe['step']}: the error stalled at "
+                             f"{reprobe['error_px']:.3f} px; braking and probing again")
         self._brake(clock)
         self.sampler.restart()
         try:
