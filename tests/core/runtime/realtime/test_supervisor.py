@@ -6,6 +6,7 @@ import pytest
 from uvs_core.runtime.realtime.supervisor import StageThreadFailed, ThreadSupervisor
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the halt's error, on purpose
 def test_a_failure_stops_the_threads_even_when_the_halt_raises():
     def broken_halt():
         raise RuntimeError("the simulator is gone")
