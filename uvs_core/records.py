@@ -155,19 +155,6 @@ class JacobianEstimate:
 
 
 @dataclass(frozen=True)
-class VelocityCommand:
-    """Joint velocity command u (n,) in rad/s, as actually sent (after clamping).
-
-    reason : why the command is zero or limited (None for a normal command)
-    """
-
-    u: np.ndarray
-    timestamp: float
-    seq: int
-    reason: str | None = None
-
-
-@dataclass(frozen=True)
 class ControlInput:
     """Everything a controller may use for one command.
 

@@ -108,5 +108,5 @@ class SharedState:
         self.features: Signal = Signal("features")       # servo.FeatureSample (features + joints at capture)
         self.joints: Signal = Signal("joints")           # uvs_core.records.JointState
         self.estimate: Signal = Signal("estimate")       # uvs_core.records.JacobianEstimate
-        self.command: Signal = Signal("command")         # uvs_core.records.VelocityCommand
+        self.command: Signal = Signal("command")         # uvs_core.runtime.commands.GuardedCommand
         self.sent: Signal = Signal("sent")               # int: seq of the last command the driver accepted
