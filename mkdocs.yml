@@ -77,6 +77,7 @@ nav:
           - Suites: results/suites.md
           - Benchmarks: results/benchmarks.md
           - Eye-to-hand: results-eye-to-hand.md
+          - Canonical tasks: results-canonical.md
   - Watch, export, learn: view-export-gym.md
   - Testing: testing.md
   - Troubleshooting: troubleshooting.md

@@ -7,7 +7,9 @@
 # measurement noise.
 #
 #   uvs bench benchmarks/suites/canonical.yaml --jobs 2
-#   python scripts/results_canonical.py bench-out/canonical.jsonl
+#   python benchmarks/publish_results.py bench-out/canonical.jsonl --command "uvs bench ..."
+#   python benchmarks/results_page.py benchmarks/results/canonical.json docs/results-canonical.md
+#       --intro benchmarks/results/canonical.intro.md
 name: canonical
 pipeline: ../../examples/four_dots_fast.yaml
 world: projected
