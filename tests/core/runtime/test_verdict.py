@@ -10,6 +10,7 @@ import pytest
 
 from uvs_core.config.model import SafetyConfig, ScheduleConfig, TaskConfig, Workspace
 from uvs_core.errors import ExitCode
+from uvs_core.runtime.limit_block import Blocked
 from uvs_core.runtime.verdict import CONTINUE, REPROBE, Judge, Verdict
 
 DT = 0.02
@@ -112,3 +113,133 @@ def test_a_pause_is_no_time_of_lost_features():
     assert j.judge(3, 0.04, float("nan"), "not sent: paused to re-probe") == CONTINUE
     j.reprobe_started()
     assert j.judge(4, 5.0, float("nan"), "no features yet") == CONTINUE  # 5 s later: the pause does not count
+
+
+# ----- a joint at its limit ------------------------------------------------------------------------
+TWO_PI = 2 * np.pi
+LOW = -2.0
+WIDE = [LOW, LOW + 2 * TWO_PI]  # a 4 pi range: a turn by 2 pi fits
+NARROW = [LOW, LOW + TWO_PI + 0.1]  # a turn by 2 pi fits from the limit, not from 0.09 rad above it
+LIMITS = np.array([[-3.0, 3.0]] * 3 + [NARROW, WIDE, WIDE])  # joints 1-3 cannot be unwound
+
+
+def limit_judge(limits=None, window_s=0.1) -> Judge:
+    task = TaskConfig(desired={"features": [0.0] * 8}, limits={"blocked_after_s": window_s, **(limits or {})})
+    schedule = ScheduleConfig(control_period_s=DT, reprobe_on_stall=False)
+    config = SimpleNamespace(task=task, schedule=schedule, safety=SafetyConfig())
+    return Judge(config, 0.0, True, position_limits=LIMITS)  # type: ignore[arg-type]
+
+
+def hold(j: Judge, joint: int, position: float, steps: int = 10, first_step: int = 1, t0: float = 0.0,
+         error: float = 5.0) -> list[Verdict]:
+    """Judge `steps` steps with `joint` held at `position` while the error stands still."""
+    q = np.zeros(6)
+    q[joint] = position
+    verdicts = []
+    for k in range(steps):
+        verdicts.append(j.judge(first_step + k, t0 + k * DT, error, None, limited=(joint,), q=q))
+        if verdicts[-1].kind != "continue":
+            break
+    return verdicts
+
+
+def test_a_blocked_joint_that_cannot_be_unwound_ends_the_run_naming_it_and_why():
+    j = limit_judge({"unwind": False, "max_unwinds": 0})
+    verdict = hold(j, 5, LOW + 0.01)[-1]
+    assert verdict == Verdict.failed(
+        "blocked at step 6 by joint 6 (q[5]) at its lower limit: q = -1.990 rad, limit -2.000 rad (held there 0.1 s "
+        "while the error stayed at 5.000 px); unwinding cannot help: task.limits.unwind is off", ExitCode.ABORTED)
+    assert j.blocked == [{"step": 6, "joint": 5, "position_rad": LOW + 0.01, "limit_rad": LOW, "side": "lower",
+                          "error_px": 5.0, "held_s": pytest.approx(0.1), "action": "ended: task.limits.unwind is off"}]
+
+
+def test_a_blocked_joint_with_room_is_unwound_away_from_its_limit_then_judged_afresh():
+    j = limit_judge({"unwind": True})
+    verdict = hold(j, 5, LOW + 0.01)[-1]
+    assert verdict.unwind and not verdict.ends_run
+    assert verdict.turn_rad == TWO_PI and verdict.blocked is not None and verdict.blocked.joint == 5
+    assert verdict.reason == ("blocked at step 6 by joint 6 (q[5]) at its lower limit: q = -1.990 rad, limit -2.000 "
+                              "rad (held there 0.1 s while the error stayed at 5.000 px): unwinding it by +6.283 rad")
+    assert j.blocked[-1]["action"] == "unwind by +6.2832 rad"
+    j.unwind_ended({"points_back": True})
+    assert j.blocked[-1]["points_back"] is True
+    # afresh: a full window again before the same joint is judged blocked, and the pause was no feature loss
+    assert j.judge(7, 1.0, 5.0, "features lost: dot 1", limited=(5,), q=np.full(6, LOW)) == CONTINUE
+    assert [v.kind for v in hold(j, 5, LOW + 0.01, steps=5, first_step=8, t0=1.02)] == ["continue"] * 5
+
+
+def test_a_joint_unwound_before_and_blocked_again_ends_the_run():
+    j = limit_judge({"unwind": True})
+    assert hold(j, 5, LOW + 0.01)[-1].unwind
+    j.unwind_ended({})
+    verdict = hold(j, 5, LOW + 0.01, first_step=20, t0=2.0)[-1]
+    assert verdict.exit_code == ExitCode.ABORTED
+    assert verdict.reason.endswith("unwinding cannot help: it was unwound before and is blocked again")
+    assert j.blocked[-1]["action"] == "ended: it was unwound before and is blocked again"
+
+
+def test_a_turn_that_would_leave_the_range_is_refused_for_that_reason_even_after_an_unwind():
+    j = limit_judge({"unwind": True})
+    assert hold(j, 3, LOW)[-1].unwind  # +2 pi: LOW + 2 pi, within the margin of the upper limit
+    j.unwind_ended({})
+    verdict = hold(j, 3, LOW + 0.09, first_step=20, t0=2.0)[-1]  # +2 pi would pass the upper limit's margin
+    assert verdict.reason.endswith(f"unwinding cannot help: turned by 2 pi it would be at {LOW + 0.09 + TWO_PI:.3f} "
+                                   f"rad, outside [{LOW:.3f}, {NARROW[1]:.3f}] rad")
+
+
+def test_once_the_unwinds_are_spent_a_blocked_joint_ends_the_run():
+    j = limit_judge({"unwind": True, "max_unwinds": 1})
+    assert hold(j, 5, LOW + 0.01)[-1].unwind
+    j.unwind_ended({})
+    verdict = hold(j, 4, LOW + 0.01, first_step=20, t0=2.0)[-1]
+    assert verdict.reason.endswith("unwinding cannot help: task.limits.max_unwinds (1) are spent")
+    j = limit_judge({"unwind": True, "max_unwinds": 2})
+    assert hold(j, 5, LOW + 0.01)[-1].unwind
+    j.unwind_ended({})
+    assert hold(j, 4, LOW + 0.01, first_step=20, t0=2.0)[-1].unwind  # the second of two
+
+
+def test_a_judge_without_position_limits_never_judges_a_joint_blocked():
+    j = judge(task={"limits": {"blocked_after_s": 0.1}}, schedule={"reprobe_on_stall": False})
+    assert all(v == CONTINUE for v in hold(j, 5, 0.0, steps=20))
+    with pytest.raises(AssertionError, match=r"^a joint is judged blocked only against its limits(\n|$)"):
+        j._at_limit(1, Blocked(5, 0.0, 0.0, "lower", 1.0, 1.0))
+
+
+# ----- a tracking task -----------------------------------------------------------------------------
+TRACK = {"duration_s": 0.1, "settle_px": 2.0, "settle_hold_s": 0.04, "lost_px": 20.0}
+
+
+def track_run(errors, zero_reasons=None, true_errors=None, schedule=None) -> tuple[Judge, list[Verdict]]:
+    j = judge(task={"track": TRACK, "max_steps": 2}, schedule=schedule)
+    truths = None if true_errors is None else [{"error_px": e} for e in true_errors]
+    return j, run(j, errors, zero_reasons, truths=truths)
+
+
+def test_a_tracking_task_runs_its_duration_and_converges_when_the_error_settled():
+    """Neither max_steps (2) nor tolerance_px ends it: the duration does, scored from the first step."""
+    errors = [5.0, 1.0, 1.0, 1.0, 0.5, 3.0, 0.5, 0.5, 0.5]
+    j, verdicts = track_run(errors, true_errors=[4.0, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    assert [v.kind for v in verdicts] == ["continue"] * 5 + ["converged"]  # t = 0.1 s at the 6th step
+    assert verdicts[-1].reason == ("tracking: 0.1 s, settled after 0.06 s, RMS 2.151 px after, "
+                                   "0 lost-track events")  # settled at t = 0.06: 1.0 px since 0.02
+    score = j.tracking.result()
+    assert score["rms_error_px"] == pytest.approx(np.sqrt((0.25 + 9.0) / 2))
+    assert score["rms_true_error_px"] == pytest.approx(1.0)  # the truth's error_px, from the settling on
+
+
+def test_a_tracking_task_that_never_settles_fails_not_converged_at_its_end():
+    _, verdicts = track_run([5.0] * 10)
+    assert verdicts[-1] == Verdict.failed("tracking: never settled below 2.0 px for 0.04 s in 0.1 s "
+                                          "(error 5.000 px)", ExitCode.NOT_CONVERGED)
+    assert len(verdicts) == 6
+
+
+def test_tracking_scores_a_step_without_features_as_lost_and_keeps_the_feature_loss_timeout():
+    j, verdicts = track_run([1.0, 1.0, 1.0, 1.0, 9.0, 1.0], zero_reasons=[None] * 4 + ["features lost: dot 2", None])
+    assert verdicts[-1].reason.endswith("1 lost-track events")  # the lost step, not its stale 9 px
+    assert j.tracking.result()["rms_error_px"] == pytest.approx(1.0)
+    _, verdicts = track_run([1.0] * 10, zero_reasons=[None] + ["features lost"] * 9,
+                            schedule={"feature_loss_timeout_s": 0.03})
+    assert verdicts[-1] == Verdict.failed("stopped at step 4: features lost, for longer than "
+                                          "schedule.feature_loss_timeout_s (0.03 s)", ExitCode.ABORTED)

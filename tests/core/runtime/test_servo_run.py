@@ -1,0 +1,60 @@
+"""ServoRun.unwind on its own, against stand-ins for the parts it drives: the arm brought to rest,
+the joint turned, the stages restarted, the judge told how it went; a failed verdict (exit 3)
+naming the joint when the points are not back. (Unwinds in a closed loop: test_joint_limits.py.)"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from uvs_core.errors import ExitCode
+from uvs_core.runtime import servo_run as servo_run_module
+from uvs_core.runtime.limit_block import Blocked
+from uvs_core.runtime.servo_run import ServoRun
+from uvs_core.runtime.unwind import UnwindOutcome
+from uvs_core.runtime.verdict import CONTINUE, Verdict
+
+BLOCKED = Blocked(joint=5, position_rad=-6.2, limit_rad=-6.26, side="lower", error_px=4.0, held_s=2.0)
+UNWIND = Verdict("unwind", "blocked", blocked=BLOCKED, turn_rad=2 * math.pi)
+
+
+def servo_run(calls: list, lost_at_end: str | None, monkeypatch) -> ServoRun:
+    def turn_joint(commands, session, sampler, clock, config, joint, turn_rad):
+        calls.append(("turn", joint, turn_rad))
+        return UnwindOutcome(joint, -6.2, -6.2 + turn_rad, duration_s=6.3, lost_at_end=lost_at_end)
+
+    monkeypatch.setattr(servo_run_module, "turn_joint", turn_joint)
+    run = object.__new__(ServoRun)  # the parts unwind uses, and nothing else
+    run.session = SimpleNamespace(arm=SimpleNamespace(n_joints=6))
+    run.config = SimpleNamespace(schedule=SimpleNamespace(control_period_s=0.02))
+    run.commands = SimpleNamespace(at_rest=True, stop=lambda: calls.append(("stop",)))
+    run.sampler = SimpleNamespace(restart=lambda: calls.append(("sampler restart",)))
+    run.feed = SimpleNamespace(break_chain=lambda: calls.append(("break chain",)))
+    run._judge = SimpleNamespace(unwind_ended=lambda outcome: calls.append(("judge", outcome)))
+    return run
+
+
+def test_an_unwind_rests_the_arm_turns_the_joint_restarts_the_stages_and_tells_the_judge(monkeypatch):
+    calls: list = []
+    verdict = servo_run(calls, None, monkeypatch).unwind(clock=None, verdict=UNWIND)
+    assert verdict == CONTINUE
+    outcome = UnwindOutcome(5, -6.2, -6.2 + 2 * math.pi, duration_s=6.3).as_dict()
+    assert calls == [("stop",), ("turn", 5, 2 * math.pi), ("stop",), ("sampler restart",), ("break chain",),
+                     ("judge", outcome)]
+
+
+def test_points_not_back_after_an_unwind_fail_the_run_naming_the_joint(monkeypatch):
+    calls: list = []
+    verdict = servo_run(calls, "dot 2 not seen for 1.0 s", monkeypatch).unwind(clock=None, verdict=UNWIND)
+    assert verdict == Verdict.failed("after unwinding joint 6: dot 2 not seen for 1.0 s", ExitCode.ABORTED)
+    assert calls[-1][0] == "judge" and calls[-1][1]["points_back"] is False
+
+
+@pytest.mark.parametrize("judge, blocked", [(None, BLOCKED), (object(), None)])
+def test_an_unwind_needs_the_judge_and_the_joint_it_named(judge, blocked, monkeypatch):
+    run = servo_run([], None, monkeypatch)
+    run._judge = judge
+    with pytest.raises(AssertionError, match=r"^the judge's unwind verdict names the joint(\n|$)"):
+        run.unwind(clock=None, verdict=Verdict("unwind", blocked=blocked, turn_rad=2 * math.pi))
