@@ -36,6 +36,9 @@ def page(record: dict, intro: str) -> str:
              "(times over its successes; the ratio over the seeds both it and the baseline solved).", ""]
     if record.get("note"):
         lines += [f"Note: {record['note']}", ""]
+    # the suite's figure, drawn by benchmarks/results_pages.py (a page beside docs/results/)
+    lines += [f"![{record['suite']}: success and median time per scenario and variant]"
+              f"(results/figures/{record['suite']}.png)", ""]
     for scenario, table in record["tables"].items():
         lines += [f"### {scenario}", "", "| " + " | ".join(c[1] for c in COLUMNS) + " |",
                   "|" + "---|" * len(COLUMNS)]

@@ -1,5 +1,6 @@
 """The docs' results pages, generated from the committed results files: docs/results/index.md (every
-file with its date, machine and commit), suites.md (the `uvs bench` suites' tables) and
+file with its date, machine and commit), suites.md (the `uvs bench` suites' tables and a figure of
+each, figures/<suite>.png, drawn by `uvs bench report`'s plot_summary) and
 benchmarks.md (the scripts' numbers). No number in the docs is copied by hand: a new or rerun
 results file is published by running this script; tests/test_docs_pages.py fails when a committed
 page differs from what it writes.
@@ -84,6 +85,19 @@ def provenance(record: dict, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure_path(name: str) -> Path:
+    """A suite's summary figure (uvs bench report's summary.png, drawn from its tables)."""
+    return PAGES_DIR / "figures" / f"{name}.png"
+
+
+def write_figure(name: str, record: dict) -> Path:
+    from uvs_core.bench.report import plot_summary
+
+    return plot_summary(record["tables"], figure_path(name),
+                        [("suite", record.get("suite", name)), ("date", record.get("date", "?")),
+                         ("commit", commit_text(record))])
+
+
 def suite_section(name: str, record: dict) -> str:
     tables: dict[str, list[dict]] = record["tables"]
     rows = [(scenario, row) for scenario, scenario_rows in tables.items() for row in scenario_rows]
@@ -91,7 +105,8 @@ def suite_section(name: str, record: dict) -> str:
     body = table(["scenario", "variant", *(header for _, header in columns)],
                  [[scenario, row.get("variant", "-"), *(number(row.get(key)) for key, _ in columns)]
                   for scenario, row in rows])
-    return f"## {name}\n\n{provenance(record, name)}\n{body}"
+    figure = f"![{name}: success and median time per scenario and variant](figures/{name}.png)\n\n"
+    return f"## {name}\n\n{provenance(record, name)}\n{figure}{body}"
 
 
 def is_table(value: object) -> bool:
@@ -172,6 +187,9 @@ def main() -> int:
     pages = render_pages()
     if args.check:
         stale = [path for path, text in pages.items() if not path.exists() or path.read_text() != text]
+        # a figure's bytes depend on matplotlib's version: the check is that each suite has one
+        stale += [figure_path(name) for name, record in load_records().items()
+                  if is_suite(record) and not figure_path(name).exists()]
         for path in stale:
             print(f"{path.relative_to(PAGES_DIR.parent.parent)} differs from benchmarks/results/*.json: "
                   "run benchmarks/results_pages.py", file=sys.stderr)
@@ -180,6 +198,9 @@ def main() -> int:
     for path, text in pages.items():
         path.write_text(text)
         print(f"wrote {path.relative_to(PAGES_DIR.parent.parent)}")
+    for name, record in load_records().items():
+        if is_suite(record):
+            print(f"wrote {write_figure(name, record).relative_to(PAGES_DIR.parent.parent)}")
     return 0
 
 

@@ -172,7 +172,7 @@ def write_report(results: Path, baseline: str | None = None, keep=None) -> str:
     text = markdown(tables, provenance)
     (out / "report.md").write_text(text)
     write_csv(out / "report.csv", tables, provenance)
-    plots = plot_report(rows, out, provenance)
+    plots = [plot_summary(tables, out / "summary.png", provenance), *plot_report(rows, out, provenance)]
     files = [out / "report.md", out / "report.csv", *plots]
     return note + text + "\nreport files: " + ", ".join(str(p) for p in files)
 
@@ -248,3 +248,45 @@ def plot_report(rows: list[dict], out: Path, provenance: Sequence[tuple[str, str
         plt.close(figure)
         written.append(target)
     return written
+
+
+def plot_summary(tables: dict[str, list[dict]], target: Path, provenance: Sequence[tuple[str, str]] = ()) -> Path:
+    """One figure of a report's tables: each scenario's success % and median time to converge,
+    a bar per variant (the p90 as a whisker). Drawn from the tables alone, so a published results
+    file (benchmarks/results/*.json) gives the same figure as the run's rows."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(tables)
+    variants = list(dict.fromkeys(row["variant"] for rows in tables.values() for row in rows))
+    width = 0.8 / max(1, len(variants))
+    bars = len(scenarios) * len(variants)
+    figure, (success, time) = plt.subplots(2, 1, figsize=(min(16.0, max(8.0, 0.1 * bars + 3)), 7), sharex=True)
+    for k, variant in enumerate(variants):
+        rows = [next((r for r in tables[s] if r["variant"] == variant), None) for s in scenarios]
+        x = np.arange(len(scenarios)) + (k - (len(variants) - 1) / 2) * width
+        rates = [np.nan if r is None else r.get("success_pct", np.nan) for r in rows]
+        medians = np.array([np.nan if r is None or r.get("time_median_s") is None else r["time_median_s"]
+                            for r in rows], dtype=float)
+        p90 = np.array([np.nan if r is None or r.get("time_p90_s") is None else r["time_p90_s"] for r in rows],
+                       dtype=float)
+        success.bar(x, rates, width, label=variant)
+        time.bar(x, medians, width, yerr=[np.zeros_like(medians), np.nan_to_num(p90 - medians)], capsize=2,
+                 label=variant)
+    success.set(ylabel="success %", ylim=(0, 105), title="success (converged, true error < tol)")
+    time.set(ylabel="time to converge, s", title="median time to converge (whisker: p90), over the successes")
+    time.set_xticks(range(len(scenarios)), scenarios, rotation=30, ha="right")
+    for axis in (success, time):
+        axis.grid(alpha=0.3, axis="y")
+    success.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    footer = "   ".join(f"{what}: {value}" for what, value in provenance if what != "results")
+    if footer:
+        figure.text(0.005, 0.005, footer, fontsize=7, color="0.35", ha="left", va="bottom", wrap=True)
+    figure.tight_layout(rect=(0, 0.04 if footer else 0, 1, 1))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    # no creation date in the file: the same tables give the same bytes on the same matplotlib
+    figure.savefig(target, dpi=100, bbox_inches="tight", metadata={"Software": None, "Description": "; ".join(
+        f"{w}: {v}" for w, v in provenance)})
+    plt.close(figure)
+    return target

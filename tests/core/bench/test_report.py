@@ -9,7 +9,15 @@ import json
 import pytest
 
 from uvs_core.bench.provenance import describe, git_commit, seed_ranges
-from uvs_core.bench.report import J_ERROR_LABEL, cdf_points, markdown, significant, summarize, write_report
+from uvs_core.bench.report import (
+    J_ERROR_LABEL,
+    cdf_points,
+    markdown,
+    plot_summary,
+    significant,
+    summarize,
+    write_report,
+)
 
 
 def row(variant: str, seed: int, time_s: float | None = None, status: str = "ok", **extra) -> dict:
@@ -154,3 +162,17 @@ def test_the_acceleration_excess_comes_from_every_command_the_arm_received():
     excess = safety_metrics(summary, rows, ramped)
     assert excess["acceleration_excess"] == pytest.approx(1.42 - 0.08)  # 0.08 -> 1.5 in one period
     assert excess["velocity_excess"] == pytest.approx(0.5)
+
+
+def test_the_summary_figure_is_drawn_from_the_tables_alone_and_the_same_each_time(tmp_path):
+    """The figure a results page shows comes from a published results file's tables: the same
+    tables give the same bytes (no creation time in the file), and `uvs bench report` writes it."""
+    from PIL import Image
+    tables = summarize(synthetic_rows())
+    first = plot_summary(tables, tmp_path / "a.png", [("suite", "x.yaml")])
+    second = plot_summary(json.loads(json.dumps(tables)), tmp_path / "b.png", [("suite", "x.yaml")])
+    assert first.read_bytes() == second.read_bytes()
+    assert Image.open(first).info["Description"] == "suite: x.yaml"
+    results = tmp_path / "r.jsonl"
+    results.write_text("".join(json.dumps(r) + "\n" for r in synthetic_rows()))
+    assert str(tmp_path / "r-report" / "summary.png") in write_report(results)
