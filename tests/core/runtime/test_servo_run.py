@@ -58,3 +58,48 @@ def test_an_unwind_needs_the_judge_and_the_joint_it_named(judge, blocked, monkey
     run._judge = judge
     with pytest.raises(AssertionError, match=r"^the judge's unwind verdict names the joint(\n|$)"):
         run.unwind(clock=None, verdict=Verdict("unwind", blocked=blocked, turn_rad=2 * math.pi))
+
+
+class BrakingCommands:
+    """Moving until it has been sent `moving_for` zeros."""
+
+    def __init__(self, calls: list, moving_for: int):
+        self.calls, self.moving_for = calls, moving_for
+
+    @property
+    def at_rest(self) -> bool:
+        return self.moving_for <= 0
+
+    def send_at_present(self, u, cause):
+        self.calls.append(("send", list(u), cause))
+        self.moving_for -= 1
+
+    def stop(self):
+        self.calls.append(("stop",))
+
+
+def test_braking_sends_zero_for_every_joint_as_brake_each_period_until_at_rest_then_stops(monkeypatch):
+    calls: list = []
+    run = servo_run(calls, None, monkeypatch)
+    run.commands = BrakingCommands(calls, moving_for=2)
+    clock = SimpleNamespace(wait=lambda s: calls.append(("wait", s)))
+    run._brake(clock)
+    assert calls == [("send", [0.0] * 6, "brake"), ("wait", 0.02), ("send", [0.0] * 6, "brake"), ("wait", 0.02),
+                     ("stop",)]
+
+
+@pytest.mark.parametrize("judge, goal", [(None, object()), (object(), None)])
+def test_a_reprobe_needs_prepare_to_have_run(judge, goal, monkeypatch):
+    run = servo_run([], None, monkeypatch)
+    run._judge, run._goal = judge, goal
+    with pytest.raises(AssertionError, match=r"^prepare\(\) runs first(\n|$)"):
+        run.reprobe(clock=None)
+
+
+def test_the_schedules_timing_report_is_kept_for_the_summary(monkeypatch):
+    """(The realtime schedule hands it over; its end-to-end check is in the realtime tests, which
+    the mutation run leaves out for their wall-clock timing.)"""
+    run = servo_run([], None, monkeypatch)
+    report = {"control_jitter_ms": {"p99": 0.1}}
+    run.report_schedule_timing(report)
+    assert run._schedule_timing is report
