@@ -18,14 +18,14 @@ from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig, WorldGeome
 
 SUITE = Path(__file__).resolve().parent / "suites" / "canonical.yaml"
 MOUNTS = {"hand": ([], DESIRED_SEED),
-          "fixed": (["arm.world.camera_mount=fixed", "excitation.amplitude=0"], EYE_TO_HAND_SEED)}
+          "fixed": (["arm.world.camera_mount=fixed", "controller.blend_mismatch=0.2"], EYE_TO_HAND_SEED)}
 HEAD = """# yaml-language-server: $schema=../../schemas/suite.schema.json
 # The field's canonical tasks (docs/results-canonical.md; the tasks: plugins/sapien_sim/geometry/
 # canonical.py), written by benchmarks/canonical_suite.py: do not edit the joints by hand. Each
-# task for the camera on the hand (_hand) and on its stand (_fixed: eye-to-hand, no dither, as
-# examples/eye_to_hand.yaml), every built-in estimator in the fast pipeline and the oracle, on
-# the projection backend. One trial each: the starts are fixed, the seed only moves the
-# measurement noise.
+# task for the camera on the hand (_hand) and on its stand (_fixed: eye-to-hand, the blend trusting
+# J* where J_hat agrees, as examples/eye_to_hand.yaml), every built-in estimator in the fast
+# pipeline and the oracle, on the projection backend. One trial each: the starts are fixed, the
+# seed only moves the measurement noise.
 #
 #   uvs bench benchmarks/suites/canonical.yaml --jobs 2
 #   python benchmarks/publish_results.py bench-out/canonical.jsonl --command "uvs bench ..."

@@ -5,8 +5,10 @@
 # 0.5 m in front of the camera, facing it (the eye-in-hand goal image); the start has the
 # plate rolled 90 deg about the optical axis and 0.8 m away. Everything after the world is
 # examples/four_dots_fast.yaml: an uncalibrated Jacobian does not care where the
-# camera is (plugins/sapien_sim/geometry/eye_to_hand.py derives the joints), but for the dither,
-# which is off (benchmarks/suites/eye_to_hand.yaml compares both).
+# camera is (plugins/sapien_sim/geometry/eye_to_hand.py derives the joints), but for one lever:
+# on the way the wrist may pass its singularity and reach the goal image with the wrist flipped,
+# where J* (probed at the goal joints) describes another arm, so the blend trusts J* only where
+# J_hat agrees with it (controller.blend_mismatch; docs/eye-to-hand.md).
 #
 #   uvs run examples/eye_to_hand.yaml
 #   uvs run examples/eye_to_hand.yaml --set arm.type=projected_arm --set camera.type=projected_camera \
@@ -47,10 +49,11 @@ controller:
   gain: 0.5
   jacobian: blend               # (J_hat + J*) / 2, moving to J* below 10 px; J* probed at task.desired.from_joints
   blend_px: 10.0
+  blend_mismatch: 0.2           # J_hat alone where ||J_hat - J*|| / ||J*|| >= 0.4: J* is of another configuration
   max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
 
 excitation:
-  amplitude: 0.0                # no dither here: with four_dots_fast's 0.6 the paper start stalls at ~5 px
+  amplitude: 0.6                # four_dots_fast's dither: without it J_hat stays far from J in the directions the plate shows weakly
   period_s: 0.08
   fade_below_px: 5.0
 

@@ -80,6 +80,11 @@ class ProportionalConfig(StageConfig):
     blend_px: float = Field(default=10.0, gt=0,
                             description="jacobian: blend: below this error (||e||_2, px) the weight of "
                                         "J_hat falls from 1/2 in proportion to the error")
+    blend_mismatch: float | None = Field(default=None, gt=0,
+                                         description="jacobian: blend: where J_hat and J* differ by more than this "
+                                                     "(||J_hat - J*||_F / ||J*||_F), J* belongs to another arm "
+                                                     "configuration (e.g. the wrist flipped on the way): the "
+                                                     "weight of J_hat rises to 1 at twice it (null: off)")
     max_error_px: float | None = Field(default=None, gt=0,
                                        description="trust region: the law acts on e scaled down to at "
                                                    "most this norm, px (null: no cap)")
@@ -129,8 +134,11 @@ class Proportional(Controller[ProportionalT]):
                              "and the schedule gave none")
         if self.config.jacobian == "goal":
             return J_star
-        weight = 0.5 if self.config.jacobian == "mean" else 0.5 * min(1.0, float(np.linalg.norm(inputs.error))
-                                                                         / self.config.blend_px)
+        c = self.config
+        weight = 0.5 if c.jacobian == "mean" else 0.5 * min(1.0, float(np.linalg.norm(inputs.error)) / c.blend_px)
+        if c.jacobian == "blend" and c.blend_mismatch is not None:
+            mismatch = float(np.linalg.norm(J_hat - J_star) / np.linalg.norm(J_star))
+            weight = max(weight, min(1.0, mismatch / (2.0 * c.blend_mismatch)))
         return J_star + weight * (J_hat - J_star)
 
     def gain(self, error: np.ndarray) -> float:

@@ -121,6 +121,33 @@ class TestProportionalLevers:
         with pytest.raises(ValueError, match="needs the goal Jacobian"):
             Proportional.from_options(jacobian="mean").command(control_input(self.J))
 
+    def test_blend_mismatch_trusts_j_star_near_the_goal_only_where_j_hat_agrees_with_it(self):
+        """The weight of J_hat: the error's (1/2 far, falling near the goal) or, larger, the
+        mismatch ||J_hat - J*|| / ||J*|| over twice blend_mismatch, up to 1 (J_hat alone)."""
+        near = np.full(8, 0.5)  # ||e|| = 1.41 px: the error's weight 0.0707
+        law = Proportional.from_options(gain=0.5, jacobian="blend", blend_px=10.0, blend_mismatch=0.2)
+
+        def commanded(J_hat, error=near):
+            return law.command(control_input(J_hat, self.J_star, error=error))
+
+        def inverting(J, error=near):
+            return 0.5 * np.linalg.pinv(J) @ error
+
+        agrees = self.J_star * 1.01  # mismatch 0.01: weight 0.025 < the error's
+        w = 0.5 * np.linalg.norm(near) / 10.0
+        np.testing.assert_allclose(commanded(agrees), inverting(self.J_star + w * (agrees - self.J_star)), rtol=1e-9)
+        partly = self.J_star * 1.2  # mismatch 0.2: weight 0.5
+        np.testing.assert_allclose(commanded(partly), inverting(self.J_star + 0.5 * (partly - self.J_star)),
+                                   rtol=1e-9)
+        other = self.J_star * 1.4  # mismatch 0.4 = 2 x blend_mismatch: J_hat alone
+        np.testing.assert_allclose(commanded(other), inverting(other), rtol=1e-9)
+        np.testing.assert_allclose(commanded(self.J_star * 3.0), inverting(self.J_star * 3.0), rtol=1e-9)
+        far = np.full(8, 10.0)  # the error's weight 1/2 wins over a mismatch of 0.01
+        np.testing.assert_allclose(commanded(agrees, far), inverting((agrees + self.J_star) / 2, far), rtol=1e-9)
+        mean = Proportional.from_options(gain=0.5, jacobian="mean", blend_mismatch=0.2)  # blend only
+        np.testing.assert_allclose(mean.command(control_input(other, self.J_star, error=near)),
+                                   inverting((other + self.J_star) / 2), rtol=1e-9)
+
     def test_the_trust_region_caps_the_error_the_law_acts_on(self):
         error = np.zeros(8)
         error[:2] = [300.0, 400.0]  # ||e|| = 500 px

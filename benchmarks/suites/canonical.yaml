@@ -1,10 +1,10 @@
 # yaml-language-server: $schema=../../schemas/suite.schema.json
 # The field's canonical tasks (docs/results-canonical.md; the tasks: plugins/sapien_sim/geometry/
 # canonical.py), written by benchmarks/canonical_suite.py: do not edit the joints by hand. Each
-# task for the camera on the hand (_hand) and on its stand (_fixed: eye-to-hand, no dither, as
-# examples/eye_to_hand.yaml), every built-in estimator in the fast pipeline and the oracle, on
-# the projection backend. One trial each: the starts are fixed, the seed only moves the
-# measurement noise.
+# task for the camera on the hand (_hand) and on its stand (_fixed: eye-to-hand, the blend trusting
+# J* where J_hat agrees, as examples/eye_to_hand.yaml), every built-in estimator in the fast
+# pipeline and the oracle, on the projection backend. One trial each: the starts are fixed, the
+# seed only moves the measurement noise.
 #
 #   uvs bench benchmarks/suites/canonical.yaml --jobs 2
 #   python benchmarks/publish_results.py bench-out/canonical.jsonl --command "uvs bench ..."
@@ -32,7 +32,7 @@ scenarios:
   - name: rot_z_30_fixed          # pure rotation of 30 deg about the optical axis
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.595984, -0.737433, 1.768495, 1.598080, -0.661321, 0.941434]"
   - name: rot_z_90_hand          # pure rotation of 90 deg about the optical axis
@@ -42,7 +42,7 @@ scenarios:
   - name: rot_z_90_fixed          # pure rotation of 90 deg about the optical axis
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.602542, -0.845272, 1.853098, 1.625409, -0.667043, 1.983434]"
   - name: rot_z_150_hand          # pure rotation of 150 deg about the optical axis
@@ -52,7 +52,7 @@ scenarios:
   - name: rot_z_150_fixed          # pure rotation of 150 deg about the optical axis
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.553248, -0.909030, 1.821682, 1.687798, -0.624374, 3.071669]"
   - name: rot_z_180_hand          # pure rotation of 180 deg about the optical axis
@@ -62,7 +62,7 @@ scenarios:
   - name: rot_z_180_fixed          # pure rotation of 180 deg about the optical axis
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.524752, -0.896074, 1.767246, 1.708005, -0.600105, 3.621260]"
   - name: trans_z_hand          # pure translation 0.3 m back along the optical axis (0.8 m from the target)
@@ -72,7 +72,7 @@ scenarios:
   - name: trans_z_fixed          # pure translation 0.3 m back along the optical axis (0.8 m from the target)
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[-0.114092, -0.878122, 2.035956, 0.066957, -0.325837, 1.934407]"
   - name: rot_y_hand          # rotation of 15 deg about the camera's y axis, through the optical centre
@@ -82,7 +82,7 @@ scenarios:
   - name: rot_y_fixed          # rotation of 15 deg about the camera's y axis, through the optical centre
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.850820, -0.811381, 2.009769, 1.618170, -1.145325, 0.219756]"
   - name: general_hand          # 60 deg about the optical axis, 10 deg about x, 0.2 m back and 0.04 m across
@@ -92,7 +92,7 @@ scenarios:
   - name: general_fixed          # 60 deg about the optical axis, 10 deg about x, 0.2 m back and 0.04 m across
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.573193, -0.703977, 1.707720, 1.610550, -0.641540, 0.436508]"
       - "task.start.joints=[0.025787, -1.282742, 1.994209, 1.052080, -0.133839, 2.423547]"
   - name: visp_ibvs_hand          # ViSP's IBVS tutorial start, scaled by 0.5 (goal 0.375 m)
@@ -102,13 +102,13 @@ scenarios:
   - name: visp_ibvs_fixed          # ViSP's IBVS tutorial start, scaled by 0.5 (goal 0.375 m)
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.749743, -0.639875, 1.420309, 1.927211, -0.798345, 0.312792]"
       - "task.start.joints=[0.519377, -0.461128, 1.286233, 1.522666, -0.786768, -0.216025]"
   # corke_large_hand: the arm cannot reach the start (Corke's large-motion IBVS example, scaled by 0.2 (goal 0.2 m, start 1.2 m away))
   - name: corke_large_fixed          # Corke's large-motion IBVS example, scaled by 0.2 (goal 0.2 m, start 1.2 m away)
     set:
       - "arm.world.camera_mount=fixed"
-      - "excitation.amplitude=0"
+      - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.921757, -0.403634, 0.764659, 2.403178, -0.956522, 0.224610]"
       - "task.start.joints=[-1.785714, -0.641059, 2.288337, -1.334652, -1.775593, 3.807232]"

@@ -13,9 +13,9 @@ set: [arm.world.camera_mount=fixed, task.max_steps=2500]
 trials: 50
 baseline: oracle
 variants:
-  - name: fast                      # examples/eye_to_hand.yaml as it is (robust_kalman, blend, no dither)
-  - name: fast_dither               # with four_dots_fast's dither (excitation.amplitude 0.6)
-    set: [excitation.amplitude=0.6]
+  - name: fast                      # examples/eye_to_hand.yaml as it is (robust_kalman, dither, blend trusting J* where J_hat agrees)
+  - name: blend_always              # without blend_mismatch and the dither: J* near the goal image whatever the arm's configuration
+    set: [controller.blend_mismatch=null, excitation.amplitude=0]
   - name: oracle                    # the same law and levers fed the true Jacobian
     set: ["estimator={type: oracle}"]
 scenarios:
@@ -26,4 +26,3 @@ scenarios:
     start:
       random: {roll_deg: [-100, 100], tilt_deg: 15, lateral_m: 0.05, distance_m: [0.6, 0.85], margin_px: 30,
                facing_deg: 30}
-    variants: [fast, oracle]

@@ -106,4 +106,6 @@ def test_eye_to_hand_closed_loop_converges_on_the_projection_backend(uvs_host, t
     assert not summary.get("reprobes")
     assert math.isfinite(summary["time_to_converge_s"])
     last = json.loads((tmp_path / "e2h" / "steps.jsonl").read_text().splitlines()[-1])["truth"]
-    assert "target2world" in last and last["translation_error_mm"] < 1.0  # the plate, relative to the camera
+    # the plate, relative to the camera: 0.1 px in the image is about a millimetre along the
+    # directions the plate shows weakly (docs/eye-to-hand.md)
+    assert "target2world" in last and last["translation_error_mm"] < 2.0
