@@ -124,8 +124,8 @@ class Judge:
         """Score a tracking step; the verdict that ends the run once task.track.duration_s passed."""
         scorer, track = self.tracking, self.task.track
         assert scorer is not None and track is not None
-        scorer.add(now, error if zero_reason is None else float("nan"), (truth or {}).get("error_px"),
-                   lost=zero_reason is not None)
+        # a zero for safety: its error is of features that can no longer be trusted; NaN scores it lost
+        scorer.add(now, error if zero_reason is None else float("nan"), (truth or {}).get("error_px"))
         if scorer.elapsed(now) < track.duration_s:
             return None
         score = scorer.result()

@@ -165,3 +165,24 @@ def test_a_run_directory_that_cannot_be_created_says_what_to_set(tmp_path):
     (tmp_path / "a_file").write_text("not a folder")
     with pytest.raises(ConfigError, match="cannot create the run directory .*; set record.dir to a writable folder$"):
         make_run_dir(RecordConfig(dir=str(tmp_path / "a_file" / "runs")), max_steps=10)
+
+
+def test_rows_kept_in_memory_are_copies_of_the_arrays_handed_in(tmp_path):
+    """A stage may reuse an array after handing it on: the kept row must not change with it."""
+    from uvs_core.runtime.recorder import RunRecorder
+    recorder = RunRecorder(tmp_path, in_memory=True)
+    q, u = np.array([1.0, 2.0]), np.array([0.5, 0.5])
+    recorder.step({"step": 1, "q": q, "note": "x"})
+    recorder.commands([{"u": u, "cause": "control"}])
+    q[0], u[0] = 9.0, 9.0
+    assert recorder.kept_steps[0]["q"].tolist() == [1.0, 2.0] and recorder.kept_steps[0]["note"] == "x"
+    assert recorder.kept_commands[0]["u"].tolist() == [0.5, 0.5] and recorder.kept_commands[0]["cause"] == "control"
+    assert not (tmp_path / "steps.jsonl").exists()
+
+
+def test_the_commands_file_is_read_back_and_a_record_without_one_gives_none(tmp_path):
+    from uvs_core.runtime.recorder import read_commands
+    assert read_commands(tmp_path) is None
+    (tmp_path / "commands.jsonl").write_text('{"t": 0.02, "cause": "stop"}\n{"t": 0.04, "cau')  # cut short by a crash
+    assert read_commands(tmp_path) == [{"t": 0.02, "cause": "stop"}]
+    assert read_commands(str(tmp_path)) == [{"t": 0.02, "cause": "stop"}]

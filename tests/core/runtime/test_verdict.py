@@ -243,3 +243,11 @@ def test_tracking_scores_a_step_without_features_as_lost_and_keeps_the_feature_l
                             schedule={"feature_loss_timeout_s": 0.03})
     assert verdicts[-1] == Verdict.failed("stopped at step 4: features lost, for longer than "
                                           "schedule.feature_loss_timeout_s (0.03 s)", ExitCode.ABORTED)
+
+
+def test_a_tracking_task_that_settles_at_its_last_step_has_no_rms_after_settling():
+    _, verdicts = track_run([5.0, 5.0, 1.0, 1.0, 1.0, 1.0])  # below 2 px from t = 0.04, settled at 0.08
+    assert verdicts[-1].reason == ("tracking: 0.1 s, settled after 0.08 s, RMS 1.000 px after, "
+                                   "0 lost-track events")
+    _, verdicts = track_run([5.0, 5.0, 5.0, 1.0, 1.0, 1.0])  # below from t = 0.06: settled at the last step
+    assert verdicts[-1].reason == "tracking: 0.1 s, settled after 0.10 s, RMS - px after, 0 lost-track events"
