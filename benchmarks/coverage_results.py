@@ -1,0 +1,56 @@
+"""Publish the line coverage of a test run as benchmarks/results/coverage.json: the total, per
+package, and every file below 90 % with what no test runs there (the reasons are kept from the
+last published file; a file newly below 90 % gets "not yet explained" until someone writes it).
+
+    bash scripts/test.sh                         # the suite under coverage
+    .venv/bin/python -m coverage json -o coverage-report.json
+    .venv/bin/python benchmarks/coverage_results.py coverage-report.json --note "..."
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from results_file import RESULTS_DIR, write_results
+
+PACKAGES = ("uvs_core", "plugins")
+BELOW = 90
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("report", type=Path, help="the output of `coverage json`")
+    parser.add_argument("--note", help="how the run was made (which machine, how many tests, how long)")
+    args = parser.parse_args()
+    root = RESULTS_DIR.parent.parent
+    files = {(str(Path(name).resolve().relative_to(root)) if Path(name).is_absolute() else name): data
+             for name, data in json.loads(args.report.read_text())["files"].items()}
+    previous = json.loads((RESULTS_DIR / "coverage.json").read_text())["results"].get("below_90_pct", [])
+    reasons = {entry["file"]: entry["what no test runs"] for entry in previous}
+
+    def summary(names) -> tuple[int, int]:
+        return (sum(files[n]["summary"]["num_statements"] for n in names),
+                sum(files[n]["summary"]["covered_lines"] for n in names))
+
+    def pct(covered: int, statements: int) -> int:
+        return round(100 * covered / statements) if statements else 100
+
+    statements, covered = summary(files)
+    by_package = []
+    for package in PACKAGES:
+        n, c = summary([name for name in files if name.startswith(package + "/")])
+        by_package.append({"package": package, "statements": n, "covered_pct": pct(c, n)})
+    below = sorted(({"file": name, "covered_pct": pct(f["summary"]["covered_lines"], f["summary"]["num_statements"]),
+                     "what no test runs": reasons.get(name, "not yet explained")}
+                    for name, f in files.items()
+                    if f["summary"]["num_statements"] and pct(f["summary"]["covered_lines"],
+                                                              f["summary"]["num_statements"]) < BELOW),
+                   key=lambda entry: entry["covered_pct"])
+    write_results("coverage", {"statements": statements, "covered_pct": pct(covered, statements),
+                               "by_package": by_package, "below_90_pct": below}, note=args.note)
+
+
+if __name__ == "__main__":
+    main()
