@@ -14,7 +14,7 @@ import numpy as np
 from uvs_plugins.sapien_sim.geometry.canonical import canonical_tasks, task_joints
 from uvs_plugins.sapien_sim.geometry.eye_to_hand import DESIRED_SEED as EYE_TO_HAND_SEED
 from uvs_plugins.sapien_sim.geometry.scenario import DESIRED_SEED
-from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig, WorldGeometry
+from uvs_plugins.sapien_sim.geometry.world_config import WorldGeometry
 
 SUITE = Path(__file__).resolve().parent / "suites" / "canonical.yaml"
 MOUNTS = {"hand": ([], DESIRED_SEED),
@@ -45,6 +45,8 @@ variants:
   - {name: rls, set: ["estimator={type: rls}"]}
   - {name: windowed_ls, set: ["estimator={type: windowed_ls}"]}
   - {name: oracle, set: ["estimator={type: oracle}", excitation.amplitude=0]}
+  - {name: fast_path, set: ["task.path={}"]}   # through intermediate image goals (task.path, docs/limits.md)
+  - {name: oracle_path, set: ["estimator={type: oracle}", excitation.amplitude=0, "task.path={}"]}
 scenarios:
 """
 
@@ -57,13 +59,14 @@ def main() -> None:
     lines = [HEAD.rstrip("\n")]
     for task in canonical_tasks():
         for mount, (overrides, seed) in MOUNTS.items():
-            geometry = WorldGeometry(WorldConfig(camera_mount=mount))
+            geometry = WorldGeometry(task.world_config(mount))
             try:
                 desired, start = task_joints(geometry, task, seed)
             except RuntimeError:
                 lines.append(f"  # {task.name}_{mount}: the arm cannot reach the start ({task.about})")
                 continue
-            sets = [*overrides, f"task.desired.from_joints={joints(desired)}", f"task.start.joints={joints(start)}"]
+            sets = [*overrides, *task.sets(mount), f"task.desired.from_joints={joints(desired)}",
+                    f"task.start.joints={joints(start)}"]
             lines.append(f"  - name: {task.name}_{mount}          # {task.about}")
             lines.append("    set:")
             lines += [f"      - \"{item}\"" for item in sets]

@@ -24,6 +24,8 @@ variants:
   - {name: rls, set: ["estimator={type: rls}"]}
   - {name: windowed_ls, set: ["estimator={type: windowed_ls}"]}
   - {name: oracle, set: ["estimator={type: oracle}", excitation.amplitude=0]}
+  - {name: fast_path, set: ["task.path={}"]}   # through intermediate image goals (task.path, docs/limits.md)
+  - {name: oracle_path, set: ["estimator={type: oracle}", excitation.amplitude=0, "task.path={}"]}
 scenarios:
   - name: rot_z_30_hand          # pure rotation of 30 deg about the optical axis
     set:
@@ -105,10 +107,20 @@ scenarios:
       - "controller.blend_mismatch=0.2"
       - "task.desired.from_joints=[0.749743, -0.639875, 1.420309, 1.927211, -0.798345, 0.312792]"
       - "task.start.joints=[0.519377, -0.461128, 1.286233, 1.522666, -0.786768, -0.216025]"
-  # corke_large_hand: the arm cannot reach the start (Corke's large-motion IBVS example, scaled by 0.2 (goal 0.2 m, start 1.2 m away))
-  - name: corke_large_fixed          # Corke's large-motion IBVS example, scaled by 0.2 (goal 0.2 m, start 1.2 m away)
+  - name: corke_large_hand          # Corke's large-motion IBVS example, scaled by 0.1 (goal 0.1 m, start 0.6 m away, fx 400 px)
+    set:
+      - "arm.world.dot_spacing_m=0.05"
+      - "arm.world.dot_radius_m=0.005"
+      - "camera.focal_px=400.0"
+      - "task.desired.from_joints=[-0.272880, -0.256787, 2.127003, -3.441012, -1.570796, -0.272880]"
+      - "task.start.joints=[-0.580291, -1.926021, 2.361098, -2.005873, -1.570796, 0.019709]"
+  - name: corke_large_fixed          # Corke's large-motion IBVS example, scaled by 0.1 (goal 0.1 m, start 0.6 m away, fx 400 px)
     set:
       - "arm.world.camera_mount=fixed"
       - "controller.blend_mismatch=0.2"
-      - "task.desired.from_joints=[0.921757, -0.403634, 0.764659, 2.403178, -0.956522, 0.224610]"
-      - "task.start.joints=[-1.785714, -0.641059, 2.288337, -1.334652, -1.775593, 3.807232]"
+      - "arm.world.dot_spacing_m=0.05"
+      - "arm.world.dot_radius_m=0.005"
+      - "arm.world.fixed_camera={position_m: [-0.35, -0.8, 0.75], look_at_m: [-0.35, 0.15, 0.45]}"
+      - "camera.focal_px=400.0"
+      - "task.desired.from_joints=[0.872993, -0.570430, 1.020206, 2.300906, -0.911310, 0.247340]"
+      - "task.start.joints=[0.036278, -0.995061, 2.432082, 0.248130, -0.307956, 2.050849]"

@@ -9,14 +9,17 @@ axis (30, 90, 150, 180 deg), translation along it, rotation about the camera's y
 motion. ViSP's IBVS tutorial (tutorial-ibvs-4pts): start cMo = (0.15, -0.1, 1 m; theta-u 10, -10,
 50 deg), goal cdMo = (0, 0, 0.75 m), a 0.2 m square; scaled by 0.5 to the board's 0.1 m square.
 Corke's large-motion IBVS example (Robotics, Vision and Control: the camera at (1, 1, -3) m
-turned 0.6 rad about z, 6 m from a 0.5 m square, goal 1 m in front of it); scaled by 0.2 to the
-board: 1.2 m from the target, goal 0.2 m.
+turned 0.6 rad about z, 6 m from a 0.5 m square, goal 1 m in front of it) is too large for the
+arm at the board's scale (the start 1.2 m from the target): it is scaled by 0.1 onto a 0.05 m
+square of 5 mm dots (goal 0.1 m, start 0.6 m away), seen with fx = 400 px so that the goal square
+fills about as much of the image as in Corke's example (his 1024 px image at fx = 800 px), with the
+stand's camera brought 0.15 m nearer the arm for eye-to-hand.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,7 +28,7 @@ from .eye_to_hand import solve_relative_start
 from .ik import solve_pose
 from .mount import plate_facing_tool_pose
 from .scenario import DESIRED_SEED
-from .world_config import WorldGeometry
+from .world_config import WorldConfig, WorldGeometry
 
 X, Y, Z = np.eye(3)
 
@@ -63,6 +66,22 @@ class CanonicalTask:
     offset: np.ndarray  # (4, 4): the start camera in the goal optical frame
     roll_rad: float  # joint 6 is turned by this to seed the start's IK
     about: str
+    world: dict = field(default_factory=dict)  # world options of the task's own target (both mounts)
+    fixed_camera: dict | None = None  # eye-to-hand: the stand's camera for this task (None: the default)
+    focal_px: float | None = None  # the camera's focal length for this task (None: the default)
+
+    def world_config(self, mount: str) -> WorldConfig:
+        """The world the task runs in, camera on the hand or on its stand."""
+        camera = {"fixed_camera": self.fixed_camera} if mount == "fixed" and self.fixed_camera else {}
+        return WorldConfig(camera_mount=mount, **self.world, **camera)
+
+    def sets(self, mount: str) -> list[str]:
+        """The suite's --set forms for the task's own world and camera (beyond camera_mount)."""
+        out = [f"arm.world.{key}={value}" for key, value in self.world.items()]
+        if mount == "fixed" and self.fixed_camera:
+            out.append("arm.world.fixed_camera={" + ", ".join(f"{key}: {list(value)}" for key, value
+                                                               in self.fixed_camera.items()) + "}")
+        return out + ([f"camera.focal_px={self.focal_px}"] if self.focal_px is not None else [])
 
 
 def canonical_tasks() -> list[CanonicalTask]:
@@ -78,8 +97,11 @@ def canonical_tasks() -> list[CanonicalTask]:
                       "60 deg about the optical axis, 10 deg about x, 0.2 m back and 0.04 m across"),
         CanonicalTask("visp_ibvs", 0.375, _visp_offset(0.5), math.radians(50),
                       "ViSP's IBVS tutorial start, scaled by 0.5 (goal 0.375 m)"),
-        CanonicalTask("corke_large", 0.2, _corke_offset(0.2), 0.6,
-                      "Corke's large-motion IBVS example, scaled by 0.2 (goal 0.2 m, start 1.2 m away)"),
+        CanonicalTask("corke_large", 0.1, _corke_offset(0.1), 0.6,
+                      "Corke's large-motion IBVS example, scaled by 0.1 (goal 0.1 m, start 0.6 m away, fx 400 px)",
+                      world={"dot_spacing_m": 0.05, "dot_radius_m": 0.005},
+                      fixed_camera={"position_m": (-0.35, -0.8, 0.75), "look_at_m": (-0.35, 0.15, 0.45)},
+                      focal_px=400.0),
     ]
 
 

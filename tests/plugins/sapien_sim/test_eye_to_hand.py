@@ -13,7 +13,7 @@ from checkout import ROOT
 
 from uvs_core.config import load_pipeline
 from uvs_core.runtime.runner import run_pipeline
-from uvs_plugins.sapien_sim.geometry.camera_spec import DEFAULT_INTRINSICS
+from uvs_plugins.sapien_sim.geometry.camera_spec import DEFAULT_INTRINSICS, Intrinsics
 from uvs_plugins.sapien_sim.geometry.canonical import canonical_tasks, task_joints
 from uvs_plugins.sapien_sim.geometry.eye_to_hand import (
     DESIRED_SEED,
@@ -68,13 +68,10 @@ def relative(truth, q):
 @pytest.mark.parametrize("mount", ["hand", "fixed"])
 @pytest.mark.parametrize("task", canonical_tasks(), ids=lambda task: task.name)
 def test_each_canonical_start_is_its_displacement_from_the_goal(task, mount):
-    geometry = WorldGeometry(WorldConfig(camera_mount=mount))
-    truth = geometry.truth_model(DEFAULT_INTRINSICS)
+    geometry = WorldGeometry(task.world_config(mount))
+    focal = task.focal_px or DEFAULT_INTRINSICS.fx
+    truth = geometry.truth_model(Intrinsics(DEFAULT_INTRINSICS.width, DEFAULT_INTRINSICS.height, focal, focal))
     seed = DESIRED_SEED if mount == "fixed" else np.array([-0.3, -1.5, 2.3, -2.4, -1.57, -0.3])
-    if mount == "hand" and task.name == "corke_large":
-        with pytest.raises(RuntimeError, match="IK did not converge"):
-            task_joints(geometry, task, seed)
-        return
     desired, start = task_joints(geometry, task, seed)
     goal, begin = relative(truth, desired), relative(truth, start)
     # the goal: the target's centre on the optical axis at the task's distance
@@ -86,7 +83,7 @@ def test_each_canonical_start_is_its_displacement_from_the_goal(task, mount):
 def test_canonical_suite_holds_the_generated_joints():
     text = (ROOT / "benchmarks/suites/canonical.yaml").read_text()
     names = re.findall(r"- name: (\w+)_(hand|fixed) ", text)
-    assert ("rot_z_180", "fixed") in names and ("visp_ibvs", "hand") in names and len(names) == 17
+    assert ("rot_z_180", "fixed") in names and ("corke_large", "hand") in names and len(names) == 18
     geometry = WorldGeometry(WorldConfig(camera_mount="fixed"))
     task = next(t for t in canonical_tasks() if t.name == "general")
     desired, start = task_joints(geometry, task, DESIRED_SEED)
