@@ -44,6 +44,8 @@ variants:
   - {name: broyden, set: ["estimator={type: broyden}"]}
   - {name: rls, set: ["estimator={type: rls}"]}
   - {name: windowed_ls, set: ["estimator={type: windowed_ls}"]}
+  - {name: tracking_kalman, set: ["estimator={type: tracking_kalman}"]}   # the moving-target estimators,
+  - {name: dynamic_broyden, set: ["estimator={type: dynamic_broyden}"]}   # here on a still target
   - {name: oracle, set: ["estimator={type: oracle}", excitation.amplitude=0]}
   - {name: fast_path, set: ["task.path={}"]}   # through intermediate image goals (task.path, docs/limits.md)
   - {name: oracle_path, set: ["estimator={type: oracle}", excitation.amplitude=0, "task.path={}"]}
