@@ -6,6 +6,7 @@ scripts/mutation-equivalent.txt (name, then why after '#') behave exactly like t
 are left out of the score; every other survivor is printed, as a test still to write.
 
     python scripts/mutation_summary.py ['uvs_core.runtime.safety.*' ...]
+    python scripts/mutation_summary.py --write [PATTERNS]   # also to benchmarks/results/mutation.json
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def module_of(name: str) -> str:
     return ".".join(p for p in parts if not p.startswith(("x_", "xǁ")))
 
 
-def main(patterns: list[str]) -> int:
+def main(patterns: list[str], write: bool = False, note: str | None = None) -> int:
     equivalent, results = read_equivalent(), read_results()
     if patterns:
         results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
@@ -57,7 +58,7 @@ def main(patterns: list[str]) -> int:
         by_module[module_of(name)].append((name, status))
     print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'timeout':>7s} {'equiv':>5s} "
           f"{'survived':>8s} {'other':>5s} {'score':>6s}")
-    open_survivors = []
+    open_survivors, table = [], []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
         timeouts = sum(status == "timeout" for _, status in rows)  # counted in killed: the tests hung or crawled
@@ -69,14 +70,30 @@ def main(patterns: list[str]) -> int:
         score = f"{100 * killed / scored:.1f}%" if scored else "-"
         print(f"{module:34s} {len(rows):7d} {checked:7d} {killed:6d} {timeouts:7d} {equiv:5d} {len(survived):8d} "
               f"{other:5d} {score:>6s}")
+        table.append({"module": module, "mutants": len(rows), "checked": checked, "killed": killed,
+                      "killed_by_timeout": timeouts, "equivalent": equiv, "survived": len(survived),
+                      "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None})
         open_survivors += survived
         open_survivors += [f"{name} ({status})" for name, status in rows
                            if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
     if open_survivors:
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
         print("\n".join(f"  {name}" for name in open_survivors))
+    if write:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from results_file import write_results
+        write_results("mutation", {"score": "killed / (checked - equivalent); a mutant whose tests ran past the "
+                                            "timeout counts as killed; 'other': no tests ran it, or mutmut could "
+                                            "not tell", "modules": table, "not_killed": open_survivors},
+                      note=note)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    import argparse
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("patterns", nargs="*", help="mutmut name patterns (default: every mutant)")
+    parser.add_argument("--write", action="store_true", help="also write benchmarks/results/mutation.json")
+    parser.add_argument("--note", help="with --write: how the run was made")
+    args = parser.parse_args()
+    sys.exit(main(args.patterns, args.write, args.note))
