@@ -103,3 +103,17 @@ def test_the_schedules_timing_report_is_kept_for_the_summary(monkeypatch):
     report = {"control_jitter_ms": {"p99": 0.1}}
     run.report_schedule_timing(report)
     assert run._schedule_timing is report
+
+
+def test_a_command_needs_prepare_to_have_made_the_commander(monkeypatch):
+    run = servo_run([], None, monkeypatch)
+    run._commander = None
+    with pytest.raises(AssertionError, match=r"^prepare\(\) creates the commander(\n|$)"):
+        run.command(None, None, None, 0.0)  # type: ignore[arg-type]
+
+
+def test_before_its_first_step_the_step_recorder_has_an_empty_last_row():
+    """RunStats and the summary read the last row of a run that ended before any step."""
+    from uvs_core.runtime.step_rows import StepRecorder
+    steps = StepRecorder(None, None, None, None, None, None)  # type: ignore[arg-type]
+    assert steps.last_row == {} and steps.steps == 0 and steps.peak_velocity == 0.0
