@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from results_file import RESULTS_DIR, write_results
@@ -25,9 +26,11 @@ def main() -> None:
     parser.add_argument("--note", help="how the run was made (which machine, how many tests, how long)")
     args = parser.parse_args()
     root = RESULTS_DIR.parent.parent
-    files = {(str(Path(name).resolve().relative_to(root)) if Path(name).is_absolute() else name): data
-             for name, data in json.loads(args.report.read_text())["files"].items()}
-    previous = json.loads((RESULTS_DIR / "coverage.json").read_text())["results"].get("below_90_pct", [])
+    report = json.loads(args.report.read_text())
+    files = {os.path.relpath(name, root) if os.path.isabs(name) else name: data
+             for name, data in report["files"].items()}
+    published = RESULTS_DIR / "coverage.json"
+    previous = json.loads(published.read_text())["results"].get("below_90_pct", []) if published.exists() else []
     reasons = {entry["file"]: entry["what no test runs"] for entry in previous}
 
     def summary(names) -> tuple[int, int]:
@@ -42,14 +45,17 @@ def main() -> None:
     for package in PACKAGES:
         n, c = summary([name for name in files if name.startswith(package + "/")])
         by_package.append({"package": package, "statements": n, "covered_pct": pct(c, n)})
-    below = sorted(({"file": name, "covered_pct": pct(f["summary"]["covered_lines"], f["summary"]["num_statements"]),
-                     "what no test runs": reasons.get(name, "not yet explained")}
-                    for name, f in files.items()
-                    if f["summary"]["num_statements"] and pct(f["summary"]["covered_lines"],
-                                                              f["summary"]["num_statements"]) < BELOW),
-                   key=lambda entry: entry["covered_pct"])
+    below = []
+    for name, data in files.items():
+        n, c = data["summary"]["num_statements"], data["summary"]["covered_lines"]
+        if n and pct(c, n) < BELOW:
+            why = reasons.get(name, "not yet explained")
+            below.append({"file": name, "covered_pct": pct(c, n), "what no test runs": why})
+    below.sort(key=lambda entry: entry["covered_pct"])
+    excluded = sum(data["summary"].get("excluded_lines", 0) for data in files.values())
     write_results("coverage", {"statements": statements, "covered_pct": pct(covered, statements),
-                               "by_package": by_package, "below_90_pct": below}, note=args.note)
+                               "excluded_lines": excluded, "by_package": by_package, "below_90_pct": below},
+                  note=args.note)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,8 @@
 # tool carries (docs/eye-to-hand.md). The paper's task seen from there: the goal shows the plate
 # 0.5 m in front of the camera, facing it (the eye-in-hand goal image); the start has the
 # plate rolled 90 deg about the optical axis and 0.8 m away. Everything after the world is
-# examples/four_dots_fast.yaml: an uncalibrated Jacobian does not care where the
-# camera is (plugins/sapien_sim/geometry/eye_to_hand.py derives the joints), but for one lever:
+# examples/four_dots_fast.yaml's estimator, law and dither (an uncalibrated Jacobian does not care
+# where the camera is; plugins/sapien_sim/geometry/eye_to_hand.py derives the joints), and one more lever:
 # on the way the wrist may pass its singularity and reach the goal image with the wrist flipped,
 # where J* (probed at the goal joints) describes another arm, so the blend trusts J* only where
 # J_hat agrees with it (controller.blend_mismatch; docs/eye-to-hand.md).

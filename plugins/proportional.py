@@ -81,10 +81,11 @@ class ProportionalConfig(StageConfig):
                             description="jacobian: blend: below this error (||e||_2, px) the weight of "
                                         "J_hat falls from 1/2 in proportion to the error")
     blend_mismatch: float | None = Field(default=None, gt=0,
-                                         description="jacobian: blend: where J_hat and J* differ by more than this "
-                                                     "(||J_hat - J*||_F / ||J*||_F), J* belongs to another arm "
-                                                     "configuration (e.g. the wrist flipped on the way): the "
-                                                     "weight of J_hat rises to 1 at twice it (null: off)")
+                                         description="jacobian: blend: the weight of J_hat is at least m / (2 x "
+                                                     "this), m = ||J_hat - J*||_F / ||J*||_F: 1/2 where they differ "
+                                                     "by this, J_hat alone at twice it, where J* belongs to another "
+                                                     "arm configuration (e.g. the wrist flipped on the way); "
+                                                     "null: off")
     max_error_px: float | None = Field(default=None, gt=0,
                                        description="trust region: the law acts on e scaled down to at "
                                                    "most this norm, px (null: no cap)")
@@ -99,6 +100,13 @@ class ProportionalConfig(StageConfig):
     feed_forward: bool = Field(default=False, description="moving targets: subtract the estimated target image "
                                                           "velocity, u = pinv(J) (gain e - d_hat); needs an estimator "
                                                           "that estimates it (tracking_kalman, dynamic_broyden)")
+
+    @model_validator(mode="after")
+    def _mismatch_with_blend(self):
+        if self.blend_mismatch is not None and self.jacobian != "blend":
+            raise ValueError(f"blend_mismatch applies to jacobian: blend only (jacobian is {self.jacobian!r}): "
+                             "set jacobian: blend or drop blend_mismatch")
+        return self
 
 
 def pinv_apply(J: np.ndarray, e: np.ndarray, rcond: float, damping: Damping | None = None) -> np.ndarray:
@@ -136,7 +144,7 @@ class Proportional(Controller[ProportionalT]):
             return J_star
         c = self.config
         weight = 0.5 if c.jacobian == "mean" else 0.5 * min(1.0, float(np.linalg.norm(inputs.error)) / c.blend_px)
-        if c.jacobian == "blend" and c.blend_mismatch is not None:
+        if c.blend_mismatch is not None:  # jacobian: blend (the config refuses it with the others)
             mismatch = float(np.linalg.norm(J_hat - J_star) / np.linalg.norm(J_star))
             weight = max(weight, min(1.0, mismatch / (2.0 * c.blend_mismatch)))
         return J_star + weight * (J_hat - J_star)

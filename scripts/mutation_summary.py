@@ -96,4 +96,6 @@ if __name__ == "__main__":
     parser.add_argument("--write", action="store_true", help="also write benchmarks/results/mutation.json")
     parser.add_argument("--note", help="with --write: how the run was made")
     args = parser.parse_args()
+    if args.note and not args.write:
+        parser.error("--note goes with --write")
     sys.exit(main(args.patterns, args.write, args.note))

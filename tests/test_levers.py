@@ -144,9 +144,8 @@ class TestProportionalLevers:
         np.testing.assert_allclose(commanded(self.J_star * 3.0), inverting(self.J_star * 3.0), rtol=1e-9)
         far = np.full(8, 10.0)  # the error's weight 1/2 wins over a mismatch of 0.01
         np.testing.assert_allclose(commanded(agrees, far), inverting((agrees + self.J_star) / 2, far), rtol=1e-9)
-        mean = Proportional.from_options(gain=0.5, jacobian="mean", blend_mismatch=0.2)  # blend only
-        np.testing.assert_allclose(mean.command(control_input(other, self.J_star, error=near)),
-                                   inverting((other + self.J_star) / 2), rtol=1e-9)
+        with pytest.raises(ValueError, match="blend_mismatch applies to jacobian: blend only \\(jacobian is 'mean'\\)"):
+            Proportional.from_options(gain=0.5, jacobian="mean", blend_mismatch=0.2)
 
     def test_the_trust_region_caps_the_error_the_law_acts_on(self):
         error = np.zeros(8)

@@ -217,6 +217,17 @@ def test_a_zero_for_safety_made_stale_by_a_stop_is_still_a_zero_and_no_bad_comma
     assert [c["cause"] for c in commands.take_received()] == ["stop", "safety_zero"]
 
 
+def test_a_stale_zero_for_safety_is_still_a_zero_without_an_acceleration_limit():
+    """Limited again at the positions it carries: without a_max nothing but those positions
+    bounds the room to the limits, so they must be numbers (a zero's q of None gave NaN)."""
+    arm = RecordingArm()
+    commands = commands_for(arm, a_max=None)
+    zero = commands.safety_zero("features lost")
+    commands.stop()
+    np.testing.assert_array_equal(commands.forward(zero), [0.0, 0.0])
+    assert commands.guard.counts.not_finite == 0
+
+
 def test_the_commands_received_are_stamped_with_the_runs_clock():
     arm = RecordingArm()
     commands = commands_for(arm)
