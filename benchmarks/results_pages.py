@@ -90,12 +90,26 @@ def figure_path(name: str) -> Path:
     return PAGES_DIR / "figures" / f"{name}.png"
 
 
+def figure_provenance(name: str, record: dict) -> list[tuple[str, str]]:
+    return [("suite", record.get("suite", name)), ("date", record.get("date", "?")), ("commit", commit_text(record))]
+
+
 def write_figure(name: str, record: dict) -> Path:
     from uvs_core.bench.report import plot_summary
 
-    return plot_summary(record["tables"], figure_path(name),
-                        [("suite", record.get("suite", name)), ("date", record.get("date", "?")),
-                         ("commit", commit_text(record))])
+    return plot_summary(record["tables"], figure_path(name), figure_provenance(name, record))
+
+
+def figure_is_current(name: str, record: dict) -> bool:
+    """The figure exists and was drawn from this record (its PNG description names the record's
+    suite, date and commit); its pixels depend on matplotlib's version, so they are not compared."""
+    from PIL import Image
+
+    path = figure_path(name)
+    if not path.exists():
+        return False
+    expected = "; ".join(f"{what}: {value}" for what, value in figure_provenance(name, record))
+    return Image.open(path).info.get("Description") == expected
 
 
 def suite_section(name: str, record: dict) -> str:
@@ -187,9 +201,8 @@ def main() -> int:
     pages = render_pages()
     if args.check:
         stale = [path for path, text in pages.items() if not path.exists() or path.read_text() != text]
-        # a figure's bytes depend on matplotlib's version: the check is that each suite has one
         stale += [figure_path(name) for name, record in load_records().items()
-                  if is_suite(record) and not figure_path(name).exists()]
+                  if is_suite(record) and not figure_is_current(name, record)]
         for path in stale:
             print(f"{path.relative_to(PAGES_DIR.parent.parent)} differs from benchmarks/results/*.json: "
                   "run benchmarks/results_pages.py", file=sys.stderr)

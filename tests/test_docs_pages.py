@@ -88,3 +88,20 @@ def test_readme_and_docs_name_no_commit():
              for path in pages for number, line in enumerate(path.read_text().splitlines(), 1)
              for match in COMMIT.finditer(line)]
     assert not found, "\n".join(found)
+
+
+def test_a_suites_figure_drawn_from_another_record_makes_the_check_fail(tmp_path, monkeypatch):
+    pages = load_script(ROOT / "benchmarks" / "results_pages.py")
+    results = tmp_path / "results"
+    results.mkdir()
+    for name in ("eye_to_hand", "canonical"):
+        shutil.copy(ROOT / "benchmarks" / "results" / f"{name}.json", results)
+    monkeypatch.setattr(pages, "RESULTS_DIR", results)
+    monkeypatch.setattr(pages, "PAGES_DIR", tmp_path / "pages")
+    monkeypatch.setattr(sys, "argv", ["results_pages.py"])
+    assert pages.main() == 0
+    monkeypatch.setattr(sys, "argv", ["results_pages.py", "--check"])
+    assert pages.main() == 0
+    figures = tmp_path / "pages" / "figures"
+    shutil.copy(figures / "canonical.png", figures / "eye_to_hand.png")  # a figure of other tables
+    assert pages.main() == 1
