@@ -106,3 +106,21 @@ def test_eye_to_hand_closed_loop_converges_on_the_projection_backend(uvs_host, t
     # the plate, relative to the camera: 0.1 px in the image is about a millimetre along the
     # directions the plate shows weakly (docs/eye-to-hand.md)
     assert "target2world" in last and last["translation_error_mm"] < 2.0
+
+
+# A start of the eye-to-hand distribution (benchmarks/suites/eye_to_hand.yaml, seed 41) from which
+# the wrist passes its singularity on the way and the plain blend stalls a few pixels out.
+WRIST_FLIP_START = "[-0.158187, -1.127077, 2.115609, -0.153556, -0.342604, 3.900616]"
+
+
+def test_blend_mismatch_converges_where_the_plain_blend_stalls_with_the_wrist_flipped(uvs_host, tmp_path):
+    base = ["arm.type=projected_arm", "camera.type=projected_camera", "features.type=projected_points",
+            "arm.world.camera_mount=fixed", f"task.start.joints={WRIST_FLIP_START}", "task.max_steps=1500",
+            f"record.dir={tmp_path}", "record.progress=false", "record.plots=false", "record.rows=memory"]
+    example = run_pipeline(load_pipeline(str(ROOT / "examples/eye_to_hand.yaml"), uvs_host, [*base, "record.name=a"]))
+    assert example.exit_code == 0, example.summary["end_reason"]
+    plain = run_pipeline(load_pipeline(str(ROOT / "examples/eye_to_hand.yaml"), uvs_host,
+                                       [*base, "record.name=b", "controller.blend_mismatch=null"]))
+    assert plain.exit_code != 0 and plain.summary["final_error_px"] > 1.0  # the crawl, not a near miss
+    goal_q5 = -0.64154  # examples/eye_to_hand.yaml's task.desired.from_joints[4]
+    assert plain.steps[-1]["q"][4] > 0 > goal_q5  # ended with the wrist flipped
