@@ -16,8 +16,12 @@ variants:
   - name: fast                      # examples/eye_to_hand.yaml as it is (robust_kalman, dither, blend trusting J* where J_hat agrees)
   - name: blend_always              # without blend_mismatch and the dither: J* near the goal image whatever the arm's configuration
     set: [controller.blend_mismatch=null, excitation.amplitude=0]
-  - name: oracle                    # the same law and levers fed the true Jacobian
-    set: ["estimator={type: oracle}"]
+  - name: mismatch_only             # blend_mismatch without the dither
+    set: [excitation.amplitude=0]
+  - name: dither_only               # the dither without blend_mismatch
+    set: [controller.blend_mismatch=null]
+  - name: oracle                    # the same law and levers fed the true Jacobian, no dither (it needs none)
+    set: ["estimator={type: oracle}", excitation.amplitude=0]
 scenarios:
   - name: paper
     start: pipeline
