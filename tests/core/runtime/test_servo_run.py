@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from uvs_core.errors import ExitCode
@@ -117,3 +118,37 @@ def test_before_its_first_step_the_step_recorder_has_an_empty_last_row():
     from uvs_core.runtime.step_rows import StepRecorder
     steps = StepRecorder(None, None, None, None, None, None)  # type: ignore[arg-type]
     assert steps.last_row == {} and steps.steps == 0 and steps.peak_velocity == 0.0
+
+
+def test_end_step_records_the_commands_names_the_held_joints_records_the_step_and_judges_it(monkeypatch):
+    from uvs_core.records import JointState
+    from uvs_core.runtime.step_rows import RecordedStep
+    calls: list = []
+    run = servo_run(calls, None, monkeypatch)
+    limits = np.array([[-1.0, 1.0], [-2.0, 2.0]])
+    run.commands = SimpleNamespace(take_received=lambda: ["received"], guard=SimpleNamespace(hard_limits=limits))
+    run._recorder = SimpleNamespace(commands=lambda received: calls.append(("commands", received)))
+    run._progress = SimpleNamespace(note_limits=lambda note: calls.append(("note", note)))
+    run.feed = SimpleNamespace(take_for_record=lambda: (None, ["increment"]))
+
+    def record(now, sample, joints, sent, zero_reason, estimate, init_probes, increments):
+        calls.append(("record", now, increments))
+        return RecordedStep(7, 1.5, {"error_px": 1.4})
+
+    def judged(step, now, error, zero_reason, truth, limited, q):
+        calls.append(("judge", step, error, truth, limited, list(q)))
+        return CONTINUE
+
+    run._steps, run._judge = SimpleNamespace(record=record), SimpleNamespace(judge=judged)
+    joints = JointState(np.array([0.99, 0.0]), np.zeros(2), 0.14, 7)
+    assert run.end_step(0.14, None, joints, np.zeros(2), None, None, limited=(0,)) == CONTINUE
+    assert calls == [("commands", ["received"]), ("note", "joint 1 at 0.990 rad, limit 1.000"),
+                     ("record", 0.14, ["increment"]), ("judge", 7, 1.5, {"error_px": 1.4}, (0,), [0.99, 0.0])]
+
+
+@pytest.mark.parametrize("steps, judge", [(None, object()), (object(), None)])
+def test_end_step_needs_prepare_to_have_run(steps, judge, monkeypatch):
+    run = servo_run([], None, monkeypatch)
+    run._steps, run._judge = steps, judge
+    with pytest.raises(AssertionError, match=r"^prepare\(\) runs first(\n|$)"):
+        run.end_step(0.0, None, None, None, None, None)  # type: ignore[arg-type]

@@ -251,3 +251,20 @@ def test_a_tracking_task_that_settles_at_its_last_step_has_no_rms_after_settling
                                    "0 lost-track events")
     _, verdicts = track_run([5.0, 5.0, 5.0, 1.0, 1.0, 1.0])  # below from t = 0.06: settled at the last step
     assert verdicts[-1].reason == "tracking: 0.1 s, settled after 0.10 s, RMS - px after, 0 lost-track events"
+
+
+# ----- the bounds, at exactly their value (times that are exact in binary) --------------------------
+def test_each_bound_is_passed_only_beyond_it():
+    # the run time limit: failed after 0.5 s, not at it
+    j = judge(safety={"max_run_time_s": 0.5})
+    assert j.judge(1, 0.5, 5.0, None) == CONTINUE and j.judge(2, 0.75, 5.0, None).exit_code == ExitCode.NOT_CONVERGED
+    # the feature-loss timeout: a zero for safety lasting 0.5 s is not yet too long
+    j = judge(schedule={"feature_loss_timeout_s": 0.5})
+    assert [j.judge(k + 1, 0.25 * k, float("nan"), "lost").kind for k in range(4)] == ["continue"] * 3 + ["failed"]
+    # the tolerance: an error at it is not below it
+    j = judge(task={"hold_steps": 2, "tolerance_px": 0.25})
+    assert [j.judge(k + 1, 0.02 * k, 0.25, None).kind for k in range(4)] == ["continue"] * 4
+    # the workspace: a camera at its bound is still inside
+    j = judge(safety={"workspace": {"min_xyz": [-1.0, -1.0, 0.0], "max_xyz": [1.0, 1.0, 1.0]}})
+    at_bound = {"cam2world": np.array([[1, 0, 0, 1.0], [0, 1, 0, -1.0], [0, 0, 1, 1.0], [0, 0, 0, 1]])}
+    assert j.judge(1, 0.0, 5.0, None, at_bound) == CONTINUE

@@ -1,0 +1,34 @@
+"""summary.json from a run's statistics alone (stats.build_summary): how it ended, in its own
+words for an error of uvs and with the error's type for any other, the exit status, and the
+times read off the last row."""
+
+from __future__ import annotations
+
+import pytest
+
+from uvs_core.errors import ExitCode, RunAborted
+from uvs_core.runtime.stats import RunStats, build_summary
+
+LAST_ROW = {"t": 12.5, "error_px": 0.07, "truth": {"error_px": 0.06, "translation_error_mm": 0.4}}
+
+
+def test_a_converged_run_is_summarised_from_its_stats_and_last_row():
+    stats = RunStats(converged=True, end_reason="||f* - f|| = 0.07 px", steps=600, last_row=LAST_ROW,
+                     start_time_s=2.5)
+    summary = build_summary(stats, None, ExitCode.OK, wall_s=3.0)
+    assert (summary["converged"], summary["end_reason"], summary["exit_code"]) == (True, "||f* - f|| = 0.07 px", 0)
+    assert summary["sim_time_s"] == 12.5 and summary["time_to_converge_s"] == pytest.approx(10.0)
+    assert (summary["final_error_px"], summary["final_true_error_px"], summary["final_translation_error_mm"]) == \
+        (0.07, 0.06, 0.4)
+    assert summary["wall_time_s"] == 3.0 and "tracking" not in summary
+
+
+@pytest.mark.parametrize("error, reason", [
+    (ValueError("the estimate is not finite"), "ValueError: the estimate is not finite"),  # any error: with its type
+    (RunAborted("the camera left safety.workspace"), "the camera left safety.workspace"),  # uvs's own: its words
+])
+def test_a_run_ended_by_an_error_is_not_converged_and_says_why(error, reason):
+    stats = RunStats(converged=True, end_reason="converged", steps=3, last_row=LAST_ROW, start_time_s=2.5)
+    summary = build_summary(stats, error, ExitCode.STAGE_FAILED, wall_s=1.0)
+    assert summary["end_reason"] == reason and summary["exit_code"] == ExitCode.STAGE_FAILED
+    assert summary["converged"] is False and summary["time_to_converge_s"] is None
