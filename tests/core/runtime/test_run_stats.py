@@ -32,3 +32,24 @@ def test_a_run_ended_by_an_error_is_not_converged_and_says_why(error, reason):
     summary = build_summary(stats, error, ExitCode.STAGE_FAILED, wall_s=1.0)
     assert summary["end_reason"] == reason and summary["exit_code"] == ExitCode.STAGE_FAILED
     assert summary["converged"] is False and summary["time_to_converge_s"] is None
+
+
+def test_every_count_of_the_stats_reaches_its_key_of_the_summary():
+    """Distinct values in every field: each lands under its own key (docs/record-format.md)."""
+    counts = {"goal_probe_time_s": 3.25, "faults_injected": 4, "frames_repeated": 5, "samples_unchanged": 6,
+              "camera_faults_injected": {"drop": 7}, "outliers_gated": 8, "peak_joint_velocity_rad_s": 0.9,
+              "commands_limited": {"velocity": 10}, "command_path": {"watchdog_zeros": 11},
+              "safety_limits": {"velocity_rad_s": [1.0]}, "reprobes": [{"step": 12}],
+              "blocked_by_limit": [{"step": 13}], "schedule_timing": {"jitter_ms": 0.1},
+              "stop_failures": ["stop failed"], "tracking": {"settled": True}}
+    timing = {"features": {"total_s": 0.5}, "estimator": {"total_s": 0.25}}
+    stats = RunStats(converged=False, end_reason="not converged", steps=250, last_row=LAST_ROW, start_time_s=2.5,
+                     timing=timing, **counts)
+    summary = build_summary(stats, None, ExitCode.NOT_CONVERGED, wall_s=9.0)
+    assert {key: summary[key] for key in counts} == counts
+    assert summary["steps"] == 250 and summary["start_time_s"] == 2.5 and summary["timing"] == timing
+    assert summary["wall_ms_per_control_step"] == {"features": 2.0, "estimator": 1.0}  # total / steps, ms
+    assert set(summary) == {*counts, "converged", "end_reason", "exit_code", "steps", "sim_time_s", "start_time_s",
+                            "time_to_converge_s", "final_error_px", "final_true_error_px",
+                            "final_translation_error_mm", "final_rotation_error_deg", "wall_time_s",
+                            "wall_ms_per_control_step", "timing"}
