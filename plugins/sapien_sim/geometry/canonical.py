@@ -73,7 +73,7 @@ class CanonicalTask:
     def world_config(self, mount: str) -> WorldConfig:
         """The world the task runs in, camera on the hand or on its stand."""
         camera = {"fixed_camera": self.fixed_camera} if mount == "fixed" and self.fixed_camera else {}
-        return WorldConfig(camera_mount=mount, **self.world, **camera)
+        return WorldConfig.model_validate({"camera_mount": mount, **self.world, **camera})
 
     def sets(self, mount: str) -> list[str]:
         """The suite's --set forms for the task's own world and camera (beyond camera_mount)."""
