@@ -214,7 +214,9 @@ def test_a_zero_for_safety_made_stale_by_a_stop_is_still_a_zero_and_no_bad_comma
     commands.stop()  # a newer epoch: the zero is limited again when forwarded
     np.testing.assert_array_equal(commands.forward(zero), [0.0, 0.0])
     assert commands.counts.relimited_after_stop == 1 and commands.guard.counts.not_finite == 0
-    assert [c["cause"] for c in commands.take_received()] == ["stop", "safety_zero"]
+    received = commands.take_received()
+    assert [c["cause"] for c in received] == ["stop", "safety_zero"]
+    np.testing.assert_array_equal(received[0]["u"], [0.0, 0.0])  # a stop is a zero for every joint
 
 
 def test_a_stale_zero_for_safety_is_still_a_zero_without_an_acceleration_limit():

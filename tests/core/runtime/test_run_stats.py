@@ -9,7 +9,8 @@ import pytest
 from uvs_core.errors import ExitCode, RunAborted
 from uvs_core.runtime.stats import RunStats, build_summary
 
-LAST_ROW = {"t": 12.5, "error_px": 0.07, "truth": {"error_px": 0.06, "translation_error_mm": 0.4}}
+LAST_ROW = {"t": 12.5, "error_px": 0.07, "truth": {"error_px": 0.06, "translation_error_mm": 0.4,
+                                                    "rotation_error_deg": 0.03}}
 
 
 def test_a_converged_run_is_summarised_from_its_stats_and_last_row():
@@ -18,8 +19,8 @@ def test_a_converged_run_is_summarised_from_its_stats_and_last_row():
     summary = build_summary(stats, None, ExitCode.OK, wall_s=3.0)
     assert (summary["converged"], summary["end_reason"], summary["exit_code"]) == (True, "||f* - f|| = 0.07 px", 0)
     assert summary["sim_time_s"] == 12.5 and summary["time_to_converge_s"] == pytest.approx(10.0)
-    assert (summary["final_error_px"], summary["final_true_error_px"], summary["final_translation_error_mm"]) == \
-        (0.07, 0.06, 0.4)
+    assert (summary["final_error_px"], summary["final_true_error_px"], summary["final_translation_error_mm"],
+            summary["final_rotation_error_deg"]) == (0.07, 0.06, 0.4, 0.03)
     assert summary["wall_time_s"] == 3.0 and "tracking" not in summary
 
 
@@ -53,3 +54,9 @@ def test_every_count_of_the_stats_reaches_its_key_of_the_summary():
                             "time_to_converge_s", "final_error_px", "final_true_error_px",
                             "final_translation_error_mm", "final_rotation_error_deg", "wall_time_s",
                             "wall_ms_per_control_step", "timing"}
+
+
+def test_the_cost_per_step_of_a_one_step_run_is_its_whole_cost():
+    stats = RunStats(steps=1, last_row=LAST_ROW, timing={"features": {"total_s": 0.004}})
+    summary = build_summary(stats, None, ExitCode.NOT_CONVERGED, wall_s=1.0)
+    assert summary["wall_ms_per_control_step"] == {"features": 4.0}
