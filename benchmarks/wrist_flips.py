@@ -15,11 +15,13 @@ from pathlib import Path
 import yaml
 from results_file import write_results
 
+from uvs_core.runtime.recorder import read_steps
+
 WRIST = 4  # q[4]: joint 5
 
 
 def kept_run(run_dir: Path) -> dict:
-    rows = [json.loads(line) for line in (run_dir / "steps.jsonl").read_text().splitlines() if line.strip()]
+    rows = read_steps(run_dir)
     pipeline = yaml.safe_load((run_dir / "pipeline.yaml").read_text())
     goal = pipeline["task"]["desired"]["from_joints"]
     summary = json.loads((run_dir / "summary.json").read_text())

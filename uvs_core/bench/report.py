@@ -207,13 +207,20 @@ def cdf_points(times, trials: int, until: float) -> tuple[np.ndarray, np.ndarray
 J_ERROR_LABEL = r"$\|\hat{J} - J\|_F\ /\ \|J\|_F$"
 
 
+def _lay_out_with_footer(figure, provenance: Sequence[tuple[str, str]]) -> None:
+    """The provenance (but the results file's path) in small print under the plots, then the layout."""
+    footer = "   ".join(f"{what}: {value}" for what, value in provenance if what != "results")
+    if footer:
+        figure.text(0.005, 0.005, footer, fontsize=7, color="0.35", ha="left", va="bottom", wrap=True)
+    figure.tight_layout(rect=(0, 0.04 if footer else 0, 1, 1))
+
+
 def plot_report(rows: list[dict], out: Path, provenance: Sequence[tuple[str, str]] = ()) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     written = []
-    footer = "   ".join(f"{what}: {value}" for what, value in provenance if what != "results")
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
         mine = [r for r in rows if r["scenario"] == scenario]
         variants = list(dict.fromkeys(r["variant"] for r in mine))
@@ -240,9 +247,7 @@ def plot_report(rows: list[dict], out: Path, provenance: Sequence[tuple[str, str
             if axis.lines:
                 axis.legend(fontsize=8)
             axis.grid(alpha=0.3)
-        if footer:
-            figure.text(0.005, 0.005, footer, fontsize=7, color="0.35", ha="left", va="bottom", wrap=True)
-        figure.tight_layout(rect=(0, 0.04 if footer else 0, 1, 1))
+        _lay_out_with_footer(figure, provenance)
         target = out / f"{scenario}.png"
         figure.savefig(target, dpi=110, metadata={"Description": "; ".join(f"{w}: {v}" for w, v in provenance)})
         plt.close(figure)
@@ -280,10 +285,7 @@ def plot_summary(tables: dict[str, list[dict]], target: Path, provenance: Sequen
     for axis in (success, time):
         axis.grid(alpha=0.3, axis="y")
     success.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    footer = "   ".join(f"{what}: {value}" for what, value in provenance if what != "results")
-    if footer:
-        figure.text(0.005, 0.005, footer, fontsize=7, color="0.35", ha="left", va="bottom", wrap=True)
-    figure.tight_layout(rect=(0, 0.04 if footer else 0, 1, 1))
+    _lay_out_with_footer(figure, provenance)
     target.parent.mkdir(parents=True, exist_ok=True)
     # no creation date in the file: the same tables give the same bytes on the same matplotlib
     figure.savefig(target, dpi=100, bbox_inches="tight", metadata={"Software": None, "Description": "; ".join(
