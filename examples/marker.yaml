@@ -3,20 +3,21 @@
 # The paper's task (Peng & Wu 2020) on a printed tag: the eye-in-hand UR5-like arm servos the 4
 # corners of an AprilTag (36h11, id 0, 0.10 m: its corners where the paper's dots are) to where
 # they appear from 0.5 m straight above, starting rotated ~90 deg and ~0.3 m farther away. The
-# estimator, controller and task are those of four_dots.yaml; only the target and the extractor
-# differ. Nothing is calibrated.
+# estimator, controller, task and schedule are examples/four_dots_fast.yaml's (uvs's best
+# uncalibrated pipeline: no re-probes; see that file for each choice); only the target, the
+# camera's supersampling and the extractor differ. Nothing is calibrated.
 #
 #   uvs run examples/marker.yaml
 
 arm:
-  type: sapien_arm              # simulated arm; also creates the world the camera renders
+  type: sapien_arm
   joint_velocity_limit_rad_s: 3.15
   world:
     target: marker              # one marker on the board instead of the dots
     marker: {dictionary: apriltag_36h11, id: 0, size_m: 0.10, yaw_deg: 8}  # edges off the pixel grid
 
 camera:
-  type: sapien_camera           # 640x480 on the flange; its intrinsics stay inside the simulator
+  type: sapien_camera
   width: 640
   height: 480
   supersample: 4                # anti-aliasing: a straight edge moves in 1/k px steps where it lies on
@@ -28,31 +29,44 @@ features:
   ids: [0]
 
 estimator:
-  type: kalman                  # the paper's Algorithm 1
-  measurement_noise_px: 0.1     # R = 0.1^2 I (px^2)
-  state_noise: 1.0              # Q = 1^2 I ((px/rad)^2)
+  type: robust_kalman
+  state_noise_per_rad: 1000.0   # each entry's change per rad of joint travel, px/rad per rad
+  measurement_noise_px: 0.05
+  loss: huber                   # rows with innovations beyond 3 robust std are down-weighted, beyond 8 ignored
   init: explore                 # J0 from one 0.01 rad move per joint
   explore_step_rad: 0.01
 
 controller:
-  type: proportional            # u = gain * pinv(J_hat) (f* - f), clamped to the joint limits
-  gain: 0.5                     # lambda, 1/s; 1.0 converges in fewer steps, 0.5 halves the image motion per
-                                # frame: margin for a loaded machine whose frames come late (realtime)
+  type: proportional
+  gain: 0.5
+  jacobian: blend               # (J_hat + J*) / 2, moving to J* below 10 px; J* probed at task.desired.from_joints
+  blend_px: 10.0
+  max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
+
+excitation:
+  amplitude: 0.6                # dither speed = 0.6 x the commanded speed, at right angles to it
+  period_s: 0.08
+  fade_below_px: 5.0
 
 task:
-  desired:                      # f* is taught from the image rendered here (camera 0.5 m above the tag)
+  desired:
     from_joints: [-0.272880, -1.495515, 2.330066, -2.405347, -1.570796, -0.272880]
-  start:                        # rotated ~90 deg about the optical axis, ~0.3 m farther
+  start:
     joints: [-0.144090, -1.683683, 1.656028, -1.543142, -1.570796, 1.426706]
-  tolerance_px: 0.1             # stop when ||f* - f||_2 over all 8 coordinates < 0.1 px ...
-  hold_steps: 50                # ... for 50 consecutive control steps (1 s: settled, not a noise dip)
+  tolerance_px: 0.1
+  hold_steps: 50
   max_steps: 3000
+  limits:
+    unwind: true                # a wrist blocked at its +-2 pi limit turns by 2 pi the other way (docs/limits.md)
 
 schedule:
-  mode: lockstep                # simulated clock, deterministic; `realtime` runs threads
+  mode: lockstep
   control_period_s: 0.02
   estimator_period_s: 0.04
   feature_period_s: 0.02
+  probe_duration_s: 0.1         # each exploratory move takes 0.1 s (and as long back)
+  reprobe_on_stall: false       # no stall re-probes: the estimator keeps up
+  outlier_gate_px: 3.0          # plus half the predicted motion of the point
 
 record:
   dir: runs

@@ -1,21 +1,20 @@
 # yaml-language-server: $schema=../../schemas/suite.schema.json
 #
 # The marker pipeline (examples/marker.yaml: an AprilTag's 4 corners, markers extractor) against
-# the dot pipeline (examples/four_dots.yaml) on the same seeded starts of the wide distribution,
-# plus the paper's start for each. Same estimator, controller and task in both.
+# the dot pipeline (examples/four_dots_fast.yaml) on the same seeded starts of the wide
+# distribution, plus the paper's start for each. Same estimator, controller, task and schedule
+# in both (no re-probes).
 #
-#   nice -n 10 uvs bench benchmarks/suites/markers.yaml --jobs 2
-#
-# Size: 12 seeds per pipeline here (a shared 2-core machine); the issue's >= 50 seeds is
-# `--set trials=50` (about 4x the time).
+#   nice -n 10 uvs bench benchmarks/suites/markers.yaml --jobs 2    # ~1 h on 2 cores
 name: markers
 pipeline: ../../examples/marker.yaml
-trials: 12
+set: [record.plots=false]
+trials: 50
 baseline: dots
 variants:
   - name: marker
   - name: dots
-    pipeline: ../../examples/four_dots.yaml
+    pipeline: ../../examples/four_dots_fast.yaml
 scenarios:
   - name: paper
     start: pipeline

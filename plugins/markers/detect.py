@@ -89,46 +89,60 @@ def refine(grey: np.ndarray, corners: np.ndarray, half: int, passes: int = 2) ->
 PROFILE_STEP_PX = 0.25
 ALONG = np.linspace(0.12, 0.88, 24)  # where along a side its profiles are taken (clear of the corners)
 MIN_CONTRAST = 10.0  # grey levels between a profile's ends: less is no edge (covered, cut)
+NEXT, PREVIOUS = np.array([1, 2, 3, 0]), np.array([3, 0, 1, 2])  # corner i's neighbours around the marker
 
 
 def _edge_lines(image: np.ndarray, corners: np.ndarray, half: int) -> tuple[np.ndarray, np.ndarray]:
     """(points on, directions of) the 4 straight edges near sides 0-1, 1-2, 2-3, 3-0: (4, 2) each."""
-    a, b = corners, np.roll(corners, -1, axis=0)
-    along = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
-    normal = np.column_stack([along[:, 1], -along[:, 0]])
-    outward = np.sign(np.einsum("ij,ij->i", normal, (a + b) / 2 - corners.mean(axis=0)))
+    a, b = corners, corners[NEXT]
+    side = b - a
+    along = side / np.sqrt((side * side).sum(axis=1))[:, None]
+    normal = along[:, ::-1] * (1.0, -1.0)
+    outward = np.sign((((a + b) / 2 - corners.mean(axis=0)) * normal).sum(axis=1))
     normal *= outward[:, None]  # from the black border to the white margin
-    offsets = np.arange(-half, half + 1e-9, PROFILE_STEP_PX)
-    bases = a[:, None, :] + ALONG[None, :, None] * (b - a)[:, None, :]  # (4, profiles, 2)
-    points = bases[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]
-    maps = (points - 0.5).astype(np.float32).reshape(-1, offsets.size, 2)  # OpenCV: pixel centres on whole numbers
-    profiles = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    offsets, offsets32 = _profile_offsets(half)
+    bases = a[:, None, :] + ALONG[None, :, None] * side[:, None, :]  # (4, profiles, 2)
+    # where each profile samples, shifted by -0.5 px (OpenCV has pixel centres on whole numbers)
+    maps = [((bases[..., k] - 0.5).astype(np.float32)[:, :, None]
+             + offsets32 * normal[:, k].astype(np.float32)[:, None, None]).reshape(-1, offsets.size) for k in (0, 1)]
+    profiles = cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     profiles = profiles.reshape(4, ALONG.size, offsets.size)
-    dark, bright = profiles[..., :2].mean(axis=2), profiles[..., -2:].mean(axis=2)
+    dark = (profiles[..., 0] + profiles[..., 1]) / 2
+    bright = (profiles[..., -2] + profiles[..., -1]) / 2
     contrast = bright - dark
     usable = contrast > MIN_CONTRAST
     level = np.clip((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0, 1.0)
     # trapezoid area of the rise, measured from the white end: the edge's distance from it
-    area = PROFILE_STEP_PX * (level[..., 1:] + level[..., :-1]).sum(axis=2) / 2
+    area = PROFILE_STEP_PX * (level.sum(axis=2) - (level[..., 0] + level[..., -1]) / 2)
     edges = bases + (offsets[-1] - area)[..., None] * normal[:, None, :]  # (4, profiles, 2)
     weights = usable.astype(float)
     counts = weights.sum(axis=1)
-    middles = np.where(counts[:, None] >= 4, (edges * weights[..., None]).sum(axis=1) / np.maximum(counts, 1)[:, None],
+    fitted = counts >= 4
+    middles = np.where(fitted[:, None], (edges * weights[..., None]).sum(axis=1) / np.maximum(counts, 1)[:, None],
                        (a + b) / 2)
-    centred = (edges - middles[:, None, :]) * weights[..., None]
-    scatter = np.einsum("spi,spj->sij", centred, centred)
-    _, vectors = np.linalg.eigh(scatter)  # total least squares: the line along the largest spread
-    directions = np.where(counts[:, None] >= 4, vectors[:, :, 1], along)
+    dx, dy = ((edges - middles[:, None, :]) * weights[..., None]).transpose(2, 0, 1)
+    sxx, syy, sxy = (dx * dx).sum(axis=1), (dy * dy).sum(axis=1), (dx * dy).sum(axis=1)
+    # total least squares: the line along the scatter's major axis (the angle of its 2x2 matrix)
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    directions = np.where(fitted[:, None], np.column_stack([np.cos(angle), np.sin(angle)]), along)
     return middles, directions
+
+
+@lru_cache(maxsize=None)
+def _profile_offsets(half: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where along a profile it is sampled, px from the edge's estimate (float64, and float32 for the maps)."""
+    offsets = np.arange(-half, half + 1e-9, PROFILE_STEP_PX)
+    return offsets, offsets.astype(np.float32)
 
 
 def _intersections(middles: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """Corner i where edge i - 1 (side i-1 to i) meets edge i (side i to i+1): (4, 2)."""
-    p, d = np.roll(middles, 1, axis=0), np.roll(directions, 1, axis=0)
+    p, d = middles[PREVIOUS], directions[PREVIOUS]
     q, e = middles, directions
-    system = np.stack([d, -e], axis=2)  # (4, 2, 2): columns d and -e
-    t = np.linalg.solve(system, (q - p)[..., None])[..., 0]
-    return p + t[:, :1] * d
+    # p + t d = q + s e: Cramer's rule on [d, -e] (t, s) = q - p
+    r = q - p
+    t = (r[:, 0] * e[:, 1] - r[:, 1] * e[:, 0]) / (d[:, 0] * e[:, 1] - d[:, 1] * e[:, 0])
+    return p + t[:, None] * d
 
 
 def region_around(corners: np.ndarray, grow_px: float, width: int, height: int) -> tuple[int, int, int, int]:

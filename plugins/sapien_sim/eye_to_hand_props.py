@@ -1,5 +1,5 @@
 """The SAPIEN props of `camera_mount: fixed` (eye-to-hand): the camera's stand, the entity the
-camera is mounted on, and the dotted plate the tool carries.
+camera is mounted on, and the plate the tool carries (with the dots or the marker).
 
 The plate is a kinematic, visual-only actor put at the tool's pose before each render. Its pose
 comes from the float64 chain at the articulation's (float32) joint positions, the same numbers
@@ -20,9 +20,9 @@ STAND_HALF_SIDE_M = 0.03
 BODY_BEHIND_M = 0.06  # the camera body's box reaches this far behind the optical centre
 
 
-def add_fixed_camera_props(sapien, scene, geometry: WorldGeometry, plate_colour, dot_colour, dot_half_thickness,
-                           x_to_z):
-    """Add the stand and the plate; returns (camera mount entity, plate actor)."""
+def add_fixed_camera_props(sapien, scene, geometry: WorldGeometry, plate_colour, add_target):
+    """Add the stand and the plate, its target drawn by add_target(builder, Pose, geometry, face)
+    (scene_setup.add_target); returns (camera mount entity, plate actor)."""
     camera = geometry.fixed_camera
     assert camera is not None, "only for camera_mount: fixed"
     x, y, z = camera[:3, 3]
@@ -39,22 +39,18 @@ def add_fixed_camera_props(sapien, scene, geometry: WorldGeometry, plate_colour,
     mount.name = "fixed_camera"
     mount.set_pose(sapien.Pose(camera.astype(np.float32)))
     scene.add_entity(mount)
-    plate = _plate_builder(sapien, scene, geometry, plate_colour, dot_colour, dot_half_thickness, x_to_z)
+    plate = _plate_builder(sapien, scene, geometry, plate_colour, add_target)
     return mount, plate
 
 
-def _plate_builder(sapien, scene, geometry: WorldGeometry, plate_colour, dot_colour, dot_half_thickness, x_to_z):
-    """The plate (frame: dotted face's centre, z out of it) with its dots, as a kinematic actor."""
+def _plate_builder(sapien, scene, geometry: WorldGeometry, plate_colour, add_target):
+    """The plate (frame: its target face's centre, z out of it) with the target, as a kinematic actor."""
     options = geometry.config.tool_plate
     half, Pose = options.size_m / 2, sapien.Pose
     builder = scene.create_actor_builder()
     builder.add_box_visual(Pose([0, 0, -options.thickness_m / 2]), [half, half, options.thickness_m / 2],
                            plate_colour)
-    plate_in_tool = geometry.plate_in_tool
-    for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
-        local = plate_in_tool[:3, :3].T @ (center - plate_in_tool[:3, 3])  # dots are given in the tool frame
-        builder.add_cylinder_visual(Pose([local[0], local[1], dot_half_thickness], x_to_z), float(radius),
-                                    dot_half_thickness, dot_colour)
+    add_target(builder, Pose, geometry, geometry.plate_in_tool)  # the dots' centres are given in the tool frame
     return builder.build_kinematic(name="tool_plate")
 
 

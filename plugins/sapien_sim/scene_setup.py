@@ -121,21 +121,14 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> Props:
     static("pedestal", lambda b: b.add_box_visual(Pose([x, y, z / 2]), [0.1, 0.1, z / 2], PEDESTAL))
     if geometry.fixed_camera is not None:
         from .eye_to_hand_props import add_fixed_camera_props
-        mount, plate = add_fixed_camera_props(sapien, scene, geometry, BOARD, DOT, DOT_HALF_THICKNESS, X_TO_Z)
+        mount, plate = add_fixed_camera_props(sapien, scene, geometry, BOARD, add_target)
         return Props(camera_mount=mount, plate=plate)
     half = cfg.board_size_m / 2
     board_pose = Pose(geometry.board_pose.astype(np.float32))
 
     def board(builder):
         builder.add_box_visual(Pose([0, 0, -cfg.board_thickness_m / 2]), [half, half, cfg.board_thickness_m / 2], BOARD)
-        if cfg.target == "marker":
-            add_marker(builder, Pose, cfg.marker)
-            builder.set_initial_pose(board_pose)
-            return
-        for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
-            local = geometry.board_pose[:3, :3].T @ (center - geometry.board_pose[:3, 3])
-            builder.add_cylinder_visual(Pose([local[0], local[1], DOT_HALF_THICKNESS], X_TO_Z),
-                                        float(radius), DOT_HALF_THICKNESS, DOT)
+        add_target(builder, Pose, geometry, geometry.board_pose)
         builder.set_initial_pose(board_pose)
 
     builder = scene.create_actor_builder()
@@ -143,6 +136,19 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> Props:
     if geometry.target_moves:
         return Props(board=builder.build_kinematic(name="target_board"))
     return Props(board=builder.build_static(name="target_board"))
+
+
+def add_target(builder, Pose, geometry: WorldGeometry, face: np.ndarray) -> None:
+    """The target's visuals on the face of a board or plate, in its frame: the marker's print, or
+    the dots, whose centres geometry.target gives in the frame `face` (4, 4) is given in (the
+    world for the board, the tool for the plate)."""
+    if geometry.config.target == "marker":
+        add_marker(builder, Pose, geometry.config.marker)
+        return
+    for center, radius in zip(geometry.target.centers_world, geometry.target.radii, strict=True):
+        local = face[:3, :3].T @ (center - face[:3, 3])
+        builder.add_cylinder_visual(Pose([local[0], local[1], DOT_HALF_THICKNESS], X_TO_Z), float(radius),
+                                    DOT_HALF_THICKNESS, DOT)
 
 
 def add_marker(builder, Pose, marker) -> None:

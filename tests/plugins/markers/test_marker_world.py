@@ -1,5 +1,6 @@
-"""The marker target in SAPIEN: rendered corners against the ground truth, and the closed loop
-of examples/marker.yaml on the paper's scenario."""
+"""The marker target in SAPIEN: rendered corners against the ground truth (on the board, and on
+the tool's plate for eye-to-hand), and the closed loop of examples/marker.yaml on the paper's
+scenario."""
 
 from __future__ import annotations
 
@@ -33,6 +34,29 @@ def test_rendered_corners_match_the_ground_truth_at_the_paper_poses():
             errors = np.linalg.norm(features.points - arm.ground_truth().features.reshape(-1, 2), axis=1)
             assert errors.max() < 0.1
         assert arm.world.renderer.full_renders == 0  # the one window over the marker served every frame
+    finally:
+        camera.close()
+        arm.close()
+        resources.close()
+
+
+def test_a_tag_on_the_tools_plate_renders_at_its_true_corners_from_the_fixed_camera(uvs_host):
+    from uvs_plugins.sapien_sim import SapienArm, SapienCamera
+    pipeline = load_pipeline("examples/eye_to_hand_marker.yaml", uvs_host)
+    config = pipeline.config
+    resources = Resources()
+    arm = SapienArm(SapienArm.Config.model_validate(config.arm.model_dump(exclude={"type"})))
+    camera = SapienCamera(SapienCamera.Config(supersample=4))
+    arm.connect(resources)
+    camera.connect(resources)
+    assert arm.world.geometry.fixed_camera is not None  # the example's world: the camera on its stand
+    try:
+        for q in (config.task.desired.from_joints, config.task.start.joints):
+            arm.place(np.asarray(q, float))
+            features = Markers().extract(Frame(image=camera.read().image, timestamp=0.0, seq=1))
+            assert features.all_valid, features.lost_reason
+            errors = np.linalg.norm(features.points - arm.ground_truth().features.reshape(-1, 2), axis=1)
+            assert errors.max() < 0.05  # measured: 0.005 at the goal, 0.014 at the start
     finally:
         camera.close()
         arm.close()
