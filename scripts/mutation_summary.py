@@ -7,11 +7,17 @@ are left out of the score; every other survivor is printed, as a test still to w
 
     python scripts/mutation_summary.py ['uvs_core.runtime.safety.*' ...]
     python scripts/mutation_summary.py --write [PATTERNS]   # also to benchmarks/results/mutation.json
+
+--write replaces the rows of the modules this run scored and keeps the others, each row with the
+sha256 of its module's source when it was scored: tests/test_mutation_results.py fails once a
+module has changed since (its score no longer describes it) and names the command to rerun.
 """
 
 from __future__ import annotations
 
 import fnmatch
+import hashlib
+import json
 import subprocess
 import sys
 from collections import defaultdict
@@ -49,6 +55,16 @@ def module_of(name: str) -> str:
     return ".".join(p for p in parts if not p.startswith(("x_", "xǁ")))
 
 
+def source_of(module: str) -> Path:
+    """The file a mutated module comes from (uvs_plugins is plugins/ in the repository)."""
+    top, _, rest = module.partition(".")
+    return ROOT / {"uvs_plugins": "plugins"}.get(top, top) / (rest.replace(".", "/") + ".py")
+
+
+def source_digest(module: str) -> str:
+    return hashlib.sha256(source_of(module).read_bytes()).hexdigest()
+
+
 def main(patterns: list[str], write: bool = False, note: str | None = None) -> int:
     equivalent, results = read_equivalent(), read_results()
     if patterns:
@@ -72,7 +88,10 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
               f"{other:5d} {score:>6s}")
         table.append({"module": module, "mutants": len(rows), "checked": checked, "killed": killed,
                       "killed_by_timeout": timeouts, "equivalent": equiv, "survived": len(survived),
-                      "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None})
+                      "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None,
+                      "source_sha256": source_digest(module), "not_killed": survived + [
+                          f"{name} ({status})" for name, status in rows
+                          if status not in KILLED | {"survived", "not checked"} and name not in equivalent]})
         open_survivors += survived
         open_survivors += [f"{name} ({status})" for name, status in rows
                            if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
@@ -80,13 +99,24 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
         print("\n".join(f"  {name}" for name in open_survivors))
     if write:
-        sys.path.insert(0, str(ROOT / "benchmarks"))
-        from results_file import write_results
-        write_results("mutation", {"score": "killed / (checked - equivalent); a mutant whose tests ran past the "
-                                            "timeout counts as killed; 'other': no tests ran it, or mutmut could "
-                                            "not tell", "modules": table, "not_killed": open_survivors},
-                      note=note)
+        write_merged(table, note)
     return 0
+
+
+def write_merged(table: list[dict], note: str | None) -> None:
+    """This run's rows, dated, in place of the same modules' rows in benchmarks/results/mutation.json."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from results_file import RESULTS_DIR, git, write_results
+    path = RESULTS_DIR / "mutation.json"
+    kept = json.loads(path.read_text())["results"]["modules"] if path.exists() else []
+    scored = {row["module"] for row in table}
+    stamp = {"scored_at_commit": git("rev-parse", "--short", "HEAD"), "note": note}
+    modules = [row for row in kept if row["module"] not in scored and "source_sha256" in row]
+    modules = sorted(modules + [{**row, **stamp} for row in table], key=lambda row: row["module"])
+    write_results("mutation", {"score": "killed / (checked - equivalent); a mutant whose tests ran past the "
+                                        "timeout counts as killed; 'other': no tests ran it, or mutmut could "
+                                        "not tell; source_sha256: the module's source when it was scored",
+                               "modules": modules}, note=note)
 
 
 if __name__ == "__main__":

@@ -66,3 +66,17 @@ def test_vectors_from_a_stage_are_float64_whatever_numbers_they_came_as():
     for value in ([1, 2], ["1", "2.5"], np.array([1, 2], dtype=np.int32)):
         vector = as_vector(value, 2, "probe dq")
         assert vector.dtype == np.float64 and vector.tolist() == [float(v) for v in value]
+
+
+class UnstampedEstimator:
+    """An estimator that leaves timestamp and seq at their defaults, as an author may."""
+
+    def update(self, increment):
+        return JacobianEstimate(np.zeros((2, 1)))
+
+
+def test_the_tracker_stamps_each_estimate_with_its_increments_capture_time():
+    tracker = IncrementTracker(UnstampedEstimator())  # type: ignore[arg-type]
+    tracker.offer(sample([10.0, 20.0], 0.0, 1))
+    estimate = tracker.offer(sample([11.0, 20.5], 0.1, 2))
+    assert estimate is not None and (estimate.timestamp, estimate.seq) == (2, 1)
