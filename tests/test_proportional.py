@@ -3,7 +3,7 @@
 import numpy as np
 
 from uvs_core.records import ControlInput, JacobianEstimate, JointState, clamp_preserving_direction
-from uvs_plugins.proportional import Proportional
+from uvs_plugins.proportional import Proportional, pinv_apply
 
 JOINTS = JointState(np.zeros(6), np.zeros(6), 0.0, 0)
 RANGE = np.tile([-np.pi, np.pi], (6, 1))
@@ -82,3 +82,21 @@ def test_the_cutoff_is_relative_to_the_largest_singular_value_and_a_zero_jacobia
     assert abs(Vt[5] @ u) < 1e-9  # nothing along the dropped direction
     zero = Proportional.from_options(gain=1.0).command(inputs(np.zeros(8), e, np.zeros((8, 6)), np.full(6, 1.0)))
     np.testing.assert_array_equal(zero, np.zeros(6))
+
+
+def test_feed_forward_subtracts_the_estimated_target_motion_before_inverting():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(8, 6)) * 100
+    J[:, 5] *= 0.1  # a small singular value (above the cutoff), so that the damping changes the inverse
+    f, f_star, d_hat = rng.normal(size=8), rng.normal(size=8), rng.normal(size=8) * 30
+    moving = ControlInput(f, f_star, JacobianEstimate(J, 0.0, 0, target_velocity=d_hat), JOINTS, np.full(6, 1e9),
+                          RANGE, 0.02)
+    law = Proportional.from_options(gain=0.7, feed_forward=True, damping={"max_px_rad": 30.0, "threshold_px_rad": 40.0})
+    c = law.config
+    expected = pinv_apply(J, 0.7 * (f_star - f) - d_hat, c.rcond, c.damping)
+    np.testing.assert_allclose(law.command(moving), expected, rtol=1e-12)
+    assert not np.allclose(expected, pinv_apply(J, 0.7 * (f_star - f) - d_hat, c.rcond), rtol=1e-3)  # damped
+    plain = Proportional.from_options(gain=0.7, damping=c.damping.model_dump()).command(moving)  # type: ignore[union-attr]
+    np.testing.assert_allclose(plain, 0.7 * pinv_apply(J, f_star - f, c.rcond, c.damping), rtol=1e-12)  # d_hat unused
+    static = ControlInput(f, f_star, JacobianEstimate(J, 0.0, 0), JOINTS, np.full(6, 1e9), RANGE, 0.02)
+    np.testing.assert_allclose(law.command(static), plain, rtol=1e-12)  # no d_hat: the plain law
