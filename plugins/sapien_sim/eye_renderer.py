@@ -13,8 +13,9 @@ grid), then box-filtered and pasted over the 1x image. Inside the windows the im
 full k x render; outside them it is the 1x render, which has no bright edge (a bright region
 too large or too many of them for the windows makes the frame fall back to one full k x render).
 A marker target is many bright regions close together (its margin and white cells): a renderer
-given `union_window_px` then tries one window of that side over all of them before the full
-render.
+given `union_window_px` then tries one window over all of them, the smallest of UNION_SIDES_PX
+(and `union_window_px` itself) that holds them, before the full render: a render costs about its
+pixel count, and a tag far away needs a fraction of the largest window.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ BRIGHT_LEVEL = 200  # the dots are white (255); the light-grey robot links (~165
 WINDOW_PX = 80  # side of a window at 1x; a dot up to ~40 px in radius fits with the margin
 WINDOW_MARGIN_PX = 8  # around a bright region's box: its anti-aliased rim and a background ring
 MAX_WINDOWS = 8
+UNION_SIDES_PX = (120, 160)  # the smaller union windows, at 1x, tried before union_window_px
 
 
 class EyeRenderer:
@@ -47,9 +49,12 @@ class EyeRenderer:
         window = replace(camera, intrinsics=self.window_size)
         self.windows = [mount(window) for _ in range(MAX_WINDOWS)] if windowed else []
         fits = 0 < union_window_px <= min(self.intrinsics.width, self.intrinsics.height)
-        self.union_size = Intrinsics(union_window_px, union_window_px, self.intrinsics.fx, self.intrinsics.fy)
-        self.union = mount(replace(camera, intrinsics=self.union_size)) if windowed and fits else None
+        sides = [side for side in UNION_SIDES_PX if side < union_window_px] + [union_window_px]
+        self.unions = [(size, mount(replace(camera, intrinsics=size)))
+                       for size in (Intrinsics(side, side, self.intrinsics.fx, self.intrinsics.fy) for side in sides)
+                       ] if windowed and fits else []
         self.full_renders = 0  # frames that fell back to one full k x render
+        self.last_union_px: int | None = None  # the side of the union window of the last frame (None: none)
 
     def render(self) -> np.ndarray:
         """The current scene, already updated by the caller's physics or set_qpos."""
@@ -71,16 +76,20 @@ class EyeRenderer:
         return image
 
     def _render_union(self, image: np.ndarray) -> np.ndarray:
-        """One union window over every bright region pasted on the 1x image, else the full k x render."""
-        corner = union_corner(image, self.intrinsics, self.union_size.width) if self.union is not None else None
-        if self.union is None or corner is None:
-            self.full_renders += 1
-            return self.render_full()
-        x0, y0 = corner
-        self.union.set_principal_point(self.k * (self.intrinsics.cx - x0), self.k * (self.intrinsics.cy - y0))
-        side = self.union_size.width
-        image[y0:y0 + side, x0:x0 + side] = self._picture(self.union, self.k, self.union_size)
-        return image
+        """The smallest union window over every bright region pasted on the 1x image, else the full
+        k x render."""
+        self.last_union_px = None
+        box = bright_box(image) if self.unions else None
+        for size, camera in self.unions:
+            corner = union_corner(box, self.intrinsics, size.width) if box is not None else None
+            if corner is not None:
+                x0, y0 = corner
+                camera.set_principal_point(self.k * (self.intrinsics.cx - x0), self.k * (self.intrinsics.cy - y0))
+                image[y0:y0 + size.height, x0:x0 + size.width] = self._picture(camera, self.k, size)
+                self.last_union_px = size.width
+                return image
+        self.full_renders += 1
+        return self.render_full()
 
     def render_full(self) -> np.ndarray:
         """The whole frame at k x, box-filtered: what the windows reproduce where they are."""
@@ -109,13 +118,18 @@ def window_corners(image: np.ndarray, intrinsics: Intrinsics) -> list[tuple[int,
     return corners
 
 
-def union_corner(image: np.ndarray, intrinsics: Intrinsics, side: int) -> tuple[int, int] | None:
-    """Top-left corner (x0, y0) of one side x side window over every bright pixel with its margin,
-    or None if they do not fit in one."""
+def bright_box(image: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The box (x0, y0, x1, y1) around every bright pixel, or None if there is none."""
     rows, cols = np.nonzero(image >= BRIGHT_LEVEL)
     if rows.size == 0:
         return None
-    (x, x1), (y, y1) = (cols.min(), cols.max() + 1), (rows.min(), rows.max() + 1)
+    return int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1
+
+
+def union_corner(box: tuple[int, int, int, int], intrinsics: Intrinsics, side: int) -> tuple[int, int] | None:
+    """Top-left corner (x0, y0) of one side x side window over the bright box with its margin, or
+    None if it does not fit in one."""
+    x, y, x1, y1 = box
     if max(x1 - x, y1 - y) + 2 * WINDOW_MARGIN_PX > side:
         return None
     x0 = int(np.clip((x + x1) // 2 - side // 2, 0, intrinsics.width - side))

@@ -17,23 +17,35 @@ from uvs_plugins.markers import Markers
 pytestmark = [pytest.mark.sim, needs_sim]
 
 
-def test_rendered_corners_match_the_ground_truth_at_the_paper_poses():
+def test_rendered_corners_match_the_ground_truth_at_the_paper_poses_in_the_smallest_window_that_holds_the_tag():
     from uvs_plugins.sapien_sim import SapienArm, SapienCamera
+    from uvs_plugins.sapien_sim.eye_renderer import bright_box, union_corner
     from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS
     resources = Resources()
     arm = SapienArm(SapienArm.Config(world={"target": "marker", "marker": {"yaw_deg": 8.0}}))
     camera = SapienCamera(SapienCamera.Config(supersample=4))
     arm.connect(resources)
     camera.connect(resources)
+    renderer = arm.world.renderer
     try:
+        sides = []
         for q in (PAPER_DESIRED_JOINTS, PAPER_START_JOINTS):
             arm.place(q)
             extractor = Markers()
-            features = extractor.extract(Frame(image=camera.read().image, timestamp=0.0, seq=1))
+            image = camera.read().image
+            sides.append(renderer.last_union_px)
+            features = extractor.extract(Frame(image=image, timestamp=0.0, seq=1))
             assert features.all_valid, features.lost_reason
             errors = np.linalg.norm(features.points - arm.ground_truth().features.reshape(-1, 2), axis=1)
             assert errors.max() < 0.1
-        assert arm.world.renderer.full_renders == 0  # the one window over the marker served every frame
+        assert renderer.full_renders == 0  # one window over the marker served every frame
+        # the smallest window that holds the print: the start's tag, farther away, a smaller one
+        assert sides == [240, 160]
+        full = renderer.render_full()
+        base = renderer._picture(renderer.base, 1, renderer.intrinsics)
+        x0, y0 = union_corner(bright_box(base), renderer.intrinsics, 160)  # type: ignore[arg-type]
+        window = (slice(y0, y0 + 160), slice(x0, x0 + 160))
+        np.testing.assert_array_equal(image[window], full[window])  # what a full supersampled render shows there
     finally:
         camera.close()
         arm.close()
