@@ -62,7 +62,7 @@ class Markers(FeatureExtractor[MarkersConfig]):
         return CORNERS * len(self._ids)
 
     def extract(self, frame: Frame) -> Features:
-        grey = as_grey_uint8(frame.image)
+        grey = as_grey_uint8(frame.image, self.name)
         search, sightings = "windows", self._search_window(grey)
         if sightings is None:
             search, sightings = "full", detect(grey, self.config.dictionary)

@@ -33,35 +33,36 @@ class Detection:
         return [blob for blob in self.blobs if blob.status == status]
 
 
-def as_grey_uint8(image) -> np.ndarray:
+def as_grey_uint8(image, who: str = "white_blobs") -> np.ndarray:
     """Validate a camera image and return it as a contiguous grey uint8 array (H, W).
 
     Accepts uint8 grey (H, W), (H, W, 1) or BGR (H, W, 3), and float grey/BGR with values in [0, 1].
-    Raises ValueError naming the problem for anything else: this is a caller's bug, not a bad scene.
+    Raises ValueError naming the problem, after `who` (the extractor that was given the image), for
+    anything else: this is a caller's bug, not a bad scene.
     """
     if not isinstance(image, np.ndarray):
-        raise ValueError(f"white_blobs: image must be a numpy array, got {type(image).__name__}")
+        raise ValueError(f"{who}: image must be a numpy array, got {type(image).__name__}")
     if image.size == 0:
-        raise ValueError(f"white_blobs: image is empty (shape {image.shape})")
+        raise ValueError(f"{who}: image is empty (shape {image.shape})")
     if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (1, 3))):
-        raise ValueError(f"white_blobs: image must be grey (H, W) or BGR (H, W, 3), got shape {image.shape}")
+        raise ValueError(f"{who}: image must be grey (H, W) or BGR (H, W, 3), got shape {image.shape}")
     if image.dtype != np.uint8:
-        image = _float_image_as_uint8(image)
+        image = _float_image_as_uint8(image, who)
     if image.ndim == 3:
         image = image[:, :, 0] if image.shape[2] == 1 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     return np.ascontiguousarray(image)
 
 
-def _float_image_as_uint8(image: np.ndarray) -> np.ndarray:
+def _float_image_as_uint8(image: np.ndarray, who: str) -> np.ndarray:
     if image.dtype not in (np.float32, np.float64):
-        raise ValueError(f"white_blobs: image dtype must be uint8 (or float32/float64 in [0, 1]), "
+        raise ValueError(f"{who}: image dtype must be uint8 (or float32/float64 in [0, 1]), "
                          f"got {image.dtype}")
     if not np.all(np.isfinite(image)):
-        raise ValueError(f"white_blobs: float image contains {np.count_nonzero(~np.isfinite(image))} "
+        raise ValueError(f"{who}: float image contains {np.count_nonzero(~np.isfinite(image))} "
                          "non-finite values (NaN or inf)")
     low, high = float(image.min()), float(image.max())
     if low < 0.0 or high > 1.0:
-        raise ValueError(f"white_blobs: float image values must lie in [0, 1], got [{low:g}, {high:g}]")
+        raise ValueError(f"{who}: float image values must lie in [0, 1], got [{low:g}, {high:g}]")
     return np.rint(image * 255.0).astype(np.uint8)
 
 

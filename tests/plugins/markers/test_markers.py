@@ -135,3 +135,12 @@ def test_bad_options_are_refused_at_validate_time_with_the_line(uvs_host, tmp_pa
         load_pipeline(pipeline_with(tmp_path, block), uvs_host)
     message = str(caught.value)
     assert expected in message and f"p.yaml:{line}:" in message, message
+
+
+@pytest.mark.parametrize("image, says", [(np.zeros((0, 640), np.uint8), "image is empty"),
+                                         (np.full((48, 64), 2.0), "values must lie in [0, 1]"),
+                                         (np.zeros((48, 64, 4), np.uint8), "grey (H, W) or BGR")])
+def test_a_bad_image_is_refused_naming_the_markers_extractor(image, says):
+    with pytest.raises(ValueError, match=r"^markers: ") as raised:
+        Markers().extract(frame(image))
+    assert says in str(raised.value)
