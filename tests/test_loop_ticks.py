@@ -134,17 +134,6 @@ def test_the_controller_gets_every_input_and_with_latency_compensation_features_
         assert inputs.position_limits is commander.position_limits
 
 
-def test_latency_compensation_moves_the_features_on_by_the_estimated_target_motion_too():
-    d_hat = np.array([10.0, -20.0])  # px/s: the target's image velocity at fixed joints
-    estimate = JacobianEstimate(np.array([[1.0], [2.0]]), 0.0, 1, target_velocity=d_hat)
-    now_joints = JointState(np.array([0.1]), np.zeros(1), 1.2, 2)
-    for compensate, f_expected in ((False, [1.0, 2.0]), (True, [1.1 + 2.0, 2.2 - 4.0])):  # 0.2 s old
-        commander = scripted_commander([1], compensate_latency=compensate)
-        commander.command(captured([0.0]), estimate, now_joints, now=1.2)
-        [inputs] = commander.controller.inputs  # type: ignore[attr-defined]
-        np.testing.assert_allclose(inputs.f, f_expected, rtol=1e-12)
-
-
 def test_features_exactly_as_old_as_the_limit_are_still_used():
     u, reason = scripted_commander([0.5]).command(captured([0.0], timestamp=0.75), JacobianEstimate(
         np.ones((2, 1)), 0.0, 1), captured([0.0]).joints, now=1.0)

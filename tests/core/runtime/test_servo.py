@@ -1,10 +1,11 @@
 """IncrementTracker, what the estimator is fed: one increment between consecutive valid samples
-of new images, never across a lost sample, a gap in the chain or a repeated image."""
+of new images, never across a lost sample, a gap in the chain or a repeated image; the
+Commander's latency compensation of a moving target (its other checks: tests/test_loop_ticks.py)."""
 
 import numpy as np
 
 from uvs_core.records import Features, JacobianEstimate, JointState, as_vector
-from uvs_core.runtime.servo import FeatureSample, IncrementTracker
+from uvs_core.runtime.servo import Commander, FeatureSample, IncrementTracker
 
 
 class RecordingEstimator:
@@ -80,3 +81,33 @@ def test_the_tracker_stamps_each_estimate_with_its_increments_capture_time():
     tracker.offer(sample([10.0, 20.0], 0.0, 1))
     estimate = tracker.offer(sample([11.0, 20.5], 0.1, 2))
     assert estimate is not None and (estimate.timestamp, estimate.seq) == (2, 1)
+
+
+class InputsController:
+    """Commands nothing and keeps what it was given."""
+
+    name = "inputs"
+
+    def __init__(self):
+        self.inputs = []
+
+    def command(self, inputs):
+        self.inputs.append(inputs)
+        return np.zeros(1)
+
+    def error_norm(self, f, f_star):
+        return float(np.linalg.norm(f - f_star))
+
+
+def test_latency_compensation_moves_the_features_on_by_the_estimated_target_motion_too():
+    d_hat = np.array([10.0, -20.0])  # px/s: the target's image velocity at fixed joints
+    estimate = JacobianEstimate(np.array([[1.0], [2.0]]), 0.0, 1, target_velocity=d_hat)
+    captured = sample([1.0, 2.0], 0.0, 1.0)  # 0.2 s before now, the joint 0.1 rad behind
+    now_joints = JointState(np.array([0.1]), np.zeros(1), 1.2, 2)
+    for compensate, f_expected in ((False, [1.0, 2.0]), (True, [1.1 + 2.0, 2.2 - 4.0])):
+        controller = InputsController()
+        commander = Commander(controller, f_star=np.zeros(2), velocity_limits=np.ones(1),  # type: ignore[arg-type]
+                              position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.25,
+                              compensate_latency=compensate)
+        commander.command(captured, estimate, now_joints, now=1.2)
+        np.testing.assert_allclose(controller.inputs[0].f, f_expected, rtol=1e-12)
