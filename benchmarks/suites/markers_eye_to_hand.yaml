@@ -4,12 +4,13 @@
 # corners on the tool's plate, markers extractor) against the dots on that plate
 # (examples/eye_to_hand.yaml), both rendered, on the same seeded starts of the eye-to-hand suite's
 # distribution (benchmarks/suites/eye_to_hand.yaml), plus the scenario's start. Same estimator,
-# law, dither and schedule in both.
+# law, dither and schedule in both. camera_mount is set again for `world: projected`, whose arm
+# starts from its defaults.
 #
 #   nice -n 10 uvs bench benchmarks/suites/markers_eye_to_hand.yaml --jobs 2    # ~30 min on 2 cores
 name: markers_eye_to_hand
 pipeline: ../../examples/eye_to_hand_marker.yaml
-set: [task.max_steps=2500, record.plots=false]
+set: [arm.world.camera_mount=fixed, task.max_steps=2500, record.plots=false]
 trials: 20
 baseline: dots
 variants:
