@@ -7,11 +7,11 @@
 # law, dither and schedule in both. camera_mount is set again for `world: projected`, whose arm
 # starts from its defaults.
 #
-#   nice -n 10 uvs bench benchmarks/suites/markers_eye_to_hand.yaml --jobs 2    # ~30 min on 2 cores
+#   nice -n 10 uvs bench benchmarks/suites/markers_eye_to_hand.yaml --jobs 2    # ~15 min on 2 cores
 name: markers_eye_to_hand
 pipeline: ../../examples/eye_to_hand_marker.yaml
 set: [arm.world.camera_mount=fixed, task.max_steps=2500, record.plots=false]
-trials: 20
+trials: 10
 baseline: dots
 variants:
   - name: marker
