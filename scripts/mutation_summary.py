@@ -8,9 +8,10 @@ are left out of the score; every other survivor is printed, as a test still to w
     python scripts/mutation_summary.py ['uvs_core.runtime.safety.*' ...]
     python scripts/mutation_summary.py --write [PATTERNS]   # also to benchmarks/results/mutation.json
 
---write replaces the rows of the modules this run scored and keeps the others, each row with the
-sha256 of its module's source when it was scored: tests/test_mutation_results.py fails once a
-module has changed since (its score no longer describes it) and names the command to rerun.
+--write replaces the entries of the modules this run scored and keeps the others: each module's
+row of scores, the mutants not killed, and the sha256 of its source when it was scored;
+tests/test_mutation_results.py fails once a module has changed since (its score no longer
+describes it) and names the command to rerun.
 """
 
 from __future__ import annotations
@@ -89,9 +90,9 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         table.append({"module": module, "mutants": len(rows), "checked": checked, "killed": killed,
                       "killed_by_timeout": timeouts, "equivalent": equiv, "survived": len(survived),
                       "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None,
-                      "source_sha256": source_digest(module), "not_killed": survived + [
-                          f"{name} ({status})" for name, status in rows
-                          if status not in KILLED | {"survived", "not checked"} and name not in equivalent]})
+                      "not_killed": survived + [f"{name} ({status})" for name, status in rows
+                                                if status not in KILLED | {"survived", "not checked"}
+                                                and name not in equivalent]})
         open_survivors += survived
         open_survivors += [f"{name} ({status})" for name, status in rows
                            if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
@@ -104,19 +105,31 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
 
 
 def write_merged(table: list[dict], note: str | None) -> None:
-    """This run's rows, dated, in place of the same modules' rows in benchmarks/results/mutation.json."""
+    """This run's modules, in place of the same modules' entries in benchmarks/results/mutation.json:
+    the score table, and per module its mutants not killed, its source's sha256 and the commit."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from results_file import RESULTS_DIR, git, write_results
     path = RESULTS_DIR / "mutation.json"
-    kept = json.loads(path.read_text())["results"]["modules"] if path.exists() else []
+    kept = json.loads(path.read_text())["results"] if path.exists() else {}
     scored = {row["module"] for row in table}
-    stamp = {"scored_at_commit": git("rev-parse", "--short", "HEAD"), "note": note}
-    modules = [row for row in kept if row["module"] not in scored and "source_sha256" in row]
-    modules = sorted(modules + [{**row, **stamp} for row in table], key=lambda row: row["module"])
+    commit = git("rev-parse", "--short", "HEAD")
+
+    def merged(key: str, new: dict) -> dict:
+        old = kept.get(key) if isinstance(kept.get(key), dict) else {}
+        return dict(sorted({**{m: v for m, v in old.items() if m not in scored}, **new}.items()))
+
+    digests = merged("source_sha256", {row["module"]: source_digest(row["module"]) for row in table})
+    rows = [row for row in kept.get("modules", []) if row["module"] not in scored and row["module"] in digests]
+    rows = sorted(rows + [{k: v for k, v in row.items() if k != "not_killed"} for row in table],
+                  key=lambda row: row["module"])
     write_results("mutation", {"score": "killed / (checked - equivalent); a mutant whose tests ran past the "
                                         "timeout counts as killed; 'other': no tests ran it, or mutmut could "
-                                        "not tell; source_sha256: the module's source when it was scored",
-                               "modules": modules}, note=note)
+                                        "not tell",
+                               "modules": rows,
+                               "not_killed": merged("not_killed", {row["module"]: row["not_killed"] for row in table}),
+                               "source_sha256": digests,
+                               "scored_at_commit": merged("scored_at_commit", dict.fromkeys(scored, commit))},
+                  note=note)
 
 
 if __name__ == "__main__":
