@@ -33,6 +33,9 @@ def detector(name: str, threshold_window_px: int | None = None) -> cv2.aruco.Aru
     (3, 13 and 23 px: for markers of any size, at three times the cost)."""
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+    # OpenCV drops a candidate within 3 px of the image border, which loses a whole tag whose white
+    # margin nears it; the extractor loses each corner too near the border itself, with the reason
+    params.minDistanceToBorder = 0
     if threshold_window_px is not None:
         params.adaptiveThreshWinSizeMin = params.adaptiveThreshWinSizeMax = threshold_window_px
     return cv2.aruco.ArucoDetector(dictionary(name), params)

@@ -52,6 +52,28 @@ def test_rendered_corners_match_the_ground_truth_at_the_paper_poses_in_the_small
         resources.close()
 
 
+def test_a_tag_whose_margin_nears_the_image_border_is_still_found():
+    """A pose of a wide-distribution run (benchmarks/suites/markers.yaml, seed 28) where the tag's
+    corners lie 20 px above the bottom border: OpenCV's default minDistanceToBorder lost the tag."""
+    from uvs_plugins.sapien_sim import SapienArm, SapienCamera
+    resources = Resources()
+    arm = SapienArm(SapienArm.Config(world={"target": "marker", "marker": {"yaw_deg": 8.0}}))
+    camera = SapienCamera(SapienCamera.Config(supersample=4))
+    arm.connect(resources)
+    camera.connect(resources)
+    try:
+        arm.place(np.array([-0.237989, -1.428538, 1.422226, -1.571072, -1.724928, 0.94033]))
+        features = Markers().extract(Frame(image=camera.read().image, timestamp=0.0, seq=1))
+        truth = arm.ground_truth().features.reshape(-1, 2)
+        assert truth[:, 1].max() > 455  # near the bottom border (480 px)
+        assert features.all_valid, features.lost_reason
+        assert np.linalg.norm(features.points - truth, axis=1).max() < 0.1
+    finally:
+        camera.close()
+        arm.close()
+        resources.close()
+
+
 def test_a_tag_on_the_tools_plate_renders_at_its_true_corners_from_the_fixed_camera(uvs_host):
     from uvs_plugins.sapien_sim import SapienArm, SapienCamera
     pipeline = load_pipeline("examples/eye_to_hand_marker.yaml", uvs_host)
