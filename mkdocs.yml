@@ -78,6 +78,8 @@ nav:
           - Benchmarks: results/benchmarks.md
           - Eye-to-hand: results-eye-to-hand.md
           - Canonical tasks: results-canonical.md
+          - Marker targets: results-markers.md
+          - "Marker targets: eye-to-hand": results-markers-eye-to-hand.md
   - Watch, export, learn: view-export-gym.md
   - Testing: testing.md
   - Troubleshooting: troubleshooting.md
