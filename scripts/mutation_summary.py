@@ -87,15 +87,13 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         score = f"{100 * killed / scored:.1f}%" if scored else "-"
         print(f"{module:34s} {len(rows):7d} {checked:7d} {killed:6d} {timeouts:7d} {equiv:5d} {len(survived):8d} "
               f"{other:5d} {score:>6s}")
+        not_killed = survived + [f"{name} ({status})" for name, status in rows
+                                 if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
         table.append({"module": module, "mutants": len(rows), "checked": checked, "killed": killed,
                       "killed_by_timeout": timeouts, "equivalent": equiv, "survived": len(survived),
                       "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None,
-                      "not_killed": survived + [f"{name} ({status})" for name, status in rows
-                                                if status not in KILLED | {"survived", "not checked"}
-                                                and name not in equivalent]})
-        open_survivors += survived
-        open_survivors += [f"{name} ({status})" for name, status in rows
-                           if status not in KILLED | {"survived", "not checked"} and name not in equivalent]
+                      "not_killed": not_killed})
+        open_survivors += not_killed
     if open_survivors:
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
         print("\n".join(f"  {name}" for name in open_survivors))

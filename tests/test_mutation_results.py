@@ -6,7 +6,7 @@ every mutant it counts as not killed (the tests still to write, docs/testing.md)
 
 from __future__ import annotations
 
-import hashlib
+import importlib.util
 import json
 from pathlib import Path
 
@@ -22,9 +22,12 @@ def module_name(path: str) -> str:
     return path.removesuffix(".py").replace("/", ".")
 
 
-def source(module: str) -> Path:
-    top, _, rest = module.partition(".")
-    return ROOT / {"uvs_plugins": "plugins"}.get(top, top) / (rest.replace(".", "/") + ".py")
+def summary_script():
+    """scripts/mutation_summary.py, which wrote the digests: the same module-to-file mapping."""
+    spec = importlib.util.spec_from_file_location("mutation_summary", ROOT / "scripts" / "mutation_summary.py")
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module
 
 
 def rerun(module: str) -> str:
@@ -42,8 +45,8 @@ def test_every_mutated_module_has_a_complete_score():
 
 
 def test_no_module_has_changed_since_its_mutation_run():
-    stale = [module for module in ROWS
-             if hashlib.sha256(source(module).read_bytes()).hexdigest() != RESULTS["source_sha256"][module]]
+    digest = summary_script().source_digest
+    stale = [module for module in ROWS if digest(module) != RESULTS["source_sha256"][module]]
     assert not stale, f"changed since their mutation run (scores stale): {stale}; {rerun(stale[0])}"
 
 

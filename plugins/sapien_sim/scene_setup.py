@@ -139,9 +139,9 @@ def add_props(sapien, scene, geometry: WorldGeometry) -> Props:
 
 
 def add_target(builder, Pose, geometry: WorldGeometry, face: np.ndarray) -> None:
-    """The target's visuals on the face of a board or plate, in its frame: the marker's print, or
-    the dots, whose centres geometry.target gives in the frame `face` (4, 4) is given in (the
-    world for the board, the tool for the plate)."""
+    """The target's visuals on the face of a board or plate, in the face's own frame: the marker's
+    print, or the dots. geometry.target gives the dots' centres in the frame that `face` (4, 4) is
+    a pose in: the world for the board, the tool for the plate."""
     if geometry.config.target == "marker":
         add_marker(builder, Pose, geometry.config.marker)
         return
