@@ -11,6 +11,10 @@ import pytest
 from checkout import ROOT
 from cli import uvs
 
+from uvs_core.config.model import TrackingConfig
+from uvs_core.runtime.recorder import read_steps
+from uvs_core.runtime.tracking_score import score_record
+
 EXAMPLE = ROOT / "examples" / "track_moving.yaml"
 
 
@@ -30,6 +34,15 @@ def test_feed_forward_removes_the_steady_state_lag(tmp_path):
     assert with_ff["lost_track_events"] == 0
     assert with_ff["rms_true_error_px"] < 1.0
     assert without["rms_true_error_px"] > 10.0
+
+
+@pytest.mark.slow
+def test_the_summarys_tracking_score_is_the_score_of_the_recorded_steps(tmp_path):
+    score = tracked(tmp_path, "ff", "task.track.duration_s=3.0")
+    track = TrackingConfig(duration_s=3.0, settle_px=2.0, settle_hold_s=0.5, lost_px=20.0)  # the example's
+    assert score == score_record(read_steps(tmp_path / "ff"), track)
+    assert len(score["peak_joint_velocity_rad_s"]) == 6 and max(score["peak_joint_acceleration_rad_s2"]) > 0
+    assert len(score["peak_measured_joint_velocity_rad_s"]) == 6
 
 
 @pytest.mark.parametrize("motion, message", [

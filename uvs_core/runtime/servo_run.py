@@ -113,7 +113,8 @@ class ServoRun:
         self._recorder.commands(self.commands.take_received())
         self._progress.note_limits(limit_note(limited, joints.q, self.commands.guard.hard_limits))
         recorded = steps.record(now, sample, joints, sent, zero_reason, estimate, *self.feed.take_for_record())
-        return judge.judge(recorded.step, now, recorded.error_px, zero_reason, recorded.truth, limited, joints.q)
+        return judge.judge(recorded.step, now, recorded.error_px, zero_reason, recorded.truth, limited, joints.q,
+                           sent, joints.q_dot)
 
     def end(self, verdict: Verdict) -> None:
         """The run is over: halt the arm (later commands are dropped) and keep the verdict."""

@@ -81,8 +81,10 @@ class Judge:
         self._unwound: set[int] = set()
 
     def judge(self, step: int, now: float, error: float, zero_reason: str | None,
-              truth: dict | None = None, limited: tuple[int, ...] = (), q: np.ndarray | None = None) -> Verdict:
-        """`limited`: the joints the guard held back by their position bound this step, at `q` (n,) rad."""
+              truth: dict | None = None, limited: tuple[int, ...] = (), q: np.ndarray | None = None,
+              u: np.ndarray | None = None, q_dot: np.ndarray | None = None) -> Verdict:
+        """`limited`: the joints the guard held back by their position bound this step, at `q` (n,) rad;
+        `u`, `q_dot`: the command sent and the measured joint speeds (a tracking task scores their use)."""
         self._step = step
         left = self._left_workspace(step, truth)
         if left is not None:
@@ -92,7 +94,7 @@ class Judge:
             return Verdict.failed(f"run time limit: {limit_s} s since the start pose (safety.max_run_time_s), "
                                   f"error {error:.3f} px", ExitCode.NOT_CONVERGED)
         if self.tracking is not None:
-            ended = self._tracked(now, error, zero_reason, truth)
+            ended = self._tracked(now, error, zero_reason, truth, u, q_dot)
             if ended is not None:
                 return ended
         if zero_reason is not None:
@@ -120,12 +122,14 @@ class Judge:
             return REPROBE
         return CONTINUE
 
-    def _tracked(self, now: float, error: float, zero_reason: str | None, truth: dict | None) -> Verdict | None:
+    def _tracked(self, now: float, error: float, zero_reason: str | None, truth: dict | None,
+                 u: np.ndarray | None, q_dot: np.ndarray | None) -> Verdict | None:
         """Score a tracking step; the verdict that ends the run once task.track.duration_s passed."""
         scorer, track = self.tracking, self.task.track
         assert scorer is not None and track is not None
         # a zero for safety: its error is of features that can no longer be trusted; NaN scores it lost
-        scorer.add(now, error if zero_reason is None else float("nan"), (truth or {}).get("error_px"))
+        scorer.add(now, error if zero_reason is None else float("nan"), (truth or {}).get("error_px"), u=u,
+                   q_dot=q_dot)
         if scorer.elapsed(now) < track.duration_s:
             return None
         score = scorer.result()

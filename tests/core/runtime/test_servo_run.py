@@ -135,15 +135,16 @@ def test_end_step_records_the_commands_names_the_held_joints_records_the_step_an
         calls.append(("record", now, increments))
         return RecordedStep(7, 1.5, {"error_px": 1.4})
 
-    def judged(step, now, error, zero_reason, truth, limited, q):
-        calls.append(("judge", step, error, truth, limited, list(q)))
+    def judged(step, now, error, zero_reason, truth, limited, q, u, q_dot):
+        calls.append(("judge", step, error, truth, limited, list(q), list(u), list(q_dot)))
         return CONTINUE
 
     run._steps, run._judge = SimpleNamespace(record=record), SimpleNamespace(judge=judged)
-    joints = JointState(np.array([0.99, 0.0]), np.zeros(2), 0.14, 7)
-    assert run.end_step(0.14, None, joints, np.zeros(2), None, None, limited=(0,)) == CONTINUE
+    joints = JointState(np.array([0.99, 0.0]), np.array([0.3, -0.1]), 0.14, 7)
+    assert run.end_step(0.14, None, joints, np.array([0.2, 0.0]), None, None, limited=(0,)) == CONTINUE
     assert calls == [("commands", ["received"]), ("note", "joint 1 at 0.990 rad, limit 1.000"),
-                     ("record", 0.14, ["increment"]), ("judge", 7, 1.5, {"error_px": 1.4}, (0,), [0.99, 0.0])]
+                     ("record", 0.14, ["increment"]),
+                     ("judge", 7, 1.5, {"error_px": 1.4}, (0,), [0.99, 0.0], [0.2, 0.0], [0.3, -0.1])]
 
 
 @pytest.mark.parametrize("steps, judge", [(None, object()), (object(), None)])

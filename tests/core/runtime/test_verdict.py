@@ -228,6 +228,17 @@ def test_a_tracking_task_runs_its_duration_and_converges_when_the_error_settled(
     assert score["rms_true_error_px"] == pytest.approx(1.0)  # the truth's error_px, from the settling on
 
 
+def test_a_tracking_task_scores_the_commands_and_the_measured_joint_speeds_after_settling():
+    j = judge(task={"track": TRACK, "max_steps": 2})
+    commands = [[0.0, 9.0], [0.0, 9.0], [0.1, 0.0], [0.3, -0.2], [0.2, 0.1]]  # settled at the 3rd: scored after
+    for k, u in enumerate(commands):
+        j.judge(k + 1, k * DT, 1.0, None, u=np.array(u), q_dot=-2 * np.array(u))
+    score = j.tracking.result()
+    assert score["peak_joint_velocity_rad_s"] == pytest.approx([0.3, 0.2])
+    assert score["peak_measured_joint_velocity_rad_s"] == pytest.approx([0.6, 0.4])
+    assert score["peak_joint_acceleration_rad_s2"] == pytest.approx([0.2 / DT, 0.3 / DT])  # from the 3rd step's u
+
+
 def test_a_tracking_task_that_never_settles_fails_not_converged_at_its_end():
     _, verdicts = track_run([5.0] * 10)
     assert verdicts[-1] == Verdict.failed("tracking: never settled below 2.0 px for 0.04 s in 0.1 s "
