@@ -7,10 +7,12 @@ import logging
 import signal
 from contextlib import contextmanager
 
+import numpy as np
+
 from ..capabilities import GroundTruthSource
 from ..config.load import ValidatedPipeline
 from ..context import RunContext, seeded_rng
-from ..errors import STOP_SIGNALS, RunAborted
+from ..errors import STOP_SIGNALS, DeviceError, RunAborted
 from ..faults.camera import with_camera_faults
 from ..resources import Resources
 from ..stages import ArmDriver, CameraDriver, Controller, FeatureExtractor, JacobianEstimator, as_kind
@@ -53,7 +55,7 @@ class RunSession:
             self.arm.connect(self.resources)  # first: a simulated arm creates the shared world
             safety, schedule = self.pipeline.config.safety, self.pipeline.config.schedule
             hold_s = schedule.control_period_s * (COMMAND_HOLD_PERIODS if schedule.mode == "realtime" else 1)
-            guard = CommandGuard(self.arm.velocity_limits, self.arm.position_limits, schedule.control_period_s,
+            guard = CommandGuard(*checked_limits(self.arm), schedule.control_period_s,
                                  safety.position_margin_rad, safety.max_acceleration_rad_s2, hold_s)
             self._commands = ArmCommands(self.arm, guard, self.stop_failures)
             # A simulated camera may render wherever the arm really is (hardware-in-the-loop).
@@ -82,6 +84,20 @@ class RunSession:
         if self._commands is None:
             raise RuntimeError("the arm is not connected yet: the command path needs its limits")
         return self._commands
+
+
+def checked_limits(arm: ArmDriver) -> tuple[np.ndarray, np.ndarray]:
+    """The connected arm's velocity and position limits, or a DeviceError naming the driver when
+    they are not what the guard needs (a driver's bug: the guard cannot keep such an arm safe)."""
+    n = arm.n_joints
+    velocity, position = np.asarray(arm.velocity_limits, float), np.asarray(arm.position_limits, float)
+    if velocity.shape != (n,) or not np.all(velocity > 0):
+        raise DeviceError(f"{arm.name}: velocity_limits must be {n} speeds above 0 rad/s, one per joint; "
+                          f"the driver reports {velocity.tolist()}")
+    if position.shape != (n, 2) or not np.all(position[:, 0] < position[:, 1]):
+        raise DeviceError(f"{arm.name}: position_limits must be {n} ranges [lower, upper] rad with lower < upper, "
+                          f"one per joint; the driver reports {position.tolist()}")
+    return velocity, position
 
 
 class TerminationSignals:

@@ -1,0 +1,54 @@
+"""The connected arm's limits are checked before the guard is built from them: a driver that
+reports limits the guard cannot keep an arm safe with fails the run at connect time naming the
+driver and what it reported, and the arm, already connected, is still commanded to zero (a stop
+that fails is kept). (The guard itself: test_safety_limits.py.)"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from uvs_core.errors import DeviceError, ExitCode
+from uvs_core.runtime.runner import run_pipeline
+from uvs_core.runtime.session import RunSession
+from uvs_core.testing import kinematic_world
+from uvs_core.testing.kinematic_world import fake_pipeline
+
+PI = float(np.pi)
+RANGES = [[-PI, PI]] * 5
+
+
+@pytest.mark.parametrize("arm, message", [
+    ("velocity_limit_rad_s: 0.0", "fake_arm: velocity_limits must be 6 speeds above 0 rad/s, one per joint; "
+                                  "the driver reports [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"),
+    ("wrist_limits_rad: [1.0, 1.0]", "fake_arm: position_limits must be 6 ranges [lower, upper] rad with "
+                                     f"lower < upper, one per joint; the driver reports {RANGES + [[1.0, 1.0]]}"),
+])
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # the fake arm's own stop() at a limit of 0
+def test_an_arm_reporting_limits_no_guard_can_keep_fails_the_run_naming_the_driver(fake_host, tmp_path, arm, message):
+    result = run_pipeline(fake_pipeline(fake_host, str(tmp_path), mode="lockstep", arm=arm))
+    assert result.exit_code == ExitCode.STAGE_FAILED and result.summary["end_reason"] == message
+    assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6
+
+
+@pytest.mark.parametrize("limits, wrong", [
+    ("velocity_limits", np.full(5, 2.0)),  # a joint short
+    ("position_limits", np.full(6, PI)),  # not [lower, upper] pairs
+])
+def test_limits_of_the_wrong_shape_are_refused(fake_host, tmp_path, monkeypatch, limits, wrong):
+    monkeypatch.setattr(kinematic_world.FakeArm, limits, property(lambda self: wrong))
+    reported = re.escape(f"the driver reports {wrong.tolist()}")
+    with pytest.raises(DeviceError, match=rf"^fake_arm: {limits} must be 6 .*; {reported}$"):
+        with RunSession(fake_pipeline(fake_host, str(tmp_path), mode="lockstep")):
+            pass
+
+
+def test_a_failed_stop_after_refused_limits_is_kept(fake_host, tmp_path):
+    session = RunSession(fake_pipeline(fake_host, str(tmp_path), mode="lockstep",
+                                       arm="velocity_limit_rad_s: -1.0, stop_raises: true"))
+    with pytest.raises(DeviceError, match="velocity_limits must be"):
+        with session:
+            pass
+    assert len(session.stop_failures) == 1 and "stop not acknowledged" in session.stop_failures[0]
