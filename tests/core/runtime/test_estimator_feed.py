@@ -1,5 +1,6 @@
-"""EstimatorFeed.initialize on its own: the core stamps J0 with seq 0 and the end of the last
-exploratory move, or keeps the estimator's own time when it made no move."""
+"""EstimatorFeed on its own: the core stamps J0 with seq 0 and the end of the last exploratory
+move, or keeps the estimator's own time when it made no move; before any initialisation there
+are no probes to record."""
 
 from __future__ import annotations
 
@@ -29,3 +30,9 @@ def test_without_exploratory_moves_j0_keeps_the_estimators_time_and_is_numbered_
     assert probes == [] and J0.J.shape == (8, 6)
     assert (J0.seq, J0.timestamp) == (0, 7.5)
     assert feed.take_for_record() == ([], [])
+    assert feed.take_for_record() == (None, [])  # taken once
+
+
+def test_before_its_initialisation_a_feed_has_no_probes_for_the_record():
+    feed = EstimatorFeed(NoProbeEstimator(), SectionTimer())  # type: ignore[arg-type]
+    assert feed.take_for_record() == (None, []) and feed.samples_unchanged == 0
