@@ -2,8 +2,11 @@
 
 A mutant counts as killed when a test failed or timed out with it; the score is over the mutants
 run so far (a run stopped early leaves some unchecked). Mutants listed in
-scripts/mutation-equivalent.txt (name, then why after '#') behave exactly like the original and
-are left out of the score; every other survivor is printed, as a test still to write.
+scripts/mutation-equivalent.txt behave exactly like the original and are left out of the score;
+every other survivor is printed, as a test still to write. Each entry there is the mutant's name
+and why after '#', then, indented after '+ ', the line the mutant changes to: mutmut renumbers a
+function's mutants when the function changes, so an entry whose mutant no longer makes that
+change is refused (named, with what it makes now) instead of excusing another mutant.
 
     python scripts/mutation_summary.py ['uvs_core.runtime.safety.*' ...]
     python scripts/mutation_summary.py --write [PATTERNS]   # also to benchmarks/results/mutation.json
@@ -22,6 +25,7 @@ import json
 import subprocess
 import sys
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,14 +33,48 @@ EQUIVALENT_FILE = ROOT / "scripts" / "mutation-equivalent.txt"
 KILLED = {"killed", "timeout", "segfault", "caught by type check"}  # a test run that crashed noticed the mutant too
 
 
-def read_equivalent() -> dict[str, str]:
-    """Mutant name -> why it is equivalent."""
-    equivalent = {}
+@dataclass
+class Equivalent:
+    why: str
+    mutated_line: str | None = None  # the line as the mutant changes it
+
+
+def read_equivalent() -> dict[str, Equivalent]:
+    """Mutant name -> why it is equivalent, and the line it changes to."""
+    equivalent: dict[str, Equivalent] = {}
+    name = None
     for line in EQUIVALENT_FILE.read_text(encoding="utf-8").splitlines():
-        name, _, why = line.partition("#")
-        if name.strip():
-            equivalent[name.strip()] = why.strip()
+        if line.startswith(" ") and line.strip().startswith("+ ") and name is not None:
+            equivalent[name].mutated_line = line.strip()[2:].strip()
+        elif line.strip() and not line.startswith("#"):
+            name, _, why = line.partition("#")
+            name = name.strip()
+            equivalent[name] = Equivalent(why.strip())
     return equivalent
+
+
+def mutated_lines(name: str) -> list[str]:
+    """The lines mutant `name` changes to, stripped (its diff's '+' lines)."""
+    from mutmut.mutation.diff_apply import get_diff_for_mutant
+    diff = get_diff_for_mutant(name)
+    return [line[1:].strip() for line in diff.splitlines() if line.startswith("+") and not line.startswith("+++")]
+
+
+def stale_equivalents(equivalent: dict[str, Equivalent], results: dict[str, str], patterns: list[str]) -> list[str]:
+    """The entries of the modules scored whose mutant no longer exists or no longer makes the
+    change they were listed for, each with what it makes now."""
+    stale = []
+    for name, entry in equivalent.items():
+        if patterns and not any(fnmatch.fnmatch(name, p) for p in patterns):
+            continue
+        if name not in results:
+            stale.append(f"{name}: no such mutant now")
+            continue
+        now = mutated_lines(name)
+        if entry.mutated_line is None or entry.mutated_line not in now:
+            stale.append(f"{name}: listed for '+ {entry.mutated_line}', makes now: "
+                         + " / ".join(f"'+ {line}'" for line in now))
+    return stale
 
 
 def read_results() -> dict[str, str]:
@@ -70,16 +108,27 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
     equivalent, results = read_equivalent(), read_results()
     if patterns:
         results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
+    stale = stale_equivalents(equivalent, results, patterns)
+    if stale:
+        print(f"{EQUIVALENT_FILE.relative_to(ROOT)}: entries that no longer name the mutant they were listed "
+              "for (a function changed and mutmut renumbered its mutants): check each and update it\n  "
+              + "\n  ".join(stale), file=sys.stderr)
+        return 1
     by_module: dict[str, list[tuple[str, str]]] = defaultdict(list)
     for name, status in sorted(results.items()):
         by_module[module_of(name)].append((name, status))
     print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'timeout':>7s} {'equiv':>5s} "
           f"{'survived':>8s} {'other':>5s} {'score':>6s}")
-    open_survivors, table = [], []
+    open_survivors, table, wrongly_listed = [], [], []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
         timeouts = sum(status == "timeout" for _, status in rows)  # counted in killed: the tests hung or crawled
-        equiv = sum(name in equivalent and status not in KILLED | {"not checked"} for name, status in rows)
+        # a listed mutant that timed out is still equivalent (the machine was loaded); one a test
+        # failed on was listed wrongly, and counts as killed (and is named below)
+        listed_timeouts = sum(name in equivalent and status == "timeout" for name, status in rows)
+        killed, timeouts = killed - listed_timeouts, timeouts - listed_timeouts
+        equiv = listed_timeouts + sum(name in equivalent and status == "survived" for name, status in rows)
+        wrongly_listed += [name for name, status in rows if name in equivalent and status == "killed"]
         survived = [name for name, status in rows if status == "survived" and name not in equivalent]
         checked = sum(status != "not checked" for _, status in rows)
         other = checked - killed - equiv - len(survived)  # no tests, suspicious, segfault, ...
@@ -94,6 +143,9 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
                       "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None,
                       "not_killed": not_killed})
         open_survivors += not_killed
+    if wrongly_listed:
+        print(f"\nListed in {EQUIVALENT_FILE.name} but killed by a test (counted as killed; remove them):")
+        print("\n".join(f"  {name}" for name in wrongly_listed))
     if open_survivors:
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")
         print("\n".join(f"  {name}" for name in open_survivors))
