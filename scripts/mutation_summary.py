@@ -25,6 +25,7 @@ import json
 import subprocess
 import sys
 from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,6 +59,20 @@ def mutated_lines(name: str) -> list[str]:
     from mutmut.mutation.diff_apply import get_diff_for_mutant
     diff = get_diff_for_mutant(name)
     return [line[1:].strip() for line in diff.splitlines() if line.startswith("+") and not line.startswith("+++")]
+
+
+@contextmanager
+def plugins_linked():
+    """mutmut finds a mutant by its module's path: plugins/ seen as uvs_plugins/, as mutation.sh links it."""
+    link = ROOT / "uvs_plugins"
+    made = not link.exists()
+    if made:
+        link.symlink_to("plugins")
+    try:
+        yield
+    finally:
+        if made:
+            link.unlink()
 
 
 def stale_equivalents(equivalent: dict[str, Equivalent], results: dict[str, str], patterns: list[str]) -> list[str]:
@@ -108,7 +123,8 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
     equivalent, results = read_equivalent(), read_results()
     if patterns:
         results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
-    stale = stale_equivalents(equivalent, results, patterns)
+    with plugins_linked():
+        stale = stale_equivalents(equivalent, results, patterns)
     if stale:
         print(f"{EQUIVALENT_FILE.relative_to(ROOT)}: entries that no longer name the mutant they were listed "
               "for (a function changed and mutmut renumbered its mutants): check each and update it\n  "
@@ -124,7 +140,7 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         killed = sum(status in KILLED for _, status in rows)
         timeouts = sum(status == "timeout" for _, status in rows)  # counted in killed: the tests hung or crawled
         # a listed mutant that timed out is still equivalent (the machine was loaded); one a test
-        # failed on was listed wrongly, and counts as killed (and is named below)
+        # failed on counts as killed (and is named below: listed wrongly, or the test failed for another reason)
         listed_timeouts = sum(name in equivalent and status == "timeout" for name, status in rows)
         killed, timeouts = killed - listed_timeouts, timeouts - listed_timeouts
         equiv = listed_timeouts + sum(name in equivalent and status == "survived" for name, status in rows)
@@ -144,7 +160,8 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
                       "not_killed": not_killed})
         open_survivors += not_killed
     if wrongly_listed:
-        print(f"\nListed in {EQUIVALENT_FILE.name} but killed by a test (counted as killed; remove them):")
+        print(f"\nListed in {EQUIVALENT_FILE.name}, but a test failed with them (a wrong listing, or a test that "
+              "failed for another reason, such as the load): counted as killed")
         print("\n".join(f"  {name}" for name in wrongly_listed))
     if open_survivors:
         print("\nNot killed and not listed as equivalent (`.venv/bin/mutmut show NAME`):")

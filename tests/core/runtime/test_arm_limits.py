@@ -5,6 +5,7 @@ that fails is kept). (The guard itself: test_safety_limits.py.)"""
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -33,16 +34,25 @@ def test_an_arm_reporting_limits_no_guard_can_keep_fails_the_run_naming_the_driv
     assert kinematic_world.WORLDS[-1].commands[-1][2].tolist() == [0.0] * 6
 
 
-@pytest.mark.parametrize("limits, wrong", [
-    ("velocity_limits", np.full(5, 2.0)),  # a joint short
-    ("position_limits", np.full(6, PI)),  # not [lower, upper] pairs
+@pytest.mark.parametrize("limits, wrong, reported", [
+    ("velocity_limits", np.full(5, 2.0), [2.0] * 5),  # a joint short
+    ("position_limits", np.full(6, PI), [PI] * 6),  # not [lower, upper] pairs
+    ("velocity_limits", [None] * 6, [math.nan] * 6),  # not numbers: refused as such, not a TypeError
+    ("position_limits", [[None, None]] * 6, [[math.nan, math.nan]] * 6),
 ])
-def test_limits_of_the_wrong_shape_are_refused(fake_host, tmp_path, monkeypatch, limits, wrong):
+def test_limits_of_the_wrong_shape_or_not_numbers_are_refused(fake_host, tmp_path, monkeypatch, limits, wrong,
+                                                                reported):
     monkeypatch.setattr(kinematic_world.FakeArm, limits, property(lambda self: wrong))
-    reported = re.escape(f"the driver reports {wrong.tolist()}")
+    reported = re.escape(f"the driver reports {reported}")
     with pytest.raises(DeviceError, match=rf"^fake_arm: {limits} must be 6 .*; {reported}$"):
         with RunSession(fake_pipeline(fake_host, str(tmp_path), mode="lockstep")):
             pass
+
+
+def test_an_arm_slower_than_1_rad_s_is_accepted(fake_host, tmp_path):
+    pipeline = fake_pipeline(fake_host, str(tmp_path), mode="lockstep", arm="velocity_limit_rad_s: 0.5")
+    with RunSession(pipeline) as session:
+        np.testing.assert_array_equal(session.commands.guard.velocity_limits, np.full(6, 0.5))
 
 
 def test_a_failed_stop_after_refused_limits_is_kept(fake_host, tmp_path):
