@@ -120,10 +120,10 @@ def source_digest(module: str) -> str:
 
 
 def main(patterns: list[str], write: bool = False, note: str | None = None) -> int:
-    equivalent, results = read_equivalent(), read_results()
-    if patterns:
-        results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
     with plugins_linked():
+        equivalent, results = read_equivalent(), read_results()
+        if patterns:
+            results = {k: v for k, v in results.items() if any(fnmatch.fnmatch(k, p) for p in patterns)}
         stale = stale_equivalents(equivalent, results, patterns)
     if stale:
         print(f"{EQUIVALENT_FILE.relative_to(ROOT)}: entries that no longer name the mutant they were listed "
