@@ -45,7 +45,7 @@ def threshold_window_for(corners: np.ndarray, name: str) -> int:
     """An adaptive-threshold window for a marker imaged with these corners (k, 2): about two of its
     cells, so that it always spans an edge between black and white, odd, in [7, 51] px."""
     cell = float(np.ptp(corners, axis=0).max()) / marker_cells(name)
-    return int(np.clip(2 * round(cell) + 1, 7, 51))
+    return min(max(2 * round(cell) + 1, 7), 51)
 
 
 def detect(grey: np.ndarray, name: str, origin: tuple[int, int] = (0, 0),
@@ -66,7 +66,7 @@ def half_window_px(corners: np.ndarray, name: str, window_cells: float) -> int:
     see the black border cell inside and the white margin outside, never the next cell's edge."""
     sides = np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1)
     cell = float(sides.mean()) / marker_cells(name)
-    return int(np.clip(round(cell * window_cells), MIN_HALF_WINDOW_PX, MAX_HALF_WINDOW_PX))
+    return min(max(round(cell * window_cells), MIN_HALF_WINDOW_PX), MAX_HALF_WINDOW_PX)
 
 
 def refine(grey: np.ndarray, corners: np.ndarray, half: int, passes: int = 2) -> np.ndarray:
@@ -114,7 +114,8 @@ def _edge_lines(image: np.ndarray, corners: np.ndarray, half: int) -> tuple[np.n
     bright = (profiles[..., -2] + profiles[..., -1]) / 2
     contrast = bright - dark
     usable = contrast > MIN_CONTRAST
-    level = np.clip((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0, 1.0)
+    level = np.minimum(np.maximum((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0),
+                       1.0)  # np.clip's own overhead is larger than the work here
     # trapezoid area of the rise, measured from the white end: the edge's distance from it
     area = PROFILE_STEP_PX * (level.sum(axis=2) - (level[..., 0] + level[..., -1]) / 2)
     edges = bases + (offsets[-1] - area)[..., None] * normal[:, None, :]  # (4, profiles, 2)

@@ -44,8 +44,9 @@ class Markers(FeatureExtractor[MarkersConfig]):
     carries its identity, so nothing is labelled by tracking: each frame's corners are those of the
     marker decoded with that id. Not found, decoded twice, or a corner at the image border (the
     marker may be cut by it): those corners are lost with the reason, never guessed. While every
-    marker is found, the next frame is searched only in the box around them (`track_in_windows`);
-    the full frame whenever that box does not show them all.
+    marker is found, the next frame is searched only in the box around them (`track_in_windows`),
+    and each corner is refined from where it was; the full frame whenever that box does not show
+    them all.
     """
 
     name = "markers"
@@ -55,6 +56,7 @@ class Markers(FeatureExtractor[MarkersConfig]):
         self._ids = self.config.sorted_ids
         self._seq = 0
         self._last_corners: np.ndarray | None = None  # (4 k, 2) px of the last frame where all were found
+        self._last_found: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id: (detected, refined) corners
         self._report: MarkersReport | None = None
 
     @property
@@ -107,7 +109,7 @@ class Markers(FeatureExtractor[MarkersConfig]):
                       & (corners[:, 1] >= reach) & (corners[:, 1] <= height - reach))
             found = corners
             if self.config.refine:
-                corners = refine(grey, found, half)
+                corners = self._refined(grey, marker_id, found, half, search)
             wandered = np.linalg.norm(corners - found, axis=1) > half  # no corner where the detector put one
             for c in range(CORNERS):
                 if not inside[c]:
@@ -123,8 +125,21 @@ class Markers(FeatureExtractor[MarkersConfig]):
         ignored = sorted({s.marker_id for s in sightings if s.marker_id not in self._ids})
         return Assembled(f, valid, reasons, MarkersReport(search, found, ignored, half_windows))
 
+    def _refined(self, grey: np.ndarray, marker_id: int, found: np.ndarray, half: int, search: str) -> np.ndarray:
+        """The marker's corners refined. Tracked from the last frame, the refinement starts where
+        its corners were then, moved as the detector's moved: the detector's own offset (~1 px)
+        cancels, and one pass does what two do from the detector's corners."""
+        last = self._last_found.get(marker_id) if search == "windows" else None
+        if last is None:
+            refined = refine(grey, found, half)
+        else:
+            refined = refine(grey, last[1] + (found - last[0]), half, passes=1)
+        self._last_found[marker_id] = (found, refined)
+        return refined
+
     def reset(self) -> None:
         self._last_corners = None
+        self._last_found = {}
 
     def diagnostics(self) -> MarkersReport | None:
         """What the last extract() saw (None before the first frame)."""

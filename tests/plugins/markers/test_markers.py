@@ -87,16 +87,20 @@ def test_a_partly_covered_marker_loses_its_corners_and_the_others_stay():
     np.testing.assert_allclose(features.points[:4], a, atol=0.05)
 
 
-def test_the_tracking_window_gives_the_full_frame_corners_and_falls_back_when_the_marker_leaves_it():
+def test_the_tracking_window_finds_the_corners_as_well_as_the_full_frame_and_falls_back_when_the_marker_leaves_it():
+    """Tracked, the refinement starts from the last frame's corners moved as the detector's moved
+    and makes one pass; from the full frame's detection, two: both end within 0.05 px of the truth
+    (grey noise of 1 level)."""
     rng = np.random.default_rng(2)
     windowed, full = Markers(), Markers.from_options(track_in_windows=False)
     centre = np.array([250.0, 200.0])
     for seq in range(1, 8):
         centre += (12.0, 6.0)
-        image = marker_frame(SHAPE, {0: square_corners(centre, 100, 5 * seq)}, noise_std=1.0, rng=rng)
+        truth = square_corners(centre, 100, 5 * seq)
+        image = marker_frame(SHAPE, {0: truth}, noise_std=1.0, rng=rng)
         a, b = windowed.extract(frame(image, seq)), full.extract(frame(image, seq))
-        # the window thresholds at one scale, so its polygon differs a little; refined, < 0.005 px apart
-        np.testing.assert_allclose(a.f, b.f, atol=0.005)
+        for found in (a, b):
+            assert found.all_valid and np.linalg.norm(found.points - truth, axis=1).max() < 0.05
         assert windowed.diagnostics().search == ("full" if seq == 1 else "windows")
     jumped = marker_frame(SHAPE, {0: square_corners((150, 380), 100)})  # 250 px away: outside the window
     assert windowed.extract(frame(jumped, 9)).all_valid and windowed.diagnostics().search == "full"
