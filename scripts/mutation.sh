@@ -17,6 +17,6 @@ if [ ! -e uvs_plugins ]; then
   trap 'rm -f uvs_plugins' EXIT
 fi
 
-.venv/bin/python scripts/mutation_selection.py  # test files only added to the selection keep the results
+.venv/bin/python scripts/mutation_cache.py  # newly listed modules mutated; an only grown selection keeps the results
 nice -n 19 .venv/bin/mutmut run --max-children "${MUTATION_WORKERS:-1}" "$@"
 .venv/bin/python scripts/mutation_summary.py "$@"

@@ -1,13 +1,18 @@
-"""Keep mutmut's results when the mutation test selection only grew.
+"""Keep mutmut's cache (mutants/) right across edits of [tool.mutmut] in pyproject.toml.
 
-mutmut resets every result when `pytest_add_cli_args_test_selection` (pyproject.toml) changes
+A module added to `only_mutate` after a run already has its unmutated copy in mutants/ (every
+source file is copied there), and mutmut takes that copy for an unchanged file and never mutates
+it: the copy of each listed module without mutation data is removed, so mutmut generates its
+mutants.
+
+The selection: mutmut resets every result when `pytest_add_cli_args_test_selection` (pyproject.toml) changes
 at all: a full rerun, two hours here. Tests only added to it can kill more mutants but never
 un-kill one, and mutmut already treats new tests that way (it reruns the survivors they cover).
 So when the selection only gained test files since the last run (recorded in mutants/), this tells
 mutmut its stored selection is the current one and the added tests are collected as new;
 anything removed or reordered leaves mutmut to reset everything, as it would.
 
-    .venv/bin/python scripts/mutation_selection.py   # run by scripts/mutation.sh before mutmut
+    .venv/bin/python scripts/mutation_cache.py   # run by scripts/mutation.sh before mutmut
 """
 
 from __future__ import annotations
@@ -17,11 +22,25 @@ from pathlib import Path
 
 from mutmut.configuration import config
 
-STATS = Path("mutants") / "mutmut-stats.json"
-RECORDED = Path("mutants") / "uvs-test-selection.json"  # the selection of the last run
+MUTANTS = Path("mutants")
+STATS = MUTANTS / "mutmut-stats.json"
+RECORDED = MUTANTS / "uvs-test-selection.json"  # the selection of the last run
 
 
 def main() -> None:
+    forget_unmutated_copies()
+    keep_results_if_the_selection_grew()
+
+
+def forget_unmutated_copies() -> None:
+    for path in config().only_mutate:  # as mutmut names them: uvs_plugins/ for plugins/
+        copy = MUTANTS / path
+        if copy.exists() and not Path(f"{copy}.meta").exists():
+            copy.unlink()
+            print(f"{path}: newly mutated, its unmutated copy in mutants/ removed")
+
+
+def keep_results_if_the_selection_grew() -> None:
     selection = list(config().pytest_add_cli_args_test_selection)
     if STATS.exists() and RECORDED.exists():
         before = json.loads(RECORDED.read_text())
