@@ -3,7 +3,8 @@
 with added camera latency 0 / 33 / 66 ms (the fault camera's latency, on from the first frame), and
 three estimator + law cells: `ff` (tracking_kalman, feed-forward), `no_ff` (today's pipeline: the
 kalman filter and the plain proportional law) and `oracle` (the true J and target velocity, fed
-forward). Lockstep on the projection backend, so each run is deterministic.
+forward), each with the target starting to move at the same time after its first control step.
+Lockstep on the projection backend, so each run is deterministic.
 
     nice -n 10 python benchmarks/tracking_bench.py [--seeds 1] [--speeds 10 30 60 100]
 
@@ -30,9 +31,12 @@ from uvs_core.runtime.runner import run_pipeline  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "track_moving.yaml"
 PX_S_PER_M_S = 1200.0  # measured: 0.025 m/s -> 30.0 px/s at the goal view
+# The oracle makes no exploratory moves (3.44 s of them for the others): its target starts moving
+# as long after its first control step as theirs does (0.56 s), so every cell scores the same task.
+ORACLE_MOTION_START_S = 0.56
 CELLS = {"ff": [],
          "no_ff": ["estimator={type: kalman, measurement_noise_px: 0.05}", "controller.feed_forward=false"],
-         "oracle": ["estimator={type: tracking_oracle}"]}
+         "oracle": ["estimator={type: tracking_oracle}", f"arm.world.target_motion.start_s={ORACLE_MOTION_START_S}"]}
 
 
 def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
@@ -47,9 +51,12 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
     rows = read_steps(result.run_dir)
     truth = [r["truth"] for r in rows if r.get("truth")]
     v = np.array([t["target_image_velocity_px_s"] for t in truth])
+    speed = np.linalg.norm(v.reshape(len(v), -1, 2), axis=2).mean(axis=1)
+    moving = speed > 0.5 * speed_px_s
     return {"speed_px_s": speed_px_s, "latency_ms": latency_ms, "cell": cell, "seed": seed,
             "exit_code": result.exit_code, "end_reason": result.summary["end_reason"],
-            "true_image_speed_px_s": float(np.median(np.linalg.norm(v.reshape(len(v), -1, 2), axis=2))),
+            "true_image_speed_px_s": float(np.median(speed[moving])),
+            "motion_starts_after_first_step_s": round(float(rows[int(np.argmax(moving))]["t"] - rows[0]["t"]), 3),
             "J_hat_error_median": float(np.median([t["J_hat_error"] for t in truth])),
             "record_lines_lost": max(0, result.summary["steps"] - len(rows)),
             **result.summary["tracking"]}
@@ -73,6 +80,9 @@ def main() -> None:
                         shown = ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
                                  "max_error_px", "lost_track_events", "J_hat_error_median")
                         print(json.dumps({k: row[k] for k in shown}), flush=True)
+    starts = {row["motion_starts_after_first_step_s"] for row in rows}
+    if max(starts) - min(starts) > 0.021:  # a control period, with rounding
+        raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")
     write_results("tracking", {"pipeline": "examples/track_moving.yaml", "rows": rows})
 
 

@@ -20,8 +20,8 @@ variants:
   - name: feed_forward
   - name: no_feed_forward
     set: ["estimator={type: kalman, measurement_noise_px: 0.05}", controller.feed_forward=false]
-  - name: oracle
-    set: ["estimator={type: tracking_oracle}"]
+  - name: oracle                   # no exploratory moves (3.44 s of them for the others): its target
+    set: ["estimator={type: tracking_oracle}", arm.world.target_motion.start_s=0.56]  # starts as long into the track
 scenarios:
   - {name: px10_lat0, set: ["arm.world.target_motion.velocity_m_s=[0.0, 0.008333]"]}
   - {name: px30_lat0, set: ["arm.world.target_motion.velocity_m_s=[0.0, 0.025]"]}
