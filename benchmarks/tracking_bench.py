@@ -3,7 +3,7 @@
 with added camera latency 0 / 33 / 66 ms (the fault camera's latency, on from the first frame), and
 three estimator + law cells: `ff` (tracking_kalman, feed-forward), `no_ff` (today's pipeline: the
 kalman filter and the plain proportional law) and `oracle` (the true J and target velocity, fed
-forward), each with the target starting to move at the same time after its first control step.
+forward), each with the target starting to move 0.56 s after its first control step.
 Lockstep on the projection backend, so each run is deterministic.
 
     nice -n 10 python benchmarks/tracking_bench.py [--seeds 1] [--speeds 10 30 60 100]
@@ -31,22 +31,38 @@ from uvs_core.runtime.runner import run_pipeline  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "track_moving.yaml"
 PX_S_PER_M_S = 1200.0  # measured: 0.025 m/s -> 30.0 px/s at the goal view
-# The oracle makes no exploratory moves (3.44 s of them for the others): its target starts moving
-# as long after its first control step as theirs does (0.56 s), so every cell scores the same task.
-ORACLE_MOTION_START_S = 0.56
+# Every cell's target starts moving this long after its first control step, so each tracks the
+# same motion for the same time: the cells' exploratory moves last differently long (the oracle
+# makes none; camera latency draws them out), and the example's start_s (4 s) assumes its own 3.44 s.
+MOTION_AFTER_FIRST_STEP_S = 0.56
 CELLS = {"ff": [],
          "no_ff": ["estimator={type: kalman, measurement_noise_px: 0.05}", "controller.feed_forward=false"],
-         "oracle": ["estimator={type: tracking_oracle}", f"arm.world.target_motion.start_s={ORACLE_MOTION_START_S}"]}
+         "oracle": ["estimator={type: tracking_oracle}"]}
 
 
-def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
+def cell_pipeline(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path, name: str,
+                  *extra: str):
     overrides = [f"arm.world.target_motion.velocity_m_s=[0.0, {speed_px_s / PX_S_PER_M_S:.6f}]",
-                 f"schedule.seed={seed}", f"record.dir={runs}",
-                 f"record.name={cell}_{speed_px_s:g}_{latency_ms}_{seed}", "record.progress=false", *CELLS[cell]]
+                 f"schedule.seed={seed}", f"record.dir={runs}", f"record.name={name}", "record.progress=false",
+                 *CELLS[cell], *extra]
     if latency_ms:
         overrides += ["faults.camera.latency.rate=1.0", f"faults.camera.latency.delay_s={latency_ms / 1000}",
                       "faults.camera.latency.duration_s=1000"]
-    pipeline = load_pipeline(EXAMPLE, host, overrides)
+    return load_pipeline(EXAMPLE, host, overrides)
+
+
+def first_step_s(host, latency_ms: int, cell: str, seed: int, runs: Path) -> float:
+    """When the cell's first control step comes (after its goal image and exploratory moves): one
+    control period of tracking a still target."""
+    pipeline = cell_pipeline(host, 0.0, latency_ms, cell, seed, runs, f"first_{cell}_{latency_ms}_{seed}",
+                             "task.track.duration_s=0.02")
+    return float(read_steps(run_pipeline(pipeline, progress_stream=None).run_dir)[0]["t"])
+
+
+def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
+    start_s = first_step_s(host, latency_ms, cell, seed, runs) + MOTION_AFTER_FIRST_STEP_S
+    pipeline = cell_pipeline(host, speed_px_s, latency_ms, cell, seed, runs,
+                             f"{cell}_{speed_px_s:g}_{latency_ms}_{seed}", f"arm.world.target_motion.start_s={start_s}")
     result = run_pipeline(pipeline, progress_stream=None)
     rows = read_steps(result.run_dir)
     truth = [r["truth"] for r in rows if r.get("truth")]
