@@ -14,6 +14,7 @@ writes benchmarks/results/tracking.json: per cell the tracking score and the med
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import tempfile
@@ -51,6 +52,7 @@ def cell_pipeline(host, speed_px_s: float, latency_ms: int, cell: str, seed: int
     return load_pipeline(EXAMPLE, host, overrides)
 
 
+@functools.cache
 def first_step_s(host, latency_ms: int, cell: str, seed: int, runs: Path) -> float:
     """When the cell's first control step comes (after its goal image and exploratory moves): one
     control period of tracking a still target."""
@@ -65,14 +67,17 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
                              f"{cell}_{speed_px_s:g}_{latency_ms}_{seed}", f"arm.world.target_motion.start_s={start_s}")
     result = run_pipeline(pipeline, progress_stream=None)
     rows = read_steps(result.run_dir)
-    truth = [r["truth"] for r in rows if r.get("truth")]
+    truthful = [r for r in rows if r.get("truth")]
+    truth = [r["truth"] for r in truthful]
     v = np.array([t["target_image_velocity_px_s"] for t in truth])
     speed = np.linalg.norm(v.reshape(len(v), -1, 2), axis=2).mean(axis=1)
     moving = speed > 0.5 * speed_px_s
+    if not moving.any():
+        raise SystemExit(f"{cell} at {speed_px_s} px/s, {latency_ms} ms: the target never moved in the run")
     return {"speed_px_s": speed_px_s, "latency_ms": latency_ms, "cell": cell, "seed": seed,
             "exit_code": result.exit_code, "end_reason": result.summary["end_reason"],
             "true_image_speed_px_s": float(np.median(speed[moving])),
-            "motion_starts_after_first_step_s": round(float(rows[int(np.argmax(moving))]["t"] - rows[0]["t"]), 3),
+            "motion_starts_after_first_step_s": round(float(truthful[int(np.argmax(moving))]["t"] - rows[0]["t"]), 3),
             "J_hat_error_median": float(np.median([t["J_hat_error"] for t in truth])),
             "record_lines_lost": max(0, result.summary["steps"] - len(rows)),
             **result.summary["tracking"]}

@@ -17,6 +17,7 @@ anything removed or reordered leaves mutmut to reset everything, as it would.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -45,7 +46,10 @@ def keep_results_if_the_selection_grew() -> None:
     if STATS.exists() and RECORDED.exists():
         before = json.loads(RECORDED.read_text())
         stats = json.loads(STATS.read_text())
-        if selection != before and _only_added(before, selection):
+        stored = stats.get("config_fingerprint", {}).get("test_selection")
+        # only when mutmut's results are those of the recorded selection (not of a run since
+        # that changed it otherwise, or of a `mutmut run` outside this script)
+        if selection != before and stored == _fingerprint(before) and _only_added(before, selection):
             stats["config_fingerprint"]["test_selection"] = config().config_fingerprint()["test_selection"]
             STATS.write_text(json.dumps(stats))
             added = [entry for entry in selection if entry not in before]
@@ -54,13 +58,21 @@ def keep_results_if_the_selection_grew() -> None:
         RECORDED.write_text(json.dumps(selection))
 
 
+def _fingerprint(selection: list[str]) -> str:
+    """mutmut's fingerprint of a test selection (Config.config_fingerprint's "test_selection")."""
+    return hashlib.sha256(repr(tuple(selection)).encode()).hexdigest()[:12]
+
+
 def _only_added(before: list[str], after: list[str]) -> bool:
     """Whether `after` is `before` with test files inserted (same order, nothing removed; an added
     option could deselect tests, so only test files count)."""
-    remaining = iter(after)
-    kept_in_order = all(any(entry == later for later in remaining) for entry in before)
-    added = [entry for entry in after if entry not in before]
-    return kept_in_order and all(entry.startswith("tests/") and entry.endswith(".py") for entry in added)
+    added, matched = [], 0
+    for entry in after:
+        if matched < len(before) and entry == before[matched]:
+            matched += 1
+        else:
+            added.append(entry)
+    return matched == len(before) and all(entry.startswith("tests/") and entry.endswith(".py") for entry in added)
 
 
 if __name__ == "__main__":

@@ -135,7 +135,7 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         by_module[module_of(name)].append((name, status))
     print(f"{'module':34s} {'mutants':>7s} {'checked':>7s} {'killed':>6s} {'timeout':>7s} {'equiv':>5s} "
           f"{'survived':>8s} {'other':>5s} {'score':>6s}")
-    open_survivors, table, wrongly_listed = [], [], []
+    open_survivors, table, wrongly_listed, listed_slow = [], [], [], []
     for module, rows in by_module.items():
         killed = sum(status in KILLED for _, status in rows)
         timeouts = sum(status == "timeout" for _, status in rows)  # counted in killed: the tests hung or crawled
@@ -144,7 +144,8 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
         listed_timeouts = sum(name in equivalent and status == "timeout" for name, status in rows)
         killed, timeouts = killed - listed_timeouts, timeouts - listed_timeouts
         equiv = listed_timeouts + sum(name in equivalent and status == "survived" for name, status in rows)
-        wrongly_listed += [name for name, status in rows if name in equivalent and status == "killed"]
+        wrongly_listed += [name for name, status in rows if name in equivalent and status in KILLED - {"timeout"}]
+        listed_slow += [name for name, status in rows if name in equivalent and status == "timeout"]
         survived = [name for name, status in rows if status == "survived" and name not in equivalent]
         checked = sum(status != "not checked" for _, status in rows)
         other = checked - killed - equiv - len(survived)  # no tests, suspicious, segfault, ...
@@ -159,6 +160,9 @@ def main(patterns: list[str], write: bool = False, note: str | None = None) -> i
                       "other": other, "score_pct": round(100 * killed / scored, 1) if scored else None,
                       "not_killed": not_killed})
         open_survivors += not_killed
+    if listed_slow:
+        print(f"\nListed in {EQUIVALENT_FILE.name} and timed out (counted as equivalent; rerun them alone to check):")
+        print("\n".join(f"  {name}" for name in listed_slow))
     if wrongly_listed:
         print(f"\nListed in {EQUIVALENT_FILE.name}, but a test failed with them (a wrong listing, or a test that "
               "failed for another reason, such as the load): counted as killed")

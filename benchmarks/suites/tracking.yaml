@@ -6,8 +6,12 @@
 # the first frame), each with feed-forward (tracking_kalman + proportional feed_forward), without
 # it (today's pipeline: kalman and the plain law) and with the tracking oracle (true J and true
 # target velocity, fed forward); and a realtime run of the 30 px/s case. Each run's summary.json
-# carries the tracking score; benchmarks/tracking_bench.py runs the same grid in one process and
-# writes the table (benchmarks/results/tracking.json).
+# carries the tracking score. The target starts at 4 s of sim time: 0.56 s after the first
+# control step of the uncalibrated cells at 0 ms latency (their exploratory moves end at 3.44 s),
+# and the oracle's start is moved to match; with latency their moves end later (3.88 s at 33 ms,
+# 4.32 s at 66 ms), so their target starts earlier into their track than the oracle's.
+# benchmarks/tracking_bench.py runs the same grid in one process with every cell's start matched
+# to its own first step, and writes the table (benchmarks/results/tracking.json).
 #
 #   uvs bench benchmarks/suites/tracking.yaml --jobs 2
 #

@@ -128,7 +128,8 @@ class Markers(FeatureExtractor[MarkersConfig]):
     def _refined(self, grey: np.ndarray, marker_id: int, found: np.ndarray, half: int, search: str) -> np.ndarray:
         """The marker's corners refined. Tracked from the last frame, the refinement starts where
         its corners were then, moved as the detector's moved: the detector's own offset (~1 px)
-        cancels, and one pass does what two do from the detector's corners."""
+        cancels, so one pass starts about as near as a second pass from the detector's corners
+        would (the rendered frames' accuracy of both: benchmarks/marker_accuracy.py)."""
         last = self._last_found.get(marker_id) if search == "windows" else None
         if last is None:
             refined = refine(grey, found, half)

@@ -3,6 +3,8 @@ fixed order (features, estimator, controller) — deterministic for a given pipe
 
 from __future__ import annotations
 
+import math
+
 from ..capabilities import Steppable
 from ..config.model import PipelineConfig
 from ..errors import ConfigError
@@ -13,7 +15,16 @@ from .session import RunSession
 from .timebase import SimulatedTime
 
 EPS = 1e-9
-HISTORY_SAMPLES = 256  # two states per control period: seconds of history, more than any frame's age
+HISTORY_S = 2.5  # joint states kept to pair a frame with the joints at its capture, s (a frame's age)
+
+
+def joint_history(config: PipelineConfig) -> JointHistory:
+    """The joint states of the last HISTORY_S s, or longer than the fault camera's latency: a frame
+    that late is still paired with the joints at its capture, not the oldest ones kept."""
+    schedule, latency = config.schedule, config.faults.camera.latency
+    seconds = max(HISTORY_S, latency.delay_s + HISTORY_S / 2) if latency.on else HISTORY_S
+    states_per_s = 1.0 / schedule.feature_period_s + 1.0 / schedule.control_period_s  # one added at each
+    return JointHistory(math.ceil(seconds * states_per_s))
 
 
 def run_lockstep(session: RunSession, config: PipelineConfig, run: ServoRun) -> None:
@@ -28,7 +39,7 @@ def run_lockstep(session: RunSession, config: PipelineConfig, run: ServoRun) -> 
     t0 = clock.now()
     ticks = dict.fromkeys(periods, 0)
     sample: FeatureSample | None = None
-    history = JointHistory(HISTORY_SAMPLES)
+    history = joint_history(config)
     while True:
         due_at = {stage: t0 + ticks[stage] * period for stage, period in periods.items()}
         now = min(due_at.values())

@@ -90,7 +90,8 @@ def checked_limits(arm: ArmDriver) -> tuple[np.ndarray, np.ndarray]:
     """The connected arm's velocity and position limits, or a DeviceError naming the driver when
     they are not what the guard needs (a driver's bug: the guard cannot keep such an arm safe)."""
     n = arm.n_joints
-    velocity, position = np.asarray(arm.velocity_limits, float), np.asarray(arm.position_limits, float)
+    velocity = _as_floats(arm, "velocity_limits", arm.velocity_limits)
+    position = _as_floats(arm, "position_limits", arm.position_limits)
     if velocity.shape != (n,) or not np.all(velocity > 0):
         raise DeviceError(f"{arm.name}: velocity_limits must be {n} speeds above 0 rad/s, one per joint; "
                           f"the driver reports {velocity.tolist()}")
@@ -98,6 +99,13 @@ def checked_limits(arm: ArmDriver) -> tuple[np.ndarray, np.ndarray]:
         raise DeviceError(f"{arm.name}: position_limits must be {n} ranges [lower, upper] rad with lower < upper, "
                           f"one per joint; the driver reports {position.tolist()}")
     return velocity, position
+
+
+def _as_floats(arm: ArmDriver, name: str, limits) -> np.ndarray:
+    try:
+        return np.asarray(limits, float)
+    except (TypeError, ValueError):
+        raise DeviceError(f"{arm.name}: {name} must be numbers, rad/s or rad; the driver reports {limits!r}") from None
 
 
 class TerminationSignals:

@@ -37,7 +37,7 @@ def test_an_arm_reporting_limits_no_guard_can_keep_fails_the_run_naming_the_driv
 @pytest.mark.parametrize("limits, wrong, reported", [
     ("velocity_limits", np.full(5, 2.0), [2.0] * 5),  # a joint short
     ("position_limits", np.full(6, PI), [PI] * 6),  # not [lower, upper] pairs
-    ("velocity_limits", [None] * 6, [math.nan] * 6),  # not numbers: refused as such, not a TypeError
+    ("velocity_limits", [None] * 6, [math.nan] * 6),  # None becomes NaN: refused as no speed, not a TypeError
     ("position_limits", [[None, None]] * 6, [[math.nan, math.nan]] * 6),
 ])
 def test_limits_of_the_wrong_shape_or_not_numbers_are_refused(fake_host, tmp_path, monkeypatch, limits, wrong,
@@ -49,7 +49,17 @@ def test_limits_of_the_wrong_shape_or_not_numbers_are_refused(fake_host, tmp_pat
             pass
 
 
-def test_an_arm_slower_than_1_rad_s_is_accepted(fake_host, tmp_path):
+@pytest.mark.parametrize("limits, wrong", [("velocity_limits", ["fast"] * 6),
+                                          ("position_limits", [[-1.0, 1.0]] * 5 + [[-1.0]])])  # ragged
+def test_limits_that_are_no_array_of_numbers_are_refused_naming_the_driver(fake_host, tmp_path, monkeypatch, limits,
+                                                                             wrong):
+    monkeypatch.setattr(kinematic_world.FakeArm, limits, property(lambda self: wrong))
+    with pytest.raises(DeviceError, match=rf"^fake_arm: {limits} must be numbers, .*{re.escape(repr(wrong))}$"):
+        with RunSession(fake_pipeline(fake_host, str(tmp_path), mode="lockstep")):
+            pass
+
+
+def test_any_speed_limit_above_zero_is_accepted(fake_host, tmp_path):
     pipeline = fake_pipeline(fake_host, str(tmp_path), mode="lockstep", arm="velocity_limit_rad_s: 0.5")
     with RunSession(pipeline) as session:
         np.testing.assert_array_equal(session.commands.guard.velocity_limits, np.full(6, 0.5))

@@ -16,13 +16,16 @@ def test_no_command_changes_by_more_than_a_max_dt_unless_the_guard_counts_a_hard
     guard = CommandGuard(np.full(6, 2.0), np.array([[-3.0, 3.0]] * 6), DT, 0.02, A_MAX, 3 * DT)
     step = A_MAX * DT
     rng = np.random.default_rng(7)
+    checked = 0
     for _ in range(5000):
         previous, hard_brakes = guard.previous.copy(), guard.counts.hard_brake
         u = guard.limit(rng.normal(0.0, 1.5, 6), rng.uniform(-3.2, 3.2, 6))
         if guard.counts.hard_brake == hard_brakes:
             assert np.all(u >= previous - step) and np.all(u <= previous + step), (previous, u)
+            checked += 1
         if rng.random() < 0.05:
             guard.stopped()
+    assert checked > 4000  # the position bound overrules few of them
 
 
 def one_joint_guard(a_max=None) -> CommandGuard:

@@ -18,6 +18,7 @@ from uvs_core.runtime.lockstep import run_lockstep
 from uvs_core.runtime.verdict import CONTINUE, REPROBE, Verdict
 
 PERIODS = SimpleNamespace(feature_period_s=0.04, estimator_period_s=0.08, control_period_s=0.02)
+NO_FAULTS = SimpleNamespace(camera=SimpleNamespace(latency=SimpleNamespace(on=False)))
 
 
 class SteppedArm:
@@ -109,7 +110,7 @@ class RecordingRun:
 
 def run(servo: RecordingRun) -> list[tuple]:
     session = SimpleNamespace(arm=SteppedArm(), camera=object())
-    run_lockstep(session, SimpleNamespace(schedule=PERIODS), servo)  # type: ignore[arg-type]
+    run_lockstep(session, SimpleNamespace(schedule=PERIODS, faults=NO_FAULTS), servo)  # type: ignore[arg-type]
     assert servo.ended is not None and servo.ended.converged  # the verdict that ended the run, acted on
     return servo.events
 

@@ -10,6 +10,8 @@ from uvs_core.errors import ConfigError
 from uvs_core.faults.image_ops import add_gaussian_noise, fill_rectangle, gain_offset, gaussian_blur
 from uvs_core.records import Frame
 from uvs_plugins.markers import Markers
+from uvs_plugins.markers import extractor as markers_extractor
+from uvs_plugins.markers.detect import refine
 from uvs_plugins.markers.synthetic import marker_frame, square_corners
 
 SHAPE = (480, 640)
@@ -87,10 +89,17 @@ def test_a_partly_covered_marker_loses_its_corners_and_the_others_stay():
     np.testing.assert_allclose(features.points[:4], a, atol=0.05)
 
 
-def test_the_tracking_window_finds_the_corners_as_well_as_the_full_frame_and_falls_back_when_the_marker_leaves_it():
+def test_the_tracking_window_finds_the_corners_as_well_as_the_full_frame_and_falls_back_when_the_marker_leaves_it(
+        monkeypatch):
     """Tracked, the refinement starts from the last frame's corners moved as the detector's moved
     and makes one pass; from the full frame's detection, two: both end within 0.05 px of the truth
     (grey noise of 1 level)."""
+    made = []  # the passes of each refinement, in order
+
+    def counted(grey, corners, half, passes=2):
+        made.append(passes)
+        return refine(grey, corners, half, passes)
+    monkeypatch.setattr(markers_extractor, "refine", counted)
     rng = np.random.default_rng(2)
     windowed, full = Markers(), Markers.from_options(track_in_windows=False)
     centre = np.array([250.0, 200.0])
@@ -102,6 +111,7 @@ def test_the_tracking_window_finds_the_corners_as_well_as_the_full_frame_and_fal
         for found in (a, b):
             assert found.all_valid and np.linalg.norm(found.points - truth, axis=1).max() < 0.05
         assert windowed.diagnostics().search == ("full" if seq == 1 else "windows")
+        assert made[-2:] == ([2, 2] if seq == 1 else [1, 2])  # windowed, then full
     jumped = marker_frame(SHAPE, {0: square_corners((150, 380), 100)})  # 250 px away: outside the window
     assert windowed.extract(frame(jumped, 9)).all_valid and windowed.diagnostics().search == "full"
 
