@@ -15,14 +15,14 @@ from .session import RunSession
 from .timebase import SimulatedTime
 
 EPS = 1e-9
-HISTORY_S = 2.5  # joint states kept to pair a frame with the joints at its capture, s (a frame's age)
+HISTORY_S = 2.5  # joint states kept to pair a frame with the joints at its capture, s, beyond latency
 
 
 def joint_history(config: PipelineConfig) -> JointHistory:
-    """The joint states of the last HISTORY_S s, or longer than the fault camera's latency: a frame
-    that late is still paired with the joints at its capture, not the oldest ones kept."""
+    """The joint states of the last HISTORY_S s plus the fault camera's latency: a frame that late
+    is still paired with the joints at its capture, not the oldest ones kept."""
     schedule, latency = config.schedule, config.faults.camera.latency
-    seconds = max(HISTORY_S, latency.delay_s + HISTORY_S / 2) if latency.on else HISTORY_S
+    seconds = HISTORY_S + (latency.delay_s if latency.on else 0.0)
     states_per_s = 1.0 / schedule.feature_period_s + 1.0 / schedule.control_period_s  # one added at each
     return JointHistory(math.ceil(seconds * states_per_s))
 

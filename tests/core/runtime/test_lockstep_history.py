@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uvs_core.records import JointState
-from uvs_core.runtime.lockstep import HISTORY_S, joint_history
+from uvs_core.runtime.lockstep import joint_history
 from uvs_core.testing.kinematic_world import fake_pipeline
 
 LATENCY = "faults: {camera: {latency: {rate: 1.0, delay_s: %s, duration_s: 1000}}}\n"
@@ -29,8 +29,8 @@ def test_a_frame_as_late_as_the_latency_finds_the_joints_at_its_capture(fake_hos
     config = config.model_copy(update={"schedule": config.schedule.model_copy(update={"feature_period_s": 0.033})})
     history = joint_history(config)
     states_at_lockstep_ticks(history, 0.033, 0.02, until_s=20.0)
-    age = delay_s if delay_s is not None else HISTORY_S
-    captured = 20.0 - age - 0.033  # a frame period before its delivery, `age` late
+    age = (delay_s or 0.0) + 1.0  # delivered `age` after its capture: the latency and a second more
+    captured = 20.0 - age
     paired = history.at(captured)
-    assert paired is not None and paired.how == "interpolated"
+    assert paired is not None and paired.how in ("interpolated", "exact")  # not "before_oldest"
     np.testing.assert_allclose(paired.state.q, captured)
