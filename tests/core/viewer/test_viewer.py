@@ -235,9 +235,14 @@ def serve_a_run_dir(tmp_path: Path, *bind_args: str):
         return port, listening_addresses(port), out
     finally:
         process.send_signal(signal.SIGINT)
-        process.wait(10)
-        os.close(controller)
-        os.close(terminal)
+        try:
+            process.wait(10)
+        finally:
+            if process.poll() is None:  # not ended by Ctrl-C: fail without leaving a server behind
+                process.kill()
+                process.wait()
+            os.close(controller)
+            os.close(terminal)
 
 
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from /proc (Linux)")
