@@ -205,6 +205,13 @@ def listening_addresses(port: int) -> set[str]:
     return found
 
 
+def sigint_as_in_a_terminal():
+    """A shell without job control starts background commands with SIGINT ignored, and Python keeps
+    an ignored SIGINT ignored: the server must get Ctrl-C as from a terminal, wherever the suite ran."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def serve_a_run_dir(tmp_path: Path, *bind_args: str):
     """`uvs view RUN_DIR` with no display, on a terminal: it serves until Ctrl-C. Yields (port, the
     addresses it listens on, its output up to 'still serving')."""
@@ -222,7 +229,7 @@ def serve_a_run_dir(tmp_path: Path, *bind_args: str):
     controller, terminal = pty.openpty()  # stdin a terminal: the server is held until SIGINT
     process = subprocess.Popen([sys.executable, "-m", "uvs_core.cli", "view", str(run_dir), "--port", str(port),
                                 *bind_args], stdin=terminal, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               text=True, env=env)
+                               text=True, env=env, preexec_fn=sigint_as_in_a_terminal)
     try:
         out = ""
         while "still serving" not in out:
