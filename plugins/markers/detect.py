@@ -114,8 +114,7 @@ def _edge_lines(image: np.ndarray, corners: np.ndarray, half: int) -> tuple[np.n
     bright = (profiles[..., -2] + profiles[..., -1]) / 2
     contrast = bright - dark
     usable = contrast > MIN_CONTRAST
-    level = np.minimum(np.maximum((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0),
-                       1.0)  # np.clip's own overhead is larger than the work here
+    level = np.clip((profiles - dark[..., None]) / np.where(usable, contrast, 1.0)[..., None], 0.0, 1.0)
     # trapezoid area of the rise, measured from the white end: the edge's distance from it
     area = PROFILE_STEP_PX * (level.sum(axis=2) - (level[..., 0] + level[..., -1]) / 2)
     edges = bases + (offsets[-1] - area)[..., None] * normal[:, None, :]  # (4, profiles, 2)
