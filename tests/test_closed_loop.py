@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from uvs_core.bench.suite import PROJECTED_WORLD
 from uvs_core.config import load_pipeline
 from uvs_core.runtime.runner import run_pipeline
 
@@ -59,9 +60,12 @@ def test_the_fast_example_converges_without_re_probing(uvs_host, tmp_path):
 
 
 def test_a_run_is_fixed_by_its_seed_including_dither_and_faults(uvs_host, tmp_path):
+    """On the projection backend: the seed's draws (dither, feature outliers, the error model) come
+    after the image; the render's own determinism is the test above's."""
     def run(name, seed):
         overrides = [f"record.dir={tmp_path}", f"record.name={name}", "record.progress=false", "record.plots=false",
-                     "task.max_steps=40", f"schedule.seed={seed}", "faults.feature_outliers.rate=0.2"]
+                     "task.max_steps=40", f"schedule.seed={seed}", "faults.feature_outliers.rate=0.2",
+                     *PROJECTED_WORLD]
         result = run_pipeline(load_pipeline("examples/four_dots_fast.yaml", uvs_host, overrides))
         rows = [json.loads(line) for line in (tmp_path / name / "steps.jsonl").read_text().splitlines()]
         return result.summary, rows

@@ -1,4 +1,6 @@
-"""`uvs bench` and `uvs replay` on the real pipeline (SAPIEN), with short tasks."""
+"""`uvs bench` and `uvs replay` with short tasks: suites checked against the real pipeline's
+stages (SAPIEN), suites run and runs replayed on the projection backend (what they check is the
+bench and the replay, not the renderer)."""
 
 import json
 import signal
@@ -10,7 +12,7 @@ from checkout import ROOT
 from cli import start_uvs, uvs
 
 from uvs_core.bench.results import read_results
-from uvs_core.bench.suite import load_suite
+from uvs_core.bench.suite import PROJECTED_WORLD, load_suite
 from uvs_core.config import load_pipeline
 from uvs_core.errors import ConfigError
 from uvs_core.replay import replay
@@ -19,7 +21,7 @@ from uvs_core.runtime.runner import run_pipeline
 FAST = ROOT / "examples" / "four_dots_fast.yaml"
 
 
-def suite_text(extra_variant: str = "", scenarios: str = "") -> str:
+def suite_text(extra_variant: str = "", scenarios: str = "", world: str = "rendered") -> str:
     return f"""\
 name: small
 pipeline: {FAST}
@@ -35,6 +37,7 @@ scenarios:
   - name: wide
     start: {{random: {{roll_deg: [-120, 120], tilt_deg: 20, lateral_m: 0.1, distance_m: [0.35, 1.0]}}}}
 {scenarios}
+world: {world}
 """
 
 
@@ -103,11 +106,10 @@ class TestSuiteValidation:
             load_suite(path, uvs_host)
 
 
-@pytest.mark.sim
 @pytest.mark.slow
 class TestRunningSuites:
     def test_local_engine_runs_resumes_and_reports(self, tmp_path):
-        (tmp_path / "suite.yaml").write_text(suite_text())
+        (tmp_path / "suite.yaml").write_text(suite_text(world="projected"))
         first = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
         rows = read_results(tmp_path / "bench-out" / "small.jsonl")
         assert len(rows) == 4, first.stderr
@@ -128,7 +130,7 @@ class TestRunningSuites:
         assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 4
 
     def test_a_terminated_suite_keeps_its_finished_trials_and_a_rerun_completes_it(self, tmp_path):
-        (tmp_path / "suite.yaml").write_text(suite_text().replace("trials: 2", "trials: 3"))
+        (tmp_path / "suite.yaml").write_text(suite_text(world="projected").replace("trials: 2", "trials: 5"))
         results = tmp_path / "bench-out" / "small.jsonl"
         process = start_uvs("bench", "suite.yaml", "--jobs", "1", cwd=tmp_path)
         deadline = time.monotonic() + 240
@@ -138,15 +140,15 @@ class TestRunningSuites:
         _, stderr = process.communicate(timeout=120)
         kept = read_results(results)
         assert process.returncode == 143 and "finished trials are in" in stderr, stderr[-2000:]
-        assert 1 <= len(kept) < 6 and all(r["status"] == "ok" for r in kept)
+        assert 1 <= len(kept) < 10 and all(r["status"] == "ok" for r in kept)
         again = uvs("bench", "suite.yaml", "--jobs", "2", cwd=tmp_path)
         assert f"{len(kept)} already in" in again.stderr and again.returncode == 0, again.stderr[-2000:]
         assert sorted(r["key"] for r in read_results(results)) == sorted(
-            f"{v}/wide/{s}" for v in ("fast", "oracle") for s in range(3))
+            f"{v}/wide/{s}" for v in ("fast", "oracle") for s in range(5))
 
     def test_ray_engine_runs_the_same_trials(self, tmp_path):
         pytest.importorskip("ray", reason="the `ray` extra is not installed (pip install -e '.[ray]' in the checkout)")
-        (tmp_path / "suite.yaml").write_text(suite_text())
+        (tmp_path / "suite.yaml").write_text(suite_text(world="projected"))
         result = uvs("bench", "suite.yaml", "--jobs", "2", "--engine", "ray", cwd=tmp_path)
         rows = read_results(tmp_path / "bench-out" / "small.jsonl")
         assert result.returncode == 0, result.stderr[-2000:]
@@ -154,10 +156,9 @@ class TestRunningSuites:
         assert all(r["status"] == "ok" for r in rows) and "Ray start-up" in result.stderr
 
 
-@pytest.mark.sim
 def test_replay_of_a_recorded_run_reproduces_its_kalman_estimates(uvs_host, tmp_path):
     overrides = [f"record.dir={tmp_path}", "record.name=paper", "record.progress=false", "record.plots=false",
-                 "task.max_steps=60"]
+                 "task.max_steps=60", *PROJECTED_WORLD]
     run_pipeline(load_pipeline(ROOT / "examples" / "four_dots.yaml", uvs_host, overrides))
     result = replay(tmp_path / "paper", uvs_host)
     assert result.estimator == "kalman" and result.increments >= 25
