@@ -156,6 +156,7 @@ class TestRunningSuites:
         assert all(r["status"] == "ok" for r in rows) and "Ray start-up" in result.stderr
 
 
+@pytest.mark.slow  # a whole run: kept out of the mutation runs' test selection (docs/testing.md)
 def test_replay_of_a_recorded_run_reproduces_its_kalman_estimates(uvs_host, tmp_path):
     overrides = [f"record.dir={tmp_path}", "record.name=paper", "record.progress=false", "record.plots=false",
                  "task.max_steps=60", *PROJECTED_WORLD]
