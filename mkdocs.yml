@@ -1,6 +1,7 @@
 # The docs site: `mkdocs build --strict` (tests/test_docs_site.py runs it; the `docs` extra installs
 # MkDocs, Material and mkdocstrings). Generated pages: docs/reference/options.md
-# (scripts/options_reference.py) and docs/results/ (benchmarks/results_pages.py).
+# (scripts/options_reference.py), docs/reference/cli.md (scripts/cli_reference.py) and
+# docs/results/ (benchmarks/results_pages.py).
 site_name: uvs
 site_description: Uncalibrated visual servoing of robot arms
 repo_name: uvs
@@ -85,4 +86,5 @@ nav:
   - Troubleshooting: troubleshooting.md
   - Reference:
       - Options: reference/options.md
+      - Command line: reference/cli.md
       - Python API: reference/api.md

@@ -21,7 +21,7 @@ def build_parser(host) -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = commands.add_parser("run", help="run a pipeline file")
-    run.add_argument("file", type=Path)
+    run.add_argument("file", type=Path, help="the pipeline file (YAML, docs/pipelines.md)")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override an option, e.g. --set controller.gain=0.3 (repeatable)")
     from .viewer import command as view_command
@@ -29,8 +29,9 @@ def build_parser(host) -> argparse.ArgumentParser:
     run.set_defaults(handler=cmd_run)
 
     validate = commands.add_parser("validate", help="check a pipeline file and report every problem")
-    validate.add_argument("file", type=Path)
-    validate.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    validate.add_argument("file", type=Path, help="the pipeline file (YAML, docs/pipelines.md)")
+    validate.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                          help="override an option, as for uvs run (repeatable)")
     validate.set_defaults(handler=cmd_validate)
 
     plugins = commands.add_parser("plugins", help="list installed plugins and their stages")
@@ -44,7 +45,7 @@ def build_parser(host) -> argparse.ArgumentParser:
     schema.set_defaults(handler=cmd_schema)
 
     plot = commands.add_parser("plot", help="(re)draw the Fig. 5 panels of a run directory")
-    plot.add_argument("run_dir", type=Path)
+    plot.add_argument("run_dir", type=Path, help="a run directory (steps.jsonl)")
     plot.set_defaults(handler=cmd_plot)
 
     from . import replay as replay_command

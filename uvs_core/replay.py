@@ -189,7 +189,7 @@ def plot_replay(result: ReplayResult, target: Path) -> Path:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="a run directory (steps.jsonl and pipeline.yaml)")
     parser.add_argument("--estimator", help="estimator type to replay (default: the one the run recorded)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="estimator.KEY=VALUE",
                         help="estimator option, e.g. --set estimator.forgetting=0.9 (repeatable)")

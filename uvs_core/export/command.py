@@ -12,7 +12,7 @@ from .writers import WRITERS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="a run directory (steps.jsonl; camera.avi if record.video was on)")
     parser.add_argument("--format", required=True, choices=sorted(WRITERS),
                         help="mcap: one .mcap file; rosbag2: a rosbag2 directory (sqlite3 storage)")
     parser.add_argument("-o", "--output", type=Path,

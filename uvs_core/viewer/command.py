@@ -66,7 +66,7 @@ def _hold_server(opened: OpenRecording) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="a run directory (steps.jsonl; camera.avi if record.video was on)")
     parser.add_argument("--save", type=Path, metavar="FILE.rrd",
                         help="write the recording to this file instead of showing it")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"viewer port (default {DEFAULT_PORT})")
