@@ -85,7 +85,7 @@ class TestSuiteValidation:
 
         from uvs_core.bench.trials import expand, run_trial
         path = tmp_path / "suite.yaml"
-        path.write_text(suite_text())
+        path.write_text(suite_text(world="projected"))  # the bench's failed row, not the renderer
         trial = replace(expand(load_suite(path, uvs_host), tmp_path / "runs")[0], random_start={"margin_px": 1000})
         row = run_trial(trial)
         assert row["status"] == "failed" and row["key"] == "fast/wide/0", row

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from uvs_core import hookimpl
-from uvs_core.bench import command
+from uvs_core.bench import command, report
 from uvs_core.bench.report import _mixed_code_note
 from uvs_core.bench.results import read_results
 from uvs_core.bench.trials import code_digest, trial_spec
@@ -42,6 +42,14 @@ def host() -> PluginHost:
     host = PluginHost(discover="builtin", disabled=set())
     host.register(Plugin(), "bench_test_world")
     return host
+
+
+@pytest.fixture(autouse=True)
+def no_figures(monkeypatch):
+    """The report's figures are test_report.py's to check: drawn here, they would only cost two
+    seconds a bench call (and a mutation run minutes)."""
+    monkeypatch.setattr(report, "plot_report", lambda rows, out, provenance=(): [])
+    monkeypatch.setattr(report, "plot_summary", lambda tables, target, provenance=(): target)
 
 
 @pytest.fixture(autouse=True)
