@@ -3,7 +3,9 @@
 A module added to `only_mutate` after a run already has its unmutated copy in mutants/ (every
 source file is copied there), and mutmut takes that copy for an unchanged file and never mutates
 it: the copy of each listed module without mutation data is removed, so mutmut generates its
-mutants.
+mutants. Nor does mutmut know which tests call the new module's functions (it traced the tests
+before they were mutated), so it would report its mutants as having no tests: every test's
+coverage is collected again. That resets only survivors and no-test verdicts, never a kill.
 
 The selection: mutmut resets every result when `pytest_add_cli_args_test_selection` (pyproject.toml) changes
 at all: a full rerun, two hours here. Tests only added to it can kill more mutants but never
@@ -29,16 +31,31 @@ RECORDED = MUTANTS / "uvs-test-selection.json"  # the selection of the last run
 
 
 def main() -> None:
-    forget_unmutated_copies()
+    if forget_unmutated_copies():
+        recollect_coverage()
     keep_results_if_the_selection_grew()
 
 
-def forget_unmutated_copies() -> None:
+def forget_unmutated_copies() -> list[str]:
+    """The newly listed modules whose unmutated copies were removed."""
+    removed = []
     for path in config().only_mutate:  # as mutmut names them: uvs_plugins/ for plugins/
         copy = MUTANTS / path
         if copy.exists() and not Path(f"{copy}.meta").exists():
             copy.unlink()
+            removed.append(path)
             print(f"{path}: newly mutated, its unmutated copy in mutants/ removed")
+    return removed
+
+
+def recollect_coverage() -> None:
+    """Make mutmut take every test for new (its tests are those with a recorded duration), so it
+    traces them all again and retests the survivors and no-test mutants of what they call."""
+    if STATS.exists():
+        stats = json.loads(STATS.read_text())
+        stats["duration_by_test"] = {}
+        STATS.write_text(json.dumps(stats))
+        print("every test's coverage collected again: the new modules' functions were never traced")
 
 
 def keep_results_if_the_selection_grew() -> None:
