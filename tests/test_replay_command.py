@@ -138,3 +138,27 @@ def test_records_it_cannot_replay_are_named(run_dir, uvs_host, tmp_path):
     with pytest.raises(UvsError, match="no increments"):
         (old / "steps.jsonl").write_text("")
         replay(old, uvs_host)
+
+
+def test_a_replay_results_numbers_by_hand():
+    from uvs_core.replay import ReplayResult
+    steps = [{"step": 1, "t": 0.0, "error_recorded": 0.5, "error_replayed": None, "max_abs_diff": None},
+             {"step": 2, "t": 0.1, "error_recorded": 0.1, "error_replayed": 0.3, "max_abs_diff": 2.0},
+             {"step": 3, "t": 0.2, "error_recorded": 0.3, "error_replayed": 0.2, "max_abs_diff": 4.0},
+             {"step": 4, "t": 0.3, "error_recorded": None, "error_replayed": 0.1, "max_abs_diff": 1.0}]
+    result = ReplayResult(steps, increments=8, update_wall_s=0.004, estimator="rls", total_wall_s=0.02,
+                          recorded_estimator="kalman", initialisations=2)
+    assert result.scored == 3
+    assert result.ms_per_increment == pytest.approx(0.5) and result.ms_per_step == pytest.approx(5.0)
+    assert result.summary() == {
+        "estimator": "rls", "recorded_estimator": "kalman", "steps": 4, "steps_scored": 3,
+        "steps_scored_against_truth": 3, "initialisations": 2, "increments": 8,
+        "ms_per_increment": pytest.approx(0.5), "ms_per_step": pytest.approx(5.0),
+        "J_hat_error_recorded": {"median": pytest.approx(0.3), "max": 0.5},
+        "J_hat_error_replayed": {"median": pytest.approx(0.2), "max": 0.3},
+        "max_abs_diff_to_recorded": 4.0}
+    empty = ReplayResult([], increments=0, update_wall_s=0.0, estimator="rls", total_wall_s=0.01)
+    assert empty.ms_per_increment == 0.0 and empty.ms_per_step == pytest.approx(10.0)
+    summary = empty.summary()
+    assert summary["J_hat_error_recorded"] is None and summary["max_abs_diff_to_recorded"] is None
+    assert summary["recorded_estimator"] == "?" and summary["initialisations"] == 0
