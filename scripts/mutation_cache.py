@@ -40,12 +40,23 @@ def forget_unmutated_copies() -> list[str]:
     """The newly listed modules whose unmutated copies were removed."""
     removed = []
     for path in config().only_mutate:  # as mutmut names them: uvs_plugins/ for plugins/
-        copy = MUTANTS / path
-        if copy.exists() and not Path(f"{copy}.meta").exists():
+        copy, meta = MUTANTS / path, Path(f"{MUTANTS / path}.meta")
+        if meta.exists() and not _readable(meta):  # a run killed while writing it: mutmut cannot load it
+            meta.unlink()
+            print(f"{path}: its mutation data in mutants/ was cut short; mutated again")
+        if copy.exists() and not meta.exists():
             copy.unlink()
             removed.append(path)
             print(f"{path}: newly mutated, its unmutated copy in mutants/ removed")
     return removed
+
+
+def _readable(meta: Path) -> bool:
+    try:
+        json.loads(meta.read_text())
+    except ValueError:
+        return False
+    return True
 
 
 def recollect_coverage() -> None:
