@@ -10,25 +10,17 @@ from argparse import Namespace
 import cv2
 import numpy as np
 import pytest
-from checkout import ROOT
+from projected_run import record_projected_run
 
 from uvs_core.bench.report import J_ERROR_LABEL
-from uvs_core.bench.suite import PROJECTED_WORLD
-from uvs_core.config import load_pipeline
 from uvs_core.errors import ExitCode, UvsError
 from uvs_core.replay import RecordedTruth, cmd_replay, increment_from_row, plot_replay, replay
 from uvs_core.runtime.recorder import read_steps
-from uvs_core.runtime.runner import run_pipeline
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    from uvs_core.host import PluginHost
-    tmp_path = tmp_path_factory.mktemp("replay")
-    overrides = [f"record.dir={tmp_path}", "record.name=run", "record.progress=false", "record.plots=false",
-                 "task.max_steps=30", *PROJECTED_WORLD]
-    run_pipeline(load_pipeline(ROOT / "examples" / "four_dots_fast.yaml", PluginHost(), overrides))
-    return tmp_path / "run"
+    return record_projected_run(tmp_path_factory.mktemp("replay"), steps=30)
 
 
 def test_the_recorded_truth_is_the_current_rows_and_the_nearest_rows_jacobian(run_dir):

@@ -9,23 +9,15 @@ import shutil
 from argparse import Namespace
 
 import pytest
-from checkout import ROOT
+from projected_run import record_projected_run
 
-from uvs_core.bench.suite import PROJECTED_WORLD
-from uvs_core.config import load_pipeline
 from uvs_core.replay import cmd_replay, replay
 from uvs_core.runtime.recorder import read_steps
-from uvs_core.runtime.runner import run_pipeline
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    from uvs_core.host import PluginHost
-    tmp_path = tmp_path_factory.mktemp("replay_output")
-    overrides = [f"record.dir={tmp_path}", "record.name=run", "record.progress=false", "record.plots=false",
-                 "task.max_steps=20", *PROJECTED_WORLD]
-    run_pipeline(load_pipeline(ROOT / "examples" / "four_dots_fast.yaml", PluginHost(), overrides))
-    return tmp_path / "run"
+    return record_projected_run(tmp_path_factory.mktemp("replay_output"), steps=20)
 
 
 def test_the_options_given_are_replayed_into_a_deep_folder(run_dir, uvs_host, tmp_path, capsys):

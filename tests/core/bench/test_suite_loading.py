@@ -23,6 +23,14 @@ def write(tmp_path, text: str):
     return path
 
 
+def the_one_problem(path, host) -> str:
+    """The single problem loading the suite reports."""
+    with pytest.raises(ConfigError) as caught:
+        load_suite(path, host)
+    problem, = map(str, caught.value.problems)
+    return problem
+
+
 def test_the_overrides_of_a_trial_in_order_world_suite_variant_scenario(uvs_host, tmp_path):
     path = write(tmp_path, f"""\
 name: s
@@ -76,9 +84,7 @@ variants: [{{name: v}}]
 scenarios:
   - {{name: wide, start: {WIDE}}}
 """)
-    with pytest.raises(ConfigError) as caught:
-        load_suite(path, fake_host)
-    problem, = map(str, caught.value.problems)
+    problem = the_one_problem(path, fake_host)
     assert problem.startswith(f"scenarios.0.start.random at {path}:5:")
     assert "cannot draw random starts (a simulated arm such as sapien_arm can)" in problem and "variant 'v'" in problem
 
@@ -96,9 +102,7 @@ variants:
 scenarios:
   - {{name: wide, start: {WIDE}}}
 """)
-    with pytest.raises(ConfigError) as caught:
-        load_suite(path, uvs_host)
-    problem, = map(str, caught.value.problems)
+    problem = the_one_problem(path, uvs_host)
     assert problem.startswith(f"scenarios.0.start.random at {path}:9:")
     assert "random starts need the goal pose: variant 'by_features' gives task.desired.features, not from_joints" \
         in problem
@@ -142,9 +146,7 @@ variants: [{{name: a}}, {{name: b}}]
 scenarios:
   - {{name: near, start: {{random: {{distance_m: [0.1, 0.2]}}}}}}
 """)
-    with pytest.raises(ConfigError) as caught:
-        load_suite(path, uvs_host)
-    problem, = map(str, caught.value.problems)  # both variants: the same problem, once
+    problem = the_one_problem(path, uvs_host)  # both variants: the same problem, once
     assert f"no acceptable start in {suite_module.LOAD_CHECK_DRAWS} draws" in problem
     assert problem.endswith("(sampled from seed 5 when the suite loads)")
 
