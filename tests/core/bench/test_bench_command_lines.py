@@ -10,57 +10,14 @@ import io
 import signal
 
 import pytest
-import test_command as shared
-from test_command import FakeEngine, write_suite
+from bench_fakes import FakeEngine, bench, write_suite
 
-from uvs_core.bench import command, report
+from uvs_core.bench import command
 from uvs_core.bench.command import BenchProgress, _duration
 from uvs_core.bench.results import read_results
 from uvs_core.errors import ExitCode, UvsError
 
-
-@pytest.fixture
-def host():
-    host = shared.PluginHost(discover="builtin", disabled=set())
-    host.register(shared.Plugin(), "bench_test_world")
-    return host
-
-
-@pytest.fixture(autouse=True)
-def no_figures_nor_our_sigterm(monkeypatch):
-    """As test_command.py: the figures are test_report.py's; cmd_bench's SIGTERM handler undone."""
-    monkeypatch.setattr(report, "plot_report", lambda rows, out, provenance=(): [])
-    monkeypatch.setattr(report, "plot_summary", lambda tables, target, provenance=(): target)
-    previous = signal.getsignal(signal.SIGTERM)
-    yield
-    signal.signal(signal.SIGTERM, previous)
-
-
-def bench(host, suite, local, monkeypatch, capsys, **options) -> tuple[int, str, str]:
-    """cmd_bench as `uvs bench` calls it, the local engine replaced: (status, stdout, stderr)."""
-    monkeypatch.setattr(command, "run_local", local)
-    args = argparse.Namespace(suite=str(suite), results=None, jobs=1, engine="local", address=None,
-                              out=suite.parent / "out" / "small.jsonl" if suite != "report" else None,
-                              retry_failed=False, only=[])
-    vars(args).update(options)
-    status = command.cmd_bench(args, host)
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
-
-
-class Clock:
-    def __init__(self, now: float):
-        self.now = now
-
-    def __call__(self) -> float:
-        return self.now
-
-
-@pytest.fixture
-def clock(monkeypatch):
-    fake = Clock(100.0)
-    monkeypatch.setattr(command.time, "perf_counter", fake)
-    return fake
+pytestmark = pytest.mark.usefixtures("no_figures", "keep_sigterm")
 
 
 def test_the_progress_line_every_ten_seconds_and_at_the_end(clock):

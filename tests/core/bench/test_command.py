@@ -5,120 +5,36 @@ code-version note and the provenance every row and the report carry."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
-import signal
 import subprocess
 from pathlib import Path
 
 import pytest
+from bench_fakes import FakeEngine, ThirdPartyDots, bench, write_suite
 
-from uvs_core import hookimpl
-from uvs_core.bench import command, report
 from uvs_core.bench.report import _mixed_code_note
 from uvs_core.bench.results import read_results
 from uvs_core.bench.trials import code_digest, trial_spec
 from uvs_core.errors import ExitCode
-from uvs_core.host import PluginHost
 from uvs_core.testing import kinematic_world
 
-
-class ThirdPartyDots(kinematic_world.FakeDots):
-    """fake_dots from another package (this test module): a variant with third-party code."""
-
-    name = "third_party_dots"
-
-
-class Plugin:
-    @hookimpl
-    def uvs_register_stages(self, register):
-        for cls in (*kinematic_world.STAGES, ThirdPartyDots):
-            register(cls)
-
-
-@pytest.fixture
-def host() -> PluginHost:
-    host = PluginHost(discover="builtin", disabled=set())
-    host.register(Plugin(), "bench_test_world")
-    return host
-
-
-@pytest.fixture(autouse=True)
-def no_figures(monkeypatch):
-    """The report's figures are test_report.py's to check: drawn here, they would only cost two
-    seconds a bench call (and a mutation run minutes)."""
-    monkeypatch.setattr(report, "plot_report", lambda rows, out, provenance=(): [])
-    monkeypatch.setattr(report, "plot_summary", lambda tables, target, provenance=(): target)
-
-
-@pytest.fixture(autouse=True)
-def keep_sigterm():
-    previous = signal.getsignal(signal.SIGTERM)  # cmd_bench installs its own handler
-    yield
-    signal.signal(signal.SIGTERM, previous)
-
-
-class FakeEngine:
-    """Stands in for run_local: a row per trial at once; the trials of `crash` seeds fail."""
-
-    def __init__(self, crash=()):
-        self.ran: list[str] = []
-        self.crash = set(crash)
-
-    def __call__(self, trials, jobs, on_row):
-        for trial in trials:
-            self.ran.append(trial.key)
-            if trial.seed in self.crash:
-                on_row({**trial.head(), "status": "failed", "error": "RuntimeError: boom"})
-                continue
-            on_row({**trial.head(), "status": "ok", "success": True, "converged": True, "ended_clean": True,
-                    "time_to_converge_s": 1.0 + trial.seed, "final_true_error_px": 0.01, "reprobes": 0,
-                    "J_hat_error_median": 0.1, "J_hat_error_max": 0.2, "compute_ms": 0.123456,
-                    "J_hat_error_path": None})
-
-
-def write_suite(tmp_path: Path, pipeline_extra: str = "", trials: int = 3) -> Path:
-    (tmp_path / "pipeline.yaml").write_text(kinematic_world.pipeline_text(tmp_path / "runs", mode="lockstep")
-                                            + pipeline_extra)
-    suite = tmp_path / "suite.yaml"
-    suite.write_text(f"""\
-name: small
-pipeline: pipeline.yaml
-trials: {trials}
-baseline: builtin
-variants:
-  - name: builtin
-  - name: third
-    set: ["features={{type: third_party_dots}}"]
-scenarios:
-  - name: here
-""")
-    return suite
-
-
-def bench(host, suite: Path, engine: FakeEngine, monkeypatch, capsys, **options) -> tuple[int, str]:
-    monkeypatch.setattr(command, "run_local", engine)
-    args = argparse.Namespace(suite=str(suite), results=None, jobs=1, engine="local", address=None,
-                              out=suite.parent / "out" / "small.jsonl", retry_failed=False, only=[])
-    vars(args).update(options)
-    status = command.cmd_bench(args, host)
-    return status, capsys.readouterr().out
+pytestmark = pytest.mark.usefixtures("no_figures", "keep_sigterm")
 
 
 def test_exit_status_comes_from_the_results_the_same_on_a_rerun(host, tmp_path, monkeypatch, capsys):
     suite = write_suite(tmp_path)
     first = FakeEngine(crash={1})
-    status, out = bench(host, suite, first, monkeypatch, capsys)
+    status, out, _ = bench(host, suite, first, monkeypatch, capsys)
     assert status == ExitCode.NOT_CONVERGED and len(first.ran) == 6
     assert "versions of the code" not in out  # the third-party variant's digest differs: no mix
     again = FakeEngine()
-    status, out = bench(host, suite, again, monkeypatch, capsys)
+    status, out, _ = bench(host, suite, again, monkeypatch, capsys)
     assert again.ran == [] and status == ExitCode.NOT_CONVERGED and "versions of the code" not in out
     retried = FakeEngine()
-    status, _ = bench(host, suite, retried, monkeypatch, capsys, retry_failed=True)
+    status, _, _ = bench(host, suite, retried, monkeypatch, capsys, retry_failed=True)
     assert sorted(retried.ran) == ["builtin/here/1", "third/here/1"] and status == ExitCode.OK
-    status, _ = bench(host, suite, FakeEngine(), monkeypatch, capsys)
+    status, _, _ = bench(host, suite, FakeEngine(), monkeypatch, capsys)
     assert status == ExitCode.OK
 
 
@@ -135,7 +51,7 @@ def test_a_changed_pipeline_makes_every_stored_row_stale(host, tmp_path, monkeyp
 
 def test_rows_and_report_carry_provenance_and_rounded_numbers(host, tmp_path, monkeypatch, capsys):
     suite = write_suite(tmp_path)
-    _, out = bench(host, suite, FakeEngine(), monkeypatch, capsys)
+    _, out, _ = bench(host, suite, FakeEngine(), monkeypatch, capsys)
     rows = read_results(tmp_path / "out" / "small.jsonl")
     digest = hashlib.sha256(suite.read_bytes()).hexdigest()[:12]
     commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
@@ -191,5 +107,5 @@ def test_the_code_digest_changes_with_run_time_code_not_with_the_report(tmp_path
     (core / "runtime" / "servo_run.py").write_text("# another servo run\n")
     changed = code_digest([ThirdPartyDots])
     assert changed != digest
-    # the plugin's own file (this module) is in it too: the built-in fake_dots has another digest
+    # the plugin's own file (bench_fakes.py) is in it too: the built-in fake_dots has another digest
     assert code_digest([kinematic_world.FakeDots]) != changed
