@@ -10,9 +10,9 @@ coverage is collected again. That resets only survivors and no-test verdicts, ne
 The selection: mutmut resets every result when `pytest_add_cli_args_test_selection` (pyproject.toml) changes
 at all: a full rerun, two hours here. Tests only added to it can kill more mutants but never
 un-kill one, and mutmut already treats new tests that way (it reruns the survivors they cover).
-So when the selection only gained test files since the last run (recorded in mutants/), this tells
-mutmut its stored selection is the current one and the added tests are collected as new;
-anything removed or reordered leaves mutmut to reset everything, as it would.
+So when the new selection collects every test the one of the last run (recorded in mutants/) did,
+this tells mutmut its stored selection is the current one and the added tests are collected as
+new; a selection that drops a test leaves mutmut to reset everything, as it would.
 
     .venv/bin/python scripts/mutation_cache.py   # run by scripts/mutation.sh before mutmut
 """
@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 from mutmut.configuration import config
@@ -92,15 +94,19 @@ def _fingerprint(selection: list[str]) -> str:
 
 
 def _only_added(before: list[str], after: list[str]) -> bool:
-    """Whether `after` is `before` with test files inserted (same order, nothing removed; an added
-    option could deselect tests, so only test files count)."""
-    added, matched = [], 0
-    for entry in after:
-        if matched < len(before) and entry == before[matched]:
-            matched += 1
-        else:
-            added.append(entry)
-    return matched == len(before) and all(entry.startswith("tests/") and entry.endswith(".py") for entry in added)
+    """Whether `after` selects every test `before` did, on today's test files (pytest collects
+    both): a test file added, or an option that deselected tests dropped or narrowed."""
+    old, new = _collected(before), _collected(after)
+    return old is not None and new is not None and old <= new
+
+
+def _collected(selection: list[str]) -> set[str] | None:
+    """The test ids pytest collects with mutmut's selection arguments (None when it cannot)."""
+    result = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+                             *selection], capture_output=True, text=True)
+    if result.returncode not in (0, 5):  # 5: nothing collected
+        return None
+    return {line for line in result.stdout.splitlines() if "::" in line}
 
 
 if __name__ == "__main__":
