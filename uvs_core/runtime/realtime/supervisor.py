@@ -30,8 +30,10 @@ class StageThreadFailed(RunAborted):
 
 
 class ThreadSupervisor:
-    def __init__(self, on_failure: Callable[[], None]):
-        self.on_failure = on_failure
+    """`clock` is the wall clock of its deadlines (a test's own)."""
+
+    def __init__(self, on_failure: Callable[[], None], clock: Callable[[], float] = time.perf_counter):
+        self.on_failure, self.clock = on_failure, clock
         self.stop = threading.Event()
         self.failure: tuple[str, BaseException] | None = None
         self._failure_lock = threading.Lock()
@@ -71,21 +73,21 @@ class ThreadSupervisor:
     def await_newer(self, signal: Signal, what: str, timeout_s: float) -> bool:
         """True once `signal` has a value newer than now; False if the threads were stopped
         meanwhile (a failure: raise_failure() raises it)."""
-        deadline = time.perf_counter() + timeout_s
+        deadline = self.clock() + timeout_s
         seen = signal.latest_seq()
         while signal.wait_newer(seen, POLL_S) is None:
             if self.stop.is_set():
                 return False
-            if time.perf_counter() > deadline:
+            if self.clock() > deadline:
                 raise DeviceError(f"realtime: no {what} within {timeout_s:.0f} s")
         return True
 
     def join(self) -> None:
         """Join every thread (JOIN_TIMEOUT_S for all together); those still running are logged
         and listed in not_joined."""
-        deadline = time.perf_counter() + JOIN_TIMEOUT_S
+        deadline = self.clock() + JOIN_TIMEOUT_S
         for thread in self.threads:
-            thread.join(max(0.0, deadline - time.perf_counter()))
+            thread.join(max(0.0, deadline - self.clock()))
             if thread.is_alive() and thread.name not in self.not_joined:
                 self.not_joined.append(thread.name)
                 log.error("realtime: thread %s did not stop within %.0f s", thread.name, JOIN_TIMEOUT_S)
