@@ -5,8 +5,10 @@
 # markers extractor), so that its table can be read beside the dots' (docs/results-markers.md).
 # The classes with targets come first: the short occlusion, the border distractor and 10 % frame
 # drops must each converge in >= 95 % of the seeds, and no class may exceed a limit or lose a
-# record line. The occluder hides the tag's brightest region (its white cells), so the whole tag,
-# not one corner, is lost while it passes. Rendered at supersample 4: ~4-6 h of one core.
+# record line. The occluder hides one of the tag's bright regions, chosen at random: a white cell or
+# the white margin around the tag (140 px across at t = 5 s in one seed's view), hence a 200 px
+# disc, where the dots' 60 px could not hide the margin; the whole tag, not one corner, is lost
+# while it passes. Rendered at supersample 4: ~4-6 h of one core.
 #
 #   nice -n 10 uvs bench benchmarks/suites/markers_faults.yaml --jobs 1
 #
@@ -20,8 +22,8 @@ variants:
   - name: marker
 scenarios:
   - name: no_faults
-  - name: occlusion_1s_one_dot        # a 60 px disc crosses the tag from t = 5 s for 1 s
-    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=1]
+  - name: occlusion_1s_one_dot        # a 200 px disc crosses the tag from t = 5 s for 1 s
+    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=1, faults.camera.occluder.size_px=200]
   - name: distractor_border           # a static 8 px blob on the border, from when the servo loop runs
     set: [faults.camera.distractor.radius_px=8, faults.camera.distractor.start_s=3.5]
   - name: drop_10pct                  # 10 % of reads deliver nothing new
@@ -40,7 +42,7 @@ scenarios:
     set: [faults.camera.distractor.radius_px=5, faults.camera.distractor.place=inside,
           faults.camera.distractor.speed_px_s=40, faults.camera.distractor.start_s=4]
   - name: occlusion_3s_one_dot        # longer than schedule.feature_loss_timeout_s (2 s): must end cleanly, arm stopped
-    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=3]
+    set: [faults.camera.occluder.start_s=5, faults.camera.occluder.duration_s=3, faults.camera.occluder.size_px=200]
   - name: feature_outliers            # 2 % of frames: one point displaced 5-20 px (after the extractor)
     set: [faults.feature_outliers.rate=0.02]
   - name: distractor_border_at_start  # the border blob from the first frame (the dots refuse it as a possible
