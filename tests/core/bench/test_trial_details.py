@@ -52,9 +52,12 @@ def test_a_spec_does_not_depend_on_the_key_order_of_the_random_start():
 
 
 def fake_module(monkeypatch, name: str, file: Path) -> None:
-    """An imported module `name` whose source is `file` (for the time of the test)."""
+    """An imported module `name` whose source is `file` (for the time of the test); a package
+    (an __init__.py) has its folder as its path, as the import system gives it."""
     module = types.ModuleType(name)
     module.__file__ = str(file)
+    if file.name == "__init__.py":
+        module.__path__ = [str(file.parent)]
     monkeypatch.setitem(sys.modules, name, module)
 
 
