@@ -79,11 +79,11 @@ def keep_results_if_the_selection_grew() -> None:
         stored = stats.get("config_fingerprint", {}).get("test_selection")
         # only when mutmut's results are those of the recorded selection (not of a run since
         # that changed it otherwise, or of a `mutmut run` outside this script)
-        if selection != before and stored == _fingerprint(before) and _only_added(before, selection):
+        if selection != before and stored == _fingerprint(before) and _keeps_every_test(before, selection):
             stats["config_fingerprint"]["test_selection"] = config().config_fingerprint()["test_selection"]
             STATS.write_text(json.dumps(stats))
-            added = [entry for entry in selection if entry not in before]
-            print(f"mutation test selection grew by {', '.join(added)}: results kept, the new tests collected")
+            print("mutation test selection changed and selects every test it did: results kept, the new tests "
+                  "collected")
     if STATS.parent.exists():
         RECORDED.write_text(json.dumps(selection))
 
@@ -93,7 +93,7 @@ def _fingerprint(selection: list[str]) -> str:
     return hashlib.sha256(repr(tuple(selection)).encode()).hexdigest()[:12]
 
 
-def _only_added(before: list[str], after: list[str]) -> bool:
+def _keeps_every_test(before: list[str], after: list[str]) -> bool:
     """Whether `after` selects every test `before` did, on today's test files (pytest collects
     both): a test file added, or an option that deselected tests dropped or narrowed."""
     old, new = _collected(before), _collected(after)

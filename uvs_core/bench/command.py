@@ -3,6 +3,7 @@ progress, append their rows to the results file, then print the report."""
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
@@ -122,7 +123,7 @@ class BenchProgress:
         self.stream = stream or sys.stderr
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.started = time.perf_counter()
-        self._last = 0.0
+        self._last = -math.inf  # the first finished trial always gets its line
 
     def finished(self, row: dict) -> None:
         self.done += 1
@@ -131,7 +132,7 @@ class BenchProgress:
         if self.tty or now - self._last > 10 or self.done == self.total:
             self._last = now
             rate = self.done / max(now - self.started, 1e-9)
-            eta = (self.total - self.done) / rate if rate else float("inf")
+            eta = (self.total - self.done) / rate  # rate > 0: done >= 1
             line = (f"[{self.done}/{self.total}] failed {self.failed}  last {row['key']}: "
                     f"{'ok' if row.get('success') else row.get('status') if row.get('status') != 'ok' else 'no'}  "
                     f"ETA {_duration(eta)}")
@@ -144,8 +145,6 @@ class BenchProgress:
 
 
 def _duration(seconds: float) -> str:
-    if seconds == float("inf"):
-        return "?"
     minutes, seconds = divmod(int(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f"{hours}h{minutes:02d}m" if hours else f"{minutes}m{seconds:02d}s"

@@ -50,10 +50,11 @@ def _rotation_log(R: np.ndarray) -> np.ndarray:
     angle = _angle(R)
     if angle < 1e-12:
         return np.zeros(3)
-    if np.pi - angle < 1e-6:  # near pi the skew part vanishes: the axis is the eigenvector of eigenvalue 1
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(angle) axis
+    if np.pi - angle < 1e-6:  # near pi the skew part vanishes: the axis is the eigenvector of eigenvalue 1,
         values, vectors = np.linalg.eigh((R + R.T) / 2)
-        return angle * vectors[:, np.argmax(values)]
-    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        axis = vectors[:, np.argmax(values)]
+        return angle * (axis if axis @ skew >= 0 else -axis)  # turned the way what is left of the skew says
     return angle * skew / (2 * np.sin(angle))
 
 

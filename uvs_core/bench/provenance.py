@@ -29,8 +29,9 @@ def git_commit(where: Path | None = None) -> str:
                                 timeout=10)
         if commit.returncode != 0:
             return UNKNOWN
+        # bytes: a file name need not be UTF-8, and only whether anything is listed matters
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
-                               capture_output=True, text=True, timeout=10)
+                               capture_output=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return UNKNOWN
     return commit.stdout.strip()[:12] + ("+dirty" if dirty.stdout.strip() else "")

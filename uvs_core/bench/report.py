@@ -56,7 +56,7 @@ def _variant_row(variant: str, rows: list[dict], base_times: dict) -> dict:
     paired = [(r["time_to_converge_s"], base_times[r["seed"]]) for r in won if r["seed"] in base_times]
     return {
         "variant": variant, "trials": len(rows), "failed": len(rows) - len(ok),
-        "success_pct": 100.0 * len(won) / len(rows) if rows else float("nan"),
+        "success_pct": 100.0 * len(won) / len(rows),  # summarize() passes a variant's rows: never none
         "time_median_s": _median(times), "time_p90_s": _quantile(times, 0.9),
         "ratio_to_baseline": _ratio(_median([a for a, _ in paired]), _median([b for _, b in paired])),
         "true_error_median_px": _median([r["final_true_error_px"] for r in won]),

@@ -4,7 +4,6 @@ runs it. `run_trial` never raises for a failing trial: the error becomes a faile
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import shutil
 import sys
@@ -67,12 +66,18 @@ def code_digest(stage_classes) -> str:
     core = Path(uvs_core.__file__).parent
     files = [p for p in core.rglob("*.py") if not str(p.relative_to(core)).startswith(NOT_IN_A_RUN)]
     for cls in stage_classes:
-        top = sys.modules[cls.__module__.split(".")[0]]
-        source = Path(inspect.getsourcefile(top) or "")
-        files += sorted(source.parent.rglob("*.py")) if source.name == "__init__.py" else [source]
+        files += _package_files(sys.modules[cls.__module__.split(".")[0]])
     for path in sorted(set(files)):
         digest.update(path.name.encode() + path.read_bytes())
     return digest.hexdigest()[:12]
+
+
+def _package_files(top) -> list[Path]:
+    """The files of a top-level module's code: a package's Python files (a namespace package's, in
+    each of its folders), or the module's own file (a compiled one's too)."""
+    if hasattr(top, "__path__"):
+        return sorted(path for folder in top.__path__ for path in Path(folder).rglob("*.py"))
+    return [Path(top.__file__)] if getattr(top, "__file__", None) else []
 
 
 def trial_spec(text: str, overrides, random_start, seed: int, code: str) -> str:

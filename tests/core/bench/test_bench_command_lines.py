@@ -56,7 +56,7 @@ def test_on_a_terminal_the_line_is_rewritten_in_place(clock):
     assert quiet.getvalue() == ""
 
 
-@pytest.mark.parametrize("seconds, text", [(float("inf"), "?"), (0, "0m00s"), (59.9, "0m59s"), (61, "1m01s"),
+@pytest.mark.parametrize("seconds, text", [(0, "0m00s"), (59.9, "0m59s"), (61, "1m01s"),
                                            (3599, "59m59s"), (3600, "1h00m"), (3661, "1h01m"), (36000, "10h00m")])
 def test_durations(seconds, text):
     assert _duration(seconds) == text

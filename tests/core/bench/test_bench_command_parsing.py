@@ -1,9 +1,11 @@
 """`uvs bench` from real command lines (the parser of `uvs`, the local engine replaced): where the
 results go without --out, the defaults of --jobs and --engine, options as typed, --only
-repeated, the header counts of a partial rerun, the report of this run's trials only."""
+repeated, the header counts of a partial rerun, the report of this run's trials only; the
+progress line's timing."""
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
@@ -11,6 +13,7 @@ import pytest
 from bench_fakes import FakeEngine, write_suite
 
 from uvs_core.bench import command
+from uvs_core.bench.command import BenchProgress
 from uvs_core.bench.results import read_results
 from uvs_core.cli import build_parser
 from uvs_core.errors import ExitCode, UvsError
@@ -100,3 +103,16 @@ def test_a_stray_results_argument_is_named_as_the_path_to_report(host, tmp_path,
     with pytest.raises(UvsError) as caught:
         uvs_bench(host, [str(suite), "./r.jsonl"], FakeEngine(), monkeypatch, capsys)
     assert str(caught.value) == "uvs bench: unexpected argument r.jsonl; did you mean `uvs bench report r.jsonl`?"
+
+
+def test_the_first_line_comes_at_once_and_then_not_within_ten_seconds(clock):
+    """However soon after the clock's zero the first trial finishes (here 0.75 s: perf_counter
+    may start near 0), its line is written; a trial exactly 10 s after that line gets none."""
+    stream = io.StringIO()
+    clock.now = 0.25
+    progress = BenchProgress(3, stream)
+    clock.now = 0.75
+    progress.finished({"key": "a/s/0", "status": "ok", "success": True})
+    clock.now = 10.75
+    progress.finished({"key": "a/s/1", "status": "ok", "success": True})
+    assert stream.getvalue().splitlines() == ["[1/3] failed 0  last a/s/0: ok  ETA 0m01s"]

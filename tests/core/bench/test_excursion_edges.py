@@ -96,3 +96,12 @@ def test_a_joint_reading_that_was_not_finite_counts_for_nothing():
     rows = [{"q": [0.0, 1.0], "f": [0, 0]}, {"q": [None, 1.5], "f": [0, 0]}, {"q": [1.2, None], "f": [0, 0]}]
     out = excursion_metrics(rows, {"f_star": [0, 0]}, {"safety_limits": {"position_rad": [[-2.0, 2.0]] * 2}})
     assert out["joint_limit_margin_rad"] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("axis", [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0],
+                                  [0.6, -0.8, 0.0], [-0.48, 0.6, -0.64]])
+def test_a_turn_just_short_of_a_half_turn_keeps_its_direction(axis):
+    """Within 1e-6 rad of pi the axis comes from the symmetric part, whose eigenvector has no sign:
+    the skew part left decides it, so log gives back the turn, not the one the other way."""
+    w = (math.pi - 5e-7) * np.array(axis)
+    np.testing.assert_allclose(excursion._rotation_log(excursion._rotation_exp(w)), w, atol=1e-9)

@@ -1,11 +1,13 @@
-"""The commit and machine in a suite's provenance when git is slow and when the
-machine does not tell its CPU count."""
+"""The commit and machine in a suite's provenance when git is slow, when a changed file's name is
+not UTF-8, and when the machine does not tell its CPU count."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 
 import pytest
+from test_provenance import checkout, git  # noqa: F401 (checkout: a fixture)
 
 from uvs_core.bench import provenance
 
@@ -37,3 +39,17 @@ def test_git_gets_ten_seconds_to_answer(monkeypatch, tmp_path, slow):
 def test_a_machine_without_a_cpu_count(monkeypatch):
     monkeypatch.setattr(provenance.os, "cpu_count", lambda: None)
     assert provenance.machine().endswith(", ? CPUs")
+
+
+def test_a_changed_file_whose_name_is_not_utf8_marks_the_commit_dirty(checkout):  # noqa: F811
+    """git lists such a name as raw bytes (core.quotepath=false): still just "changes"."""
+    where, _ = checkout
+    git(where, "config", "core.quotepath", "false")
+    name = os.fsdecode(b"caf\xe9.txt")  # Latin-1, not UTF-8
+    (where / name).write_text("one\n")
+    git(where, "add", "-A")
+    git(where, "commit", "-q", "-m", "a Latin-1 name")
+    commit = provenance.git_commit(where)
+    assert not commit.endswith("+dirty")
+    (where / name).write_text("two\n")
+    assert provenance.git_commit(where) == commit + "+dirty"
