@@ -105,18 +105,18 @@ scenarios:
     assert problem.message.endswith(f"(in variants.0 (v) at {path}:4:5 in scenario 'x' at {path}:6:5)")
 
 
+def near_suite(tmp_path, *variants: str):
+    """Suite `s` on the drawing arm's pipeline: the given variants (flow mappings), one scenario
+    `near` with the random start NEAR."""
+    drawing_pipeline(tmp_path)
+    lines = "".join(f"  - {variant}\n" for variant in variants)
+    return write(tmp_path, f"name: s\npipeline: pipeline.yaml\nvariants:\n{lines}scenarios:\n"
+                           f"  - {{name: near, start: {NEAR}}}\n")
+
+
 def test_a_failing_pipeline_is_reported_when_a_later_pair_loads_and_draws_fine(drawing_host, tmp_path):
     """The problems of earlier pairs survive a later pair whose random start checks out."""
-    drawing_pipeline(tmp_path)
-    path = write(tmp_path, f"""\
-name: s
-pipeline: pipeline.yaml
-variants:
-  - {{name: bad, set: [controller.gain=-1]}}
-  - {{name: good}}
-scenarios:
-  - {{name: near, start: {NEAR}}}
-""")
+    path = near_suite(tmp_path, "{name: bad, set: [controller.gain=-1]}", "{name: good}")
     problem = the_one_problem(path, drawing_host)
     assert problem.startswith("controller.gain at --set controller.gain=-1: ")
     assert problem.endswith(f"(in variants.0 (bad) at {path}:4:5 in scenario 'near' at {path}:7:5)")
@@ -125,17 +125,9 @@ scenarios:
 
 def test_arm_options_that_differ_only_in_key_order_share_one_draw_check(drawing_host, tmp_path):
     """A mapping option is the same option in any key order: one check for both variants."""
-    drawing_pipeline(tmp_path)
-    path = write(tmp_path, f"""\
-name: s
-pipeline: pipeline.yaml
-variants:
-  - {{name: ab, set: ["arm.calibration={{a: 0.1, b: 0.2}}"]}}
-  - {{name: ba, set: ["arm.calibration={{b: 0.2, a: 0.1}}"]}}
-  - {{name: other, set: ["arm.calibration={{a: 0.1, b: 0.3}}"]}}
-scenarios:
-  - {{name: near, start: {NEAR}}}
-""")
+    path = near_suite(tmp_path, '{name: ab, set: ["arm.calibration={a: 0.1, b: 0.2}"]}',
+                      '{name: ba, set: ["arm.calibration={b: 0.2, a: 0.1}"]}',
+                      '{name: other, set: ["arm.calibration={a: 0.1, b: 0.3}"]}')
     loaded = load_suite(path, drawing_host)
     assert list(loaded.pipelines[("ba", "near")].stage_configs["arm"].calibration) == ["b", "a"]
     assert DrawingArm.checks == [40, 40]  # ab and ba share one; other values are another
