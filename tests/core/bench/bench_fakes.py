@@ -26,6 +26,18 @@ class Plugin:
             register(cls)
 
 
+class StagesPlugin:
+    """Registers the given stage classes (a test's own)."""
+
+    def __init__(self, *stages):
+        self.stages = stages
+
+    @hookimpl
+    def uvs_register_stages(self, register):
+        for cls in self.stages:
+            register(cls)
+
+
 class FakeEngine:
     """Stands in for run_local: a row per trial at once; the trials of `crash` seeds fail."""
 

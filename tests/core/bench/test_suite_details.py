@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import ClassVar
 
 import pytest
+from bench_fakes import StagesPlugin
 from pydantic import BaseModel, Field
 from test_suite_loading import the_one_problem, write
 
-from uvs_core import hookimpl
 from uvs_core.bench.suite import load_suite
 from uvs_core.errors import ConfigError
 from uvs_core.stages import ArmDriver
@@ -42,16 +42,10 @@ class DrawingArm(kinematic_world.FakeArm, ArmDriver[DrawingArmConfig]):
         return desired_joints + rng.uniform(-distribution.spread_rad, distribution.spread_rad, desired_joints.size)
 
 
-class DrawingPlugin:
-    @hookimpl
-    def uvs_register_stages(self, register):
-        register(DrawingArm)
-
-
 @pytest.fixture
 def drawing_host(host, monkeypatch):
     """conftest's host (the kinematic world) with drawing_arm; its draw checks counted from zero."""
-    host.register(DrawingPlugin(), "drawing_arm")
+    host.register(StagesPlugin(DrawingArm), "drawing_arm")
     monkeypatch.setattr(DrawingArm, "checks", [])
     return host
 
