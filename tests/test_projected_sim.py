@@ -19,7 +19,7 @@ from uvs_plugins.projected_sim.drive import DriveModel, load_drive_model
 from uvs_plugins.projected_sim.error_model import FeatureErrorModel, NoiseField
 from uvs_plugins.projected_sim.optics import dot_images
 from uvs_plugins.sapien_sim.geometry.camera_spec import DEFAULT_INTRINSICS
-from uvs_plugins.sapien_sim.geometry.disc_image import _plane_axes, disc_images
+from uvs_plugins.sapien_sim.geometry.disc_image import disc_images, plane_axes
 from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, PAPER_START_JOINTS, scenario_truth
 from uvs_plugins.sapien_sim.geometry.world_config import WorldConfig
 
@@ -41,7 +41,7 @@ def connected():
 
 def polygon_centroid(C, n, r, K, sides=200_000):
     """Area centroid and extent of the projected rim sampled at `sides` points (Green's formula)."""
-    a, b = _plane_axes(n)
+    a, b = (np.array(axis) for axis in plane_axes(*n))
     theta = np.linspace(0, 2 * np.pi, sides, endpoint=False)
     rim = C + r * (np.cos(theta)[:, None] * a + np.sin(theta)[:, None] * b)
     u, v = K.fx * rim[:, 0] / rim[:, 2] + K.cx, K.fy * rim[:, 1] / rim[:, 2] + K.cy

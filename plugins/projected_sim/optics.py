@@ -50,17 +50,17 @@ def visibility(images: DiscImages, camera: CameraSpec) -> Visibility:
     """Which dots a rendered frame would show whole: in front of the near plane and with their
     ellipse at least BORDER_MARGIN_PX inside the image (white_blobs' border test)."""
     K, reasons = camera.intrinsics, []
-    for k, (nearest, box, centroid) in enumerate(zip(images.nearest_m, images.box, images.centroid, strict=True)):
-        name, where = f"dot {k + 1}", f"({centroid[0]:.1f}, {centroid[1]:.1f})"
+    rows = zip(images.nearest_m.tolist(), images.box.tolist(), images.centroid.tolist(), strict=True)
+    for k, (nearest, box, (u, v)) in enumerate(rows):
         if nearest <= 0:
-            reasons.append(f"{name} is behind the camera")
+            reasons.append(f"dot {k + 1} is behind the camera")
         elif nearest < camera.near_m:
-            reasons.append(f"{name} is nearer than the near clipping plane ({camera.near_m} m)")
+            reasons.append(f"dot {k + 1} is nearer than the near clipping plane ({camera.near_m} m)")
         elif box[2] < 0 or box[3] < 0 or box[0] > K.width or box[1] > K.height:
-            reasons.append(f"{name} is outside the image at {where}")
+            reasons.append(f"dot {k + 1} is outside the image at ({u:.1f}, {v:.1f})")
         elif (box[0] < BORDER_MARGIN_PX or box[1] < BORDER_MARGIN_PX or box[2] > K.width - BORDER_MARGIN_PX
               or box[3] > K.height - BORDER_MARGIN_PX):
-            reasons.append(f"{name} touches the image border at {where}")
+            reasons.append(f"dot {k + 1} touches the image border at ({u:.1f}, {v:.1f})")
         else:
             reasons.append(None)
     return Visibility(np.array([reason is None for reason in reasons]), reasons)

@@ -13,6 +13,7 @@ infinity, M* e3, which works out to the projection of  C_z C - r^2 (e_z - n_z n)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,61 +36,72 @@ class DiscImages:
     nearest_m: np.ndarray
 
 
-def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (N, 3) arrays (np.cross costs ~25 us a call in axis bookkeeping)."""
-    return np.column_stack([x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1], x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2],
-                            x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]])
-
-
-def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors spanning the plane normal to each unit vector: (N, 3) each for normals
-    (N, 3), or (3,) each for one normal (3,)."""
-    normals = np.atleast_2d(normal)
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    a = _cross(normals, helper)
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
-    b = _cross(normals, a)
-    return (a[0], b[0]) if np.ndim(normal) == 1 else (a, b)
-
-
 def disc_images(centers: np.ndarray, normals: np.ndarray, radii: np.ndarray, K: Intrinsics) -> DiscImages:
     """The images of discs with centres (N, 3) m and unit normals (N, 3) in the optical frame
-    and radii (N,) m, seen through intrinsics K."""
+    and radii (N,) m, seen through intrinsics K.
+
+    Computed one disc at a time in Python floats: a trial calls this every frame for a handful of
+    discs, where numpy's cost is per call (~100 calls of a few us), not per element."""
     C = np.atleast_2d(np.asarray(centers, float))
-    n = np.atleast_2d(np.asarray(normals, float))
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    r = np.broadcast_to(np.asarray(radii, float), (len(C),))
-    nearest = C[:, 2] - r * np.sqrt(np.clip(1 - n[:, 2] ** 2, 0, None))
-    a, b = _plane_axes(n)
-    H = K.matrix @ np.stack([r[:, None] * a, r[:, None] * b, C], axis=-1)  # (N, 3, 3)
-    dual = np.einsum("nij,j,nkj->nik", H, [1.0, 1.0, -1.0], H)  # M*, up to scale
-    P = C[:, 2:3] * C - (r * r)[:, None] * ([0, 0, 1.0] - n[:, 2:3] * n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        centroid = np.column_stack([K.fx * P[:, 0] / P[:, 2] + K.cx, K.fy * P[:, 1] / P[:, 2] + K.cy])
-        (u_min, u_max), (v_min, v_max) = _tangents(dual, 0), _tangents(dual, 1)
-        box = np.column_stack([u_min, v_min, u_max, v_max])
-        radius = _radius(dual)
-        tilt = np.arccos(np.minimum(1.0, np.abs(np.sum(n * C, axis=1)) / np.linalg.norm(C, axis=1)))
-    behind = nearest <= 0
-    for values in (centroid, box, radius, tilt):
-        values[behind] = np.nan
-    return DiscImages(centroid, box, radius, tilt, nearest)
+    normals = np.atleast_2d(np.asarray(normals, float))
+    radii = np.broadcast_to(np.asarray(radii, float), (len(C),))
+    rows = [_disc_image(center, normal, radius, K)
+            for center, normal, radius in zip(C.tolist(), normals.tolist(), radii.tolist(), strict=True)]
+    values = np.array(rows, float).reshape(len(C), 9)
+    return DiscImages(values[:, 0:2], values[:, 2:6], values[:, 6], values[:, 7], values[:, 8])
 
 
-def _radius(dual: np.ndarray) -> np.ndarray:
-    """sqrt(area / pi) (N,) of the ellipses with dual matrices (N, 3, 3): the point conic is the
-    adjugate (no inverse: a disc seen very small makes its dual nearly singular), and the area
-    pi |det M| / det(M_2x2)^1.5 does not depend on the conic's scale."""
-    c0, c1, c2 = dual[:, :, 0], dual[:, :, 1], dual[:, :, 2]
-    conic = np.stack([_cross(c1, c2), _cross(c2, c0), _cross(c0, c1)], axis=1)
-    block = conic[:, 0, 0] * conic[:, 1, 1] - conic[:, 0, 1] * conic[:, 1, 0]
-    return np.sqrt(np.abs(np.linalg.det(conic)) / block**1.5)
+NAN_IMAGE = (math.nan,) * 8
 
 
-def _tangents(dual: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
-    """The lines u = c (axis 0) or v = c (axis 1) tangent to each conic with dual matrices
-    (N, 3, 3): the roots of M*_22 c^2 - 2 M*_k2 c + M*_kk = 0, smaller first, (N,) each."""
-    a, half_b, c = dual[:, 2, 2], dual[:, axis, 2], dual[:, axis, axis]
-    root = np.sqrt(np.maximum(half_b * half_b - a * c, 0.0))
+def _disc_image(center: list[float], normal: list[float], r: float, K: Intrinsics) -> tuple:
+    """One disc's (u, v, u_min, v_min, u_max, v_max, radius_px, tilt_rad, nearest_m)."""
+    (X, Y, Z), (nx, ny, nz) = center, normal
+    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx, ny, nz = nx / norm, ny / norm, nz / norm
+    nearest = Z - r * math.sqrt(max(1 - nz * nz, 0.0))
+    if nearest <= 0:
+        return (*NAN_IMAGE, nearest)
+    (ax, ay, az), (bx, by, bz) = plane_axes(nx, ny, nz)
+    # H = K [r a, r b, C] by columns (K has no skew); the dual conic M* = h0 h0^T + h1 h1^T - h2 h2^T
+    fx, fy, cx, cy = K.fx, K.fy, K.cx, K.cy
+    h0 = (r * (fx * ax + cx * az), r * (fy * ay + cy * az), r * az)
+    h1 = (r * (fx * bx + cx * bz), r * (fy * by + cy * bz), r * bz)
+    h2 = (fx * X + cx * Z, fy * Y + cy * Z, Z)
+    m00, m01, m02 = (h0[0] * h0[j] + h1[0] * h1[j] - h2[0] * h2[j] for j in range(3))
+    m11, m12, m22 = (h0[i] * h0[j] + h1[i] * h1[j] - h2[i] * h2[j] for i, j in ((1, 1), (1, 2), (2, 2)))
+    rr = r * r  # the centroid's ray P = C_z C - r^2 (e_z - n_z n)
+    Px, Py, Pz = Z * X + rr * nz * nx, Z * Y + rr * nz * ny, Z * Z - rr * (1 - nz * nz)
+    u_min, u_max = _tangents(m22, m02, m00)
+    v_min, v_max = _tangents(m22, m12, m11)
+    tilt = math.acos(min(1.0, abs(nx * X + ny * Y + nz * Z) / math.sqrt(X * X + Y * Y + Z * Z)))
+    return (fx * Px / Pz + cx, fy * Py / Pz + cy, u_min, v_min, u_max, v_max,
+            _radius(m00, m01, m02, m11, m12, m22), tilt, nearest)
+
+
+def plane_axes(nx: float, ny: float, nz: float) -> tuple[tuple, tuple]:
+    """Two unit vectors a = n x e / |n x e|, b = n x a spanning the plane normal to the unit n
+    (e the x axis, or the y axis when n is near the x axis)."""
+    ax, ay, az = (0.0, nz, -ny) if abs(nx) < 0.9 else (-nz, 0.0, nx)
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
+    ax, ay, az = ax / norm, ay / norm, az / norm
+    return (ax, ay, az), (ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax)
+
+
+def _radius(m00: float, m01: float, m02: float, m11: float, m12: float, m22: float) -> float:
+    """sqrt(area / pi) of the ellipse with dual conic M* (its upper triangle). The point conic is
+    the adjugate A (no inverse: a disc seen very small makes its dual nearly singular); the area
+    pi |det A|^(1/2) / det(A_2x2)^(3/2) does not depend on the conic's scale, and det A = det(M*)^2."""
+    a00, a01, a02 = m11 * m22 - m12 * m12, m02 * m12 - m01 * m22, m01 * m12 - m02 * m11
+    a11 = m00 * m22 - m02 * m02
+    det = m00 * a00 + m01 * a01 + m02 * a02
+    block = a00 * a11 - a01 * a01
+    return abs(det) / block**0.75 if block > 0 else math.nan
+
+
+def _tangents(a: float, half_b: float, c: float) -> tuple[float, float]:
+    """The two lines u = t (or v = t) tangent to a conic with dual entries M*_22 = a, M*_k2 =
+    half_b, M*_kk = c: the roots of a t^2 - 2 half_b t + c = 0, smaller first."""
+    root = math.sqrt(max(half_b * half_b - a * c, 0.0))
     first, second = (half_b - root) / a, (half_b + root) / a
-    return np.minimum(first, second), np.maximum(first, second)
+    return min(first, second), max(first, second)
