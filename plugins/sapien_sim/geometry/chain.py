@@ -84,6 +84,9 @@ class SerialChain:
         self.joints: list[ChainJoint] = path[::-1]
         self.active = [j for j in self.joints if j.axis is not None]
         self._rotation_terms = [None if j.axis is None else rotation_terms(j.axis) for j in self.joints]
+        # the last forward pass, by (q, base): a trial's camera and its ground truth ask for the
+        # same joints each step (one tuple, replaced whole: safe across threads)
+        self._last: tuple[bytes, tuple] | None = None
 
     @staticmethod
     def _parse_joint(element) -> ChainJoint:
@@ -121,10 +124,20 @@ class SerialChain:
         return np.array([j.upper for j in self.active])
 
     def _frames(self, q: np.ndarray, base: np.ndarray | None):
-        """Tip pose and, per active joint, (axis in world, joint origin in world)."""
+        """Tip pose and, per active joint, (axis in world, joint origin in world); the caller
+        must not change them (they are kept for the next call at the same q and base)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,):
             raise ValueError(f"joint positions: expected shape ({self.n},), got {q.shape}")
+        key = q.tobytes() + (b"" if base is None else np.asarray(base, dtype=float).tobytes())
+        last = self._last
+        if last is not None and last[0] == key:
+            return last[1]
+        frames = self._forward(q, base)
+        self._last = (key, frames)
+        return frames
+
+    def _forward(self, q: np.ndarray, base: np.ndarray | None):
         T, axes, k = np.eye(4) if base is None else np.array(base, dtype=float), [], 0
         for joint, terms in zip(self.joints, self._rotation_terms, strict=True):
             T = T @ joint.origin
@@ -136,7 +149,7 @@ class SerialChain:
 
     def tip_pose(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """Pose (4, 4) of the tip link for joint positions q (n,), given the root pose `base` (default identity)."""
-        return self._frames(q, base)[0]
+        return self._frames(q, base)[0].copy()
 
     def body_jacobian(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """Body Jacobian (6, n) of the tip: rows [v; w], the tip origin's linear and the angular
@@ -150,4 +163,4 @@ class SerialChain:
         p = np.array([origin for _, origin in axes]).T
         v = np.cross(w.T, (T[:3, 3:4] - p).T).T
         R = T[:3, :3]
-        return T, np.vstack([R.T @ v, R.T @ w])
+        return T.copy(), np.vstack([R.T @ v, R.T @ w])
