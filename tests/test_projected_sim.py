@@ -113,6 +113,34 @@ def test_the_drives_reproduce_the_fitted_model_and_track_the_command():
     np.testing.assert_allclose(drive.q, PAPER_DESIRED_JOINTS + 51 * u * drive.dt, atol=1e-6)
 
 
+@pytest.mark.parametrize("start", ["middle", "near_limits"])
+def test_a_control_period_stepped_at_once_is_the_steps_one_by_one(start):
+    """drive.step(u, count) computes the period's reference and feed-forward at once: bit for bit
+    what count single steps give, with commands that change (jolts) and joints that reach their
+    limits within a period (joint 1 from 0.02 rad inside its upper limit at 3 rad/s)."""
+    world = WorldConfig()
+    model = load_drive_model(world)
+    from uvs_plugins.sapien_sim.geometry.world_config import WorldGeometry
+    chain = WorldGeometry(world).chain
+    at_once, one_by_one = (DriveModel(model, chain.lower, chain.upper, 1 / world.physics_rate_hz) for _ in range(2))
+    q0 = np.array(PAPER_DESIRED_JOINTS, float)
+    if start == "near_limits":
+        q0[0], q0[1] = chain.upper[0] - 0.02, chain.lower[1] + 0.01
+    for drive in (at_once, one_by_one):
+        drive.place(q0)
+    rng, reached_limit = np.random.default_rng(4), False
+    for period in range(30):
+        u = rng.uniform(-1.0, 1.0, 6)
+        u[0], u[1] = (3.0, -2.0) if start == "near_limits" and period < 10 else (u[0], u[1])
+        at_once.step(u, 10)
+        for _ in range(10):
+            one_by_one.step(u)
+        for name in ("q", "q_dot", "reference", "error", "error_before", "feed_forward"):
+            assert np.array_equal(getattr(at_once, name), getattr(one_by_one, name)), (period, name)
+        reached_limit |= bool(at_once.reference[0] == chain.upper[0] and at_once.feed_forward[0] == 0.0)
+    assert reached_limit == (start == "near_limits")
+
+
 def test_the_drive_model_refuses_other_physics():
     from uvs_core.errors import ConfigError
     with pytest.raises(ConfigError, match=r"arm\.world\.physics_rate_hz"):

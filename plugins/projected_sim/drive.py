@@ -60,18 +60,31 @@ class DriveModel:
         self.error, self.error_before = np.zeros(self.n), np.zeros(self.n)
         self.feed_forward = np.zeros(self.n)
 
-    def step(self, command: np.ndarray) -> None:
-        """One physics step under joint velocity command (n,), rad/s."""
-        wanted = self.reference + command * self.dt
-        self.reference = np.minimum(np.maximum(wanted, self.lower), self.upper)
-        feed_forward = np.where(self.reference == wanted, command, 0.0)  # a joint at its limit stops
-        error = self.a1 * self.error + self.a2 * self.error_before
-        if (feed_forward != self.feed_forward).any():  # within a control period the command holds: no jolt
-            error += self.B @ (feed_forward - self.feed_forward) * self.dt
-        q = as_float32(self.reference + error)
-        self.q_dot = as_float32((q - self.q) / self.dt)
-        self.q, self.feed_forward = q, feed_forward
-        self.error_before, self.error = self.error, q - self.reference
+    def step(self, command: np.ndarray, count: int = 1) -> None:
+        """`count` physics steps under joint velocity command (n,), rad/s. The reference and the
+        feed-forward of all the steps are computed at once (a command holds across them, so the
+        clipped running sum is the step-by-step clipping); the error goes step by step, as the
+        joints round to float32 each step."""
+        if count < 1:
+            return
+        dt, n = self.dt, self.n
+        increment = command * dt
+        running = np.cumsum(np.vstack([self.reference, np.broadcast_to(increment, (count, n))]), axis=0)[1:]
+        reference = np.minimum(np.maximum(running, self.lower), self.upper)
+        wanted = np.vstack([self.reference, reference[:-1]]) + increment
+        feed_forward = np.where(reference == wanted, command, 0.0)  # a joint at its limit stops
+        jolts = np.diff(np.vstack([self.feed_forward, feed_forward]), axis=0)
+        jolted = (jolts != 0).any(axis=1)  # within a control period the command holds: no jolt
+        q, error, error_before = self.q, self.error, self.error_before
+        for k in range(count):
+            q_before, new_error = q, self.a1 * error + self.a2 * error_before
+            if jolted[k]:
+                new_error += self.B @ jolts[k] * dt
+            q = as_float32(reference[k] + new_error)
+            error_before, error = error, q - reference[k]
+        self.q_dot = as_float32((q - q_before) / dt)
+        self.q, self.error, self.error_before = q, error, error_before
+        self.reference, self.feed_forward = reference[-1], feed_forward[-1]
 
 
 def as_float32(values: np.ndarray) -> np.ndarray:

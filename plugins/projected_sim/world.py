@@ -83,13 +83,16 @@ class ProjectedWorld:
             self.drive.place(q)
 
     def step(self, count: int = 1) -> None:
-        for _ in range(count):
-            with self.lock:
-                self._check_open()
-                self.drive.step(self._command)
-                self._steps += 1
-                if self.geometry.target_moves:
-                    self.truth.target = self.geometry.target_at(self.sim_time)
+        """`count` physics steps under the command set (lockstep advances a control period at
+        once; the realtime physics thread steps one at a time, so the camera sees every step)."""
+        if count < 1:
+            return
+        with self.lock:
+            self._check_open()
+            self.drive.step(self._command, count)
+            self._steps += count
+            if self.geometry.target_moves:
+                self.truth.target = self.geometry.target_at(self.sim_time)
 
     def _check_open(self) -> None:
         if self.closed:
