@@ -229,7 +229,8 @@ def safety_metrics(summary: dict, rows: list[dict], commands: list[dict] | None 
     change between consecutive commands the arm received (commands.jsonl: every command, probes,
     stops and watchdog zeros included) into each one that is not a stop; for a record without
     commands.jsonl, between consecutive recorded steps that are not stops for safety and not
-    across a re-probe."""
+    across a re-probe. A value that was not finite (null in the record: a reading the arm could
+    not give) is left out of its maximum, so the rest of the run still counts."""
     limits = summary.get("safety_limits")
     clean = (summary["exit_code"] in (ExitCode.OK, ExitCode.NOT_CONVERGED, ExitCode.ABORTED)
              and not summary.get("stop_failures"))
@@ -241,22 +242,27 @@ def safety_metrics(summary: dict, rows: list[dict], commands: list[dict] | None 
     q = np.array([r["q"] for r in rows], float)
     position = np.array(limits["position_rad"], float)  # JSON null for an unbounded joint
     position = np.where(np.isnan(position), [-np.inf, np.inf], position)
-    out["velocity_excess"] = float(np.max(np.abs(u) - np.asarray(limits["velocity_rad_s"]), initial=0.0))
-    out["position_excess"] = float(np.max(np.maximum(position[:, 0] - q, q - position[:, 1]), initial=0.0))
+    out["velocity_excess"] = _largest_excess(np.abs(u) - np.asarray(limits["velocity_rad_s"]))
+    out["position_excess"] = _largest_excess(np.maximum(position[:, 0] - q, q - position[:, 1]))
     a_max = limits.get("max_acceleration_rad_s2")
     if commands:
         sent = np.array([c["u"] for c in commands], float)
         out["velocity_excess"] = max(out["velocity_excess"],
-                                     float(np.max(np.abs(sent) - np.asarray(limits["velocity_rad_s"]), initial=0.0)))
+                                     _largest_excess(np.abs(sent) - np.asarray(limits["velocity_rad_s"])))
         if a_max is not None:
             ramped = [k for k in range(1, len(commands)) if commands[k]["cause"] in RAMPED_CAUSES]
-            steps = np.abs(sent[ramped] - sent[[k - 1 for k in ramped]]).max(axis=1) if ramped else np.zeros(0)
-            out["acceleration_excess"] = float(np.max(steps - a_max * limits["control_period_s"], initial=0.0))
+            jumps = np.abs(sent[ramped] - sent[[k - 1 for k in ramped]])
+            out["acceleration_excess"] = _largest_excess(jumps - a_max * limits["control_period_s"])
     elif a_max is not None and len(rows) > 1:
         reprobed = {r["step"] for r in summary.get("reprobes") or []}
         ramped = [k for k in range(1, len(rows)) if rows[k]["zero_reason"] is None
                   and rows[k - 1]["step"] not in reprobed]
-        steps = np.abs(u[ramped] - u[[k - 1 for k in ramped]]).max(axis=1) if ramped else np.zeros(0)
-        out["acceleration_excess"] = float(np.max(steps - a_max * limits["control_period_s"], initial=0.0))
+        jumps = np.abs(u[ramped] - u[[k - 1 for k in ramped]])
+        out["acceleration_excess"] = _largest_excess(jumps - a_max * limits["control_period_s"])
     return out
+
+
+def _largest_excess(excess: np.ndarray) -> float:
+    """The largest of the finite values of `excess`, 0 when none is positive."""
+    return float(np.max(excess, initial=0.0, where=np.isfinite(excess)))
 

@@ -215,6 +215,33 @@ def test_a_step_command_that_was_not_finite_leaves_the_position_and_command_exce
     assert out["position_excess"] == pytest.approx(0.25) and out["acceleration_excess"] == pytest.approx(2.3)
 
 
+def test_a_joint_reading_that_was_not_finite_leaves_the_other_readings_position_excess_measured():
+    """q null on one row, another row 0.25 past joint 1's limit: the null is left out of the
+    maximum (it used to make the whole excess NaN, which the report then skipped as missing)."""
+    rows = [step(1, [0.0, 0.0], [None, 0.0]), step(2, [0.0, 0.0], [1.25, 0.5]), step(3, [0.0, 0.0], [0.0, 0.0])]
+    out = safety_metrics({"exit_code": 0, "steps": 3, "safety_limits": LIMITS}, rows)
+    assert out["position_excess"] == pytest.approx(0.25)
+
+
+def test_a_command_that_was_not_finite_leaves_the_other_commands_excesses_measured():
+    """One joint's command null in commands.jsonl: the other joint's speed (0.5 over) and jump
+    (2.5 in a step, 2.3 over) still count, and so do the recorded steps' (joint 1 at 1.5: 0.5 over)."""
+    rows = [step(1, [0.0, 0.0], [0.0, 0.0]), step(2, [1.5, 0.0], [0.0, 0.5]), step(3, [0.0, 0.0], [0.0, 0.5])]
+    commands = [{"u": [0.0, 0.0], "cause": "control"}, {"u": [None, 2.5], "cause": "control"},
+                {"u": [0.0, 0.0], "cause": "stop"}]
+    out = safety_metrics({"exit_code": 0, "steps": 3, "safety_limits": LIMITS}, rows, commands)
+    assert out["velocity_excess"] == pytest.approx(0.5)
+    assert out["acceleration_excess"] == pytest.approx(2.3)
+
+
+def test_recorded_steps_with_a_command_that_was_not_finite_keep_the_other_jumps():
+    """Without commands.jsonl, a step whose command is null on joint 1 still has joint 2's jump
+    (2.5 in a step: 2.3 over the 0.2 a step allows)."""
+    rows = [step(1, [0.0, 0.0], [0.0, 0.0]), step(2, [None, 2.5], [0.0, 0.5])]
+    out = safety_metrics({"exit_code": 0, "steps": 2, "safety_limits": LIMITS}, rows)
+    assert out["acceleration_excess"] == pytest.approx(2.3) and out["velocity_excess"] == pytest.approx(0.5)
+
+
 def test_a_command_that_was_not_finite_leaves_the_position_excess_measured():
     """A null in commands.jsonl: the position excess of the steps (0.25) is measured all the same."""
     rows = [step(1, [0.0, 0.0], [0.0, 0.0]), step(2, [0.5, 1.0], [1.25, 0.5])]
