@@ -73,11 +73,17 @@ def code_digest(stage_classes) -> str:
 
 
 def _package_files(top) -> list[Path]:
-    """The files of a top-level module's code: a package's Python files (a namespace package's, in
-    each of its folders), or the module's own file (a compiled one's too)."""
+    """The files of a top-level module's code: every file of a package (a namespace package's, in
+    each of its folders) that a run reads, its data (a URDF, a fitted model) and C sources too, but
+    not what a build or an import leaves (bytecode, compiled extensions: they differ from machine
+    to machine); or the module's own file (a compiled one's too)."""
     if hasattr(top, "__path__"):
-        return sorted(path for folder in top.__path__ for path in Path(folder).rglob("*.py"))
+        return sorted(path for folder in top.__path__ for path in Path(folder).rglob("*")
+                      if path.is_file() and path.suffix not in BUILT)
     return [Path(top.__file__)] if getattr(top, "__file__", None) else []
+
+
+BUILT = (".pyc", ".pyo", ".so", ".pyd", ".dylib", ".dll", ".o")  # a build's or an import's output (__pycache__ too)
 
 
 def trial_spec(text: str, overrides, random_start, seed: int, code: str) -> str:
