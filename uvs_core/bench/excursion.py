@@ -16,6 +16,8 @@ features otherwise; a metric the record cannot give is None.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 GEODESIC_SAMPLES = 201  # points on the start-to-goal rotation; the excursion is exact to ~0.5 % of its angle
@@ -42,20 +44,20 @@ def feature_excursion_px(f: np.ndarray, f_star: np.ndarray) -> float | None:
     return worst
 
 
-def _angle(R: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
-
-
 def _rotation_log(R: np.ndarray) -> np.ndarray:
-    angle = _angle(R)
+    """The rotation vector w (angle times unit axis) of R (3, 3), angle in [0, pi]. The angle is
+    atan2 of the skew part's size (2 sin) and the trace (1 + 2 cos): precise at every angle, where
+    arccos of the trace loses half the digits near 0 and pi."""
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(angle) axis
+    twice_sin = float(np.linalg.norm(skew))
+    angle = math.atan2(twice_sin, np.trace(R) - 1.0)
     if angle < 1e-12:
         return np.zeros(3)
-    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(angle) axis
     if np.pi - angle < 1e-6:  # near pi the skew part vanishes: the axis is the eigenvector of eigenvalue 1,
         values, vectors = np.linalg.eigh((R + R.T) / 2)
         axis = vectors[:, np.argmax(values)]
         return angle * (axis if axis @ skew >= 0 else -axis)  # turned the way what is left of the skew says
-    return angle * skew / (2 * np.sin(angle))
+    return angle * skew / twice_sin
 
 
 def _rotation_exp(w: np.ndarray) -> np.ndarray:

@@ -43,12 +43,11 @@ def test_the_rotation_log_and_exp_undo_each_other(axis, angle):
     if angle > 1e-12:
         assert abs(w[axis]) == pytest.approx(angle, abs=1e-9)  # about the rotation's own axis
     np.testing.assert_allclose(excursion._rotation_exp(w), R, atol=1e-9)
-    assert excursion._angle(R) == pytest.approx(angle, abs=1e-6)
 
 
-def test_the_angle_of_a_matrix_just_past_the_cosines_range_is_clipped():
-    assert excursion._angle(np.eye(3) * (1 + 1e-12)) == 0.0
-    assert excursion._angle(np.diag([-1.0 - 1e-12, -1.0, 1.0])) == pytest.approx(math.pi)
+def test_matrices_whose_trace_rounds_past_its_range_are_no_turn_and_a_half_turn():
+    np.testing.assert_array_equal(excursion._rotation_log(np.eye(3) * (1 + 1e-12)), np.zeros(3))
+    np.testing.assert_allclose(excursion._rotation_log(np.diag([-1.0 - 1e-12, -1.0, 1.0])), [0.0, 0.0, math.pi])
     np.testing.assert_array_equal(excursion._rotation_exp(np.zeros(3)), np.eye(3))
 
 

@@ -17,10 +17,12 @@ from uvs_core.bench.excursion import camera_excursions, camera_in_target, excurs
 
 def test_the_rotation_helpers_at_their_thresholds():
     """The identity's log is the zero 3-vector; a rotation vector of norm exactly 1e-12 (the
-    threshold, not below it) is still turned by Rodrigues' formula, not taken for the identity."""
+    threshold, not below it) is still turned by Rodrigues' formula, not taken for the identity,
+    and its log is not taken for the identity either."""
     np.testing.assert_array_equal(excursion._rotation_log(np.eye(3)), np.zeros(3))
     R = excursion._rotation_exp(np.array([1e-12, 0.0, 0.0]))
     assert R[2, 1] == 1e-12 and R[1, 2] == -1e-12  # sin(1e-12) K; 1 - cos(1e-12) is 0 in floats
+    np.testing.assert_array_equal(excursion._rotation_log(R), [1e-12, 0.0, 0.0])  # and log reads it back
 
 
 @pytest.mark.parametrize("degrees", [150.0, -150.0])
@@ -105,3 +107,15 @@ def test_a_turn_just_short_of_a_half_turn_keeps_its_direction(axis):
     the skew part left decides it, so log gives back the turn, not the one the other way."""
     w = (math.pi - 5e-7) * np.array(axis)
     np.testing.assert_allclose(excursion._rotation_log(excursion._rotation_exp(w)), w, atol=1e-9)
+
+
+@pytest.mark.parametrize("gap", [1e-5, 2e-6, 1.5e-6, 1.1e-6])
+def test_the_rotation_log_just_outside_the_half_turn_band_keeps_its_precision(gap):
+    """Just outside the band where the axis comes from the symmetric part, the angle from the
+    trace alone (arccos) lost half its digits: 1e-3 rad off at pi - 1.5e-6. From atan2 of the skew
+    part and the trace it stays within 1e-9."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        axis = rng.normal(size=3)
+        w = (math.pi - gap) * axis / np.linalg.norm(axis)
+        np.testing.assert_allclose(excursion._rotation_log(excursion._rotation_exp(w)), w, atol=1e-9)
