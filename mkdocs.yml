@@ -80,6 +80,7 @@ nav:
           - Eye-to-hand: results-eye-to-hand.md
           - Canonical tasks: results-canonical.md
           - Marker targets: results-markers.md
+          - "Marker targets: camera faults": results-markers-faults.md
           - "Marker targets: eye-to-hand": results-markers-eye-to-hand.md
   - Watch, export, learn: view-export-gym.md
   - Testing: testing.md

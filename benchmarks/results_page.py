@@ -65,6 +65,7 @@ def beside_page(record: dict, other: dict, intro: str) -> str:
     header = [f"{mine} success %", f"{theirs} success %", f"{mine} median time s", f"{theirs} median time s",
               "ratio of the medians"] + [f"{mine} {c[1]}" for c in BESIDE_SAFETY]
     lines = [intro.rstrip(), "", _provenance_line(record), _provenance_line(other), "",
+             f"![{record['suite']}: success and median time per scenario](results/figures/{record['suite']}.png)", "",
              "| scenario | trials | " + " | ".join(header) + " |", "|" + "---|" * (len(header) + 2)]
     for scenario, table in record["tables"].items():
         row, beside = table[0], (other["tables"].get(scenario) or [{}])[0]
