@@ -3,11 +3,10 @@ changes on top of it (a results file that says "clean" must have run committed c
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import subprocess
 
-from checkout import ROOT
+from checkout import ROOT, load_script
 
 
 def _git(where, *args):
@@ -26,11 +25,7 @@ def _results_file_in(repo):
     _git(repo, "init", "-q")
     _git(repo, "add", ".")
     _git(repo, "commit", "-q", "-m", "start")
-    spec = importlib.util.spec_from_file_location("results_file_under_test", repo / "benchmarks" / "results_file.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(repo / "benchmarks" / "results_file.py")
 
 
 def test_a_change_to_the_code_marks_the_results_dirty_and_one_to_the_docs_does_not(tmp_path):

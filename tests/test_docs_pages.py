@@ -2,22 +2,13 @@
 pages from benchmarks/results/*.json, the options reference from schemas/. A results file rerun
 or a plugin option added without regenerating the page fails here."""
 
-import importlib.util
 import json
 import re
 import shutil
 import subprocess
 import sys
 
-from checkout import ROOT
-
-
-def load_script(path):
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from checkout import ROOT, load_script
 
 
 def run_check(script):

@@ -4,8 +4,7 @@
 from __future__ import annotations
 
 import pytest
-from checkout import ROOT
-from test_docs_pages import load_script
+from checkout import ROOT, load_script
 
 PAGE = load_script(ROOT / "benchmarks" / "results_page.py")
 
