@@ -43,11 +43,9 @@ class StackSampler:
     """Counts, every SAMPLE_PERIOD_S of CPU time, the (file, function) pairs on the main thread's stack."""
 
     def __init__(self):
-        self.samples = 0
         self.on_stack: collections.Counter = collections.Counter()
 
     def _sample(self, _signum, frame) -> None:
-        self.samples += 1
         seen = set()
         while frame is not None:
             code = frame.f_code
