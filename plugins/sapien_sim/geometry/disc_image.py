@@ -68,8 +68,9 @@ def _disc_image(center: list[float], normal: list[float], r: float, K: Intrinsic
     h0 = (r * (fx * ax + cx * az), r * (fy * ay + cy * az), r * az)
     h1 = (r * (fx * bx + cx * bz), r * (fy * by + cy * bz), r * bz)
     h2 = (fx * X + cx * Z, fy * Y + cy * Z, Z)
-    m00, m01, m02 = (h0[0] * h0[j] + h1[0] * h1[j] - h2[0] * h2[j] for j in range(3))
-    m11, m12, m22 = (h0[i] * h0[j] + h1[i] * h1[j] - h2[i] * h2[j] for i, j in ((1, 1), (1, 2), (2, 2)))
+    def dual(i: int, j: int) -> float:
+        return h0[i] * h0[j] + h1[i] * h1[j] - h2[i] * h2[j]
+    m00, m01, m02, m11, m12, m22 = dual(0, 0), dual(0, 1), dual(0, 2), dual(1, 1), dual(1, 2), dual(2, 2)
     rr = r * r  # the centroid's ray P = C_z C - r^2 (e_z - n_z n)
     Px, Py, Pz = Z * X + rr * nz * nx, Z * Y + rr * nz * ny, Z * Z - rr * (1 - nz * nz)
     u_min, u_max = _tangents(m22, m02, m00)
