@@ -1,14 +1,20 @@
 # robust_kalman and the proportional law of examples/four_dots_fast.yaml, tuned on the projection
 # backend (docs/tune.md), then confirmed against the untuned pipeline on held-out rendered seeds.
+# The law's gain is ViSP's adaptive gain (high near the goal, lower far from it); its three
+# parameters replace the constant `gain`. The goal Jacobian J* is probed with larger moves: the
+# law inverts it near the goal, and 0.01 rad probes measure its weakest directions poorly.
 #
 #   uvs tune examples/tune/robust_kalman.yaml          # rerun to continue the stored study
 name: robust_kalman
 suite: wide_projected.yaml
-trials: 24
+trials: 60
 space:
   estimator.state_noise_per_rad: {log: [100, 1.0e4]}
-  controller.gain: [0.3, 2.0]
-  controller.max_error_px: [50, 400]          # the trust region
-  excitation.amplitude: [0.0, 1.0]            # the dither
+  controller.adaptive_gain.gain_at_zero: [1.0, 8.0]        # 1/s, at zero error
+  controller.adaptive_gain.gain_at_infinity: [0.3, 2.0]    # 1/s, far from the goal
+  controller.adaptive_gain.slope_at_zero: {log: [0.005, 1.0]}
+  controller.max_error_px: [50, 400]                       # the trust region
+  excitation.amplitude: [0.0, 1.0]                         # the dither
+  task.goal_probe_step_rad: [0.01, 0.08]                   # the probes of J* at the goal
 objective: {minimize: time_to_converge_s, success_at_least: 0.98}
-confirm: {world: rendered, first_seed: 1000, trials: 3}
+confirm: {world: rendered, first_seed: 1000, trials: 50}

@@ -5,7 +5,7 @@ name: tune_wide
 pipeline: ../four_dots_fast.yaml
 world: projected
 set: [task.max_steps=1500]
-trials: 6
+trials: 16
 keep_runs: none
 variants: [{name: fast}]
 scenarios:

@@ -25,7 +25,7 @@ from ..runtime.recorder import to_jsonable
 from .space import check_space, current_value, overrides, within
 from .spec import Choice, IntRange, LoadedTune, LogRange, Objective
 
-RunTrials = Callable[[list[Trial]], list[dict]]
+RunTrials = Callable[..., list[dict]]  # (trials, on_row=None) -> rows
 
 
 def import_optuna():
@@ -40,15 +40,21 @@ def import_optuna():
 
 def trial_runner(engine: str, jobs: int, address: str | None = None) -> RunTrials:
     """Rows of trials on the bench's engines; one job on the local engine runs in this process
-    (no worker start-up per parameter set)."""
-    def run(trials: list[Trial]) -> list[dict]:
+    (no worker start-up per parameter set). `on_row` hears of each row as it comes."""
+    def run(trials: list[Trial], on_row: Callable[[dict], None] | None = None) -> list[dict]:
         rows: list[dict] = []
+
+        def keep(row: dict) -> None:
+            rows.append(row)
+            if on_row is not None:
+                on_row(row)
         if engine == "ray":
-            run_ray(trials, jobs, rows.append, address)
+            run_ray(trials, jobs, keep, address)
         elif jobs == 1:
-            rows = [run_trial(trial) for trial in trials]
+            for trial in trials:
+                keep(run_trial(trial))
         else:
-            run_local(trials, jobs, rows.append)
+            run_local(trials, jobs, keep)
         return rows
     return run
 
@@ -164,7 +170,7 @@ class Study:
         load_pipeline(path, self.host)
         return path
 
-    def confirm(self, run: RunTrials, best: dict[str, Any]) -> dict:
+    def confirm(self, run: RunTrials, best: dict[str, Any], log=sys.stderr) -> dict:
         """The untuned and the tuned parameters on the held-out seeds of the confirming world."""
         confirm = self.tune.spec.confirm
         assert confirm is not None
@@ -180,9 +186,21 @@ class Study:
         held_out = self._trials(loaded)
         result = {"world": confirm.world, "seeds": [confirm.first_seed, confirm.first_seed + confirm.trials - 1]}
         for name, params in (("default", {}), ("tuned", best)):  # default: the pipeline as it is
-            rows = run(self.with_params(held_out, params))
+            rows = run(self.with_params(held_out, params), held_out_progress(name, confirm.world, len(held_out), log))
             result[name] = {"params": params, **score(rows, self.tune.spec.objective, self.failure_time_s)[1]}
         return result
+
+
+def held_out_progress(name: str, world: str, total: int, log) -> Callable[[dict], None]:
+    """A line per finished held-out trial: a rendered confirmation takes long."""
+    done, converged = [0], [0]
+
+    def on_row(row: dict) -> None:
+        done[0] += 1
+        converged[0] += bool(row.get("success"))
+        print(f"  held-out {world} {name}: {done[0]} of {total} trials, {converged[0]} converged", file=log,
+              flush=True)
+    return on_row
 
 
 def suggest(trial, key: str, value_range) -> Any:

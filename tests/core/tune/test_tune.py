@@ -109,3 +109,27 @@ def test_values_reach_the_pipeline_as_numbers():
     assert [yaml_value(v) for v in (1e-05, 2.0, 1e20, 3, True, "blend")] == ["1.0e-05", "2.0", "1.0e+20", "3",
                                                                              "true", "blend"]
     assert json.loads("[" + ",".join(yaml_value(v) for v in (1e-05, 1e20)) + "]") == [1e-05, 1e20]
+
+
+def test_the_shipped_tune_file_validates_every_key_of_its_space_at_both_bounds(uvs_host, tmp_path):
+    from uvs_core.tune.spec import load_tune
+    from uvs_core.tune.study import Study
+    tune = load_tune(ROOT / "examples" / "tune" / "robust_kalman.yaml")
+    study = Study(tune, uvs_host, tmp_path)  # validates the pipeline with each key at each bound
+    assert len(study.trials) == 16 and study.variant.name == "fast"
+    assert "controller.adaptive_gain.gain_at_zero" in tune.spec.space
+    assert tune.spec.confirm is not None and tune.spec.confirm.world == "rendered"
+
+
+def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_both_pipelines(tmp_path):
+    (tmp_path / "suite.yaml").write_text(SUITE)
+    (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 1")
+                                        + "confirm: {world: projected, first_seed: 100, trials: 2}\n")
+    out = tmp_path / "out"
+    result = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--out", str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    for name in ("default", "tuned"):
+        assert f"held-out projected {name}: 1 of 2 trials" in result.stderr
+        assert f"held-out projected {name}: 2 of 2 trials" in result.stderr
+    confirmed = json.loads((out / "tiny-confirm.json").read_text())
+    assert confirmed["seeds"] == [100, 101] and confirmed["default"]["trials"] == confirmed["tuned"]["trials"] == 2
