@@ -4,10 +4,13 @@ file, and confirm them against the untuned pipeline on held-out seeds."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
+from ..bench.command import TERMINATED
+from ..bench.command import _interrupt as interrupt_on_sigterm
 from ..errors import ExitCode, UvsError
 from ..host import PluginHost
 
@@ -40,13 +43,16 @@ def cmd_tune(args, host: PluginHost) -> int:
         raise UvsError(f"--trials must be at least 1, got {total}")
     study = Study(tune, host, args.out)
     run = trial_runner(args.engine, args.jobs, args.address)
+    # `kill` stops the study like Ctrl-C (as uvs bench): the engine stops its workers, which a
+    # signal to this process alone would leave behind, and the finished trials stay in the storage.
+    signal.signal(signal.SIGTERM, interrupt_on_sigterm)
     started = time.perf_counter()
     try:
         optuna_study = study.optimize(run, total)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"uvs tune: interrupted; the finished trials are in {study.storage} (rerun to continue)",
               file=sys.stderr)
-        return ExitCode.INTERRUPTED
+        return ExitCode.TERMINATED if str(exc) == TERMINATED else ExitCode.INTERRUPTED
     best = optuna_study.best_trial
     name = tune.spec.name
     path = study.write_pipeline(best.params, args.out / f"{name}-best.yaml",
@@ -55,7 +61,12 @@ def cmd_tune(args, host: PluginHost) -> int:
     print(f"uvs tune: best trial {best.number}: {best.value:.3f} {best.params} "
           f"({time.perf_counter() - started:.0f} s); pipeline {path}", file=sys.stderr)
     if tune.spec.confirm is not None and not args.no_confirm:
-        confirmed = study.confirm(run, best.params)
+        try:
+            confirmed = study.confirm(run, best.params)
+        except KeyboardInterrupt as exc:
+            print(f"uvs tune: interrupted in the held-out confirmation; the study and {path} are kept (rerun "
+                  "to confirm again)", file=sys.stderr)
+            return ExitCode.TERMINATED if str(exc) == TERMINATED else ExitCode.INTERRUPTED
         confirmed["study"] = {"trials": len(optuna_study.trials), "best_trial": best.number,
                               "best_value": best.value, "best_attrs": best.user_attrs}
         write_json(args.out / f"{name}-confirm.json", confirmed)

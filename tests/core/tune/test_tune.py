@@ -2,11 +2,14 @@
 writes a pipeline that validates; bad tune files exit 2 naming file:line."""
 
 import json
+import signal
 import sqlite3
+import time
+from pathlib import Path
 
 import pytest
 from checkout import ROOT
-from cli import uvs
+from cli import start_uvs, uvs
 
 from uvs_core.config import load_pipeline
 from uvs_core.tune.space import yaml_value
@@ -133,3 +136,36 @@ def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_
         assert f"held-out projected {name}: 2 of 2 trials" in result.stderr
     confirmed = json.loads((out / "tiny-confirm.json").read_text())
     assert confirmed["seeds"] == [100, 101] and confirmed["default"]["trials"] == confirmed["tuned"]["trials"] == 2
+
+
+def _children(pid: int) -> set[int]:
+    """The pids whose parent is `pid` (Linux /proc)."""
+    found = set()
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
+        except OSError:
+            continue
+        if fields.get("PPid", "").strip() == str(pid):
+            found.add(int(status.parent.name))
+    return found
+
+
+@pytest.mark.slow  # worker processes start and a study runs until it is killed
+def test_a_killed_study_stops_its_workers_and_keeps_its_finished_trials(tmp_path):
+    (tmp_path / "suite.yaml").write_text(SUITE.replace("trials: 1", "trials: 4"))
+    (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 50"))
+    out = tmp_path / "out"
+    process = start_uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "2", "--out", str(out), cwd=tmp_path)
+    deadline = time.monotonic() + 240
+    while (not (out / "tiny.db").exists() or trial_count(out / "tiny.db") < 1) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    workers = _children(process.pid)
+    process.send_signal(signal.SIGTERM)  # to the study alone, not to its process group
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 143 and "finished trials are in" in stderr, stderr[-2000:]
+    assert workers and trial_count(out / "tiny.db") >= 1
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in workers), "worker processes were left running"
