@@ -1,0 +1,56 @@
+"""The tuning study of docs/tune.md as a results file: what `uvs tune examples/tune/robust_kalman.yaml`
+left in its output folder (the Optuna storage and the held-out confirmation), so the README and the
+results pages can quote it.
+
+    uvs tune examples/tune/robust_kalman.yaml --out tune-out     # the study, then the confirmation
+    python benchmarks/tune_results.py --out tune-out             # -> benchmarks/results/tune.json
+
+Per Optuna trial: its objective, success rate and median time on the tuning seeds, wall time and
+parameters; then the best set, and the untuned and tuned pipelines on the held-out seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_file import write_results  # noqa: E402
+
+from uvs_core.tune.study import import_optuna  # noqa: E402
+
+TUNE_FILE = "examples/tune/robust_kalman.yaml"
+NAME = "robust_kalman"
+
+
+def study_trials(storage: Path) -> list[dict]:
+    optuna = import_optuna()
+    study = optuna.load_study(study_name=NAME, storage=f"sqlite:///{storage.resolve()}")
+    complete = optuna.trial.TrialState.COMPLETE
+    return [{"number": trial.number, "objective": trial.value, "success_rate": trial.user_attrs.get("success_rate"),
+             "median_time_s": trial.user_attrs.get("median_time_s"), "wall_s": trial.user_attrs.get("wall_s"),
+             "params": trial.params} for trial in study.trials if trial.state == complete]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("tune-out"), help="the folder `uvs tune --out` wrote")
+    args = parser.parse_args()
+    confirm_path = args.out / f"{NAME}-confirm.json"
+    if not confirm_path.exists():
+        raise SystemExit(f"{confirm_path} not found: run `uvs tune {TUNE_FILE} --out {args.out}` to its end first")
+    confirm = json.loads(confirm_path.read_text())
+    trials = study_trials(args.out / f"{NAME}.db")
+    results = {"tune_file": TUNE_FILE, "study": {"trials": len(trials),
+                                                 "wall_s": sum(trial["wall_s"] or 0.0 for trial in trials),
+                                                 **confirm.pop("study")},
+               "held_out": confirm, "trials": trials}
+    write_results("tune", results, note=f"uvs tune {TUNE_FILE} --jobs 2: the study on the projection backend's "
+                  "tuning seeds, then the untuned and the tuned pipeline on the held-out rendered seeds")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
