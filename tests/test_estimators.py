@@ -14,7 +14,7 @@ from uvs_core.estimation import Estimator
 from uvs_core.jacobian import relative_error
 from uvs_core.records import Increment
 from uvs_core.testing.conformance import LinearWorld
-from uvs_plugins.estimators import ESTIMATORS, OracleJacobian
+from uvs_plugins.estimators import ESTIMATORS, OracleJacobian, TrackingOracle
 
 BY_NAME = {cls.name: cls for cls in ESTIMATORS}
 M, N = 8, 6
@@ -264,6 +264,24 @@ def test_oracle_refuses_to_run_without_ground_truth():
         oracle.start_run(RunContext(0, np.random.default_rng(0), None))
     with pytest.raises(ConfigError, match="simulated arm"):  # nor before any run was started
         oracle.initialize(M, N, [])
+
+
+@pytest.mark.parametrize("cls", [OracleJacobian, TrackingOracle])
+def test_an_oracle_without_ground_truth_is_refused_under_its_own_type(cls):
+    refusal = f"^estimator type '{cls.name}' needs the simulator's ground truth"
+    with pytest.raises(ConfigError, match=refusal):
+        cls.from_options().start_run(RunContext(0, np.random.default_rng(0), None))
+    with pytest.raises(ConfigError, match=refusal):  # nor initialised before any run was started
+        cls.from_options().initialize(M, N, [])
+
+
+def test_the_oracle_counts_each_increment_as_an_update_and_gives_floats_for_a_truth_of_integers():
+    oracle = OracleJacobian.from_options()
+    oracle.start_run(RunContext(0, np.random.default_rng(0), LinearWorld(np.arange(M * N).reshape(M, N))))
+    oracle.initialize(M, N, [])
+    estimate = oracle.update(step(np.full(N, 0.01), np.zeros(M)))
+    assert estimate.updates == 1 and estimate.J.dtype == np.float64
+    np.testing.assert_array_equal(estimate.J, np.arange(M * N).reshape(M, N))
 
 
 def test_oracle_gives_the_true_jacobian():

@@ -15,8 +15,6 @@ from uvs_core.estimation import Estimator
 from uvs_core.records import Increment
 from uvs_core.stages import StageConfig
 
-WHO = "estimator type 'oracle'"
-
 
 class OracleConfig(StageConfig):
     pass
@@ -29,19 +27,24 @@ class OracleJacobian(Estimator[OracleConfig]):
     name = "oracle"
     calibrated = True  # `uvs plugins` marks it: not an uncalibrated method
 
+    @property
+    def who(self) -> str:
+        """How the refusal without ground truth names this estimator (its subclasses' own type)."""
+        return f"estimator type {self.name!r}"
+
     def start_run(self, context: RunContext) -> None:
-        context.require_truth(WHO)
+        context.require_truth(self.who)
         super().start_run(context)
 
     def probe_moves(self, n_joints: int) -> list[np.ndarray]:
         return []
 
     def initial_jacobian(self, m: int, n: int, probes: list[Increment]) -> np.ndarray:
-        return np.array(self.context.require_truth(WHO).ground_truth().jacobian, dtype=float)
+        return np.array(self.context.require_truth(self.who).ground_truth().jacobian, dtype=float)
 
     def skips(self, dq: np.ndarray) -> bool:
         return False
 
     def correct(self, increment: Increment) -> bool:
-        self.J = np.array(self.context.require_truth(WHO).true_jacobian(increment.q1), dtype=float)
+        self.J = np.array(self.context.require_truth(self.who).true_jacobian(increment.q1), dtype=float)
         return True

@@ -8,8 +8,6 @@ import numpy as np
 
 from .oracle import OracleJacobian
 
-WHO = "estimator type 'tracking_oracle'"
-
 
 class TrackingOracle(OracleJacobian):
     """Calibrated baseline for moving targets (simulation only): the true Jacobian and the true
@@ -20,6 +18,6 @@ class TrackingOracle(OracleJacobian):
     def target_velocity(self) -> np.ndarray:
         if self.m == 0:
             return np.zeros(self.m)
-        truth = self.context.require_truth(WHO).ground_truth()
+        truth = self.context.require_truth(self.who).ground_truth()
         velocity = truth.extra.get("target_image_velocity_px_s")
         return np.zeros(self.m) if velocity is None else np.array(velocity, dtype=float)
