@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
+from ..bench.command import BenchProgress
 from ..bench.engines import run_local, run_ray
 from ..bench.suite import LoadedSuite, Variant, load_suite
 from ..bench.trials import Trial, expand, run_trial
@@ -186,21 +187,13 @@ class Study:
         held_out = self._trials(loaded)
         result = {"world": confirm.world, "seeds": [confirm.first_seed, confirm.first_seed + confirm.trials - 1]}
         for name, params in (("default", {}), ("tuned", best)):  # default: the pipeline as it is
-            rows = run(self.with_params(held_out, params), held_out_progress(name, confirm.world, len(held_out), log))
+            # uvs bench's progress line: a rendered confirmation takes long
+            print(f"uvs tune: held-out {confirm.world} seeds, the {name} pipeline: {len(held_out)} trials", file=log)
+            progress = BenchProgress(len(held_out), log)
+            rows = run(self.with_params(held_out, params), progress.finished)
+            progress.close()
             result[name] = {"params": params, **score(rows, self.tune.spec.objective, self.failure_time_s)[1]}
         return result
-
-
-def held_out_progress(name: str, world: str, total: int, log) -> Callable[[dict], None]:
-    """A line per finished held-out trial: a rendered confirmation takes long."""
-    done, converged = [0], [0]
-
-    def on_row(row: dict) -> None:
-        done[0] += 1
-        converged[0] += bool(row.get("success"))
-        print(f"  held-out {world} {name}: {done[0]} of {total} trials, {converged[0]} converged", file=log,
-              flush=True)
-    return on_row
 
 
 def suggest(trial, key: str, value_range) -> Any:

@@ -131,9 +131,9 @@ def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_
     out = tmp_path / "out"
     result = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    for name in ("default", "tuned"):
-        assert f"held-out projected {name}: 1 of 2 trials" in result.stderr
-        assert f"held-out projected {name}: 2 of 2 trials" in result.stderr
+    for name in ("default", "tuned"):  # each pipeline's trials, with uvs bench's progress line
+        section = result.stderr.split(f"held-out projected seeds, the {name} pipeline: 2 trials")[1]
+        assert "[1/2] failed 0  last fast/wide/100" in section and "[2/2] failed 0  last fast/wide/101" in section
     confirmed = json.loads((out / "tiny-confirm.json").read_text())
     assert confirmed["seeds"] == [100, 101] and confirmed["default"]["trials"] == confirmed["tuned"]["trials"] == 2
 
@@ -157,10 +157,15 @@ def test_a_killed_study_stops_its_workers_and_keeps_its_finished_trials(tmp_path
     (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 50"))
     out = tmp_path / "out"
     process = start_uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "2", "--out", str(out), cwd=tmp_path)
-    deadline = time.monotonic() + 240
-    while (not (out / "tiny.db").exists() or trial_count(out / "tiny.db") < 1) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    workers = _children(process.pid)
+    deadline, workers = time.monotonic() + 240, set()
+    # a finished trial in the storage, and the workers of the next parameter set running (each set
+    # starts a pool of its own: between two sets there are none)
+    while time.monotonic() < deadline:
+        if (out / "tiny.db").exists() and trial_count(out / "tiny.db") >= 1:
+            workers = _children(process.pid)
+            if workers:
+                break
+        time.sleep(0.05)
     process.send_signal(signal.SIGTERM)  # to the study alone, not to its process group
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 143 and "finished trials are in" in stderr, stderr[-2000:]
