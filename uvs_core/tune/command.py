@@ -52,7 +52,7 @@ def cmd_tune(args, host: PluginHost) -> int:
     except KeyboardInterrupt as exc:
         print(f"uvs tune: interrupted; the finished trials are in {study.storage} (rerun to continue)",
               file=sys.stderr)
-        return ExitCode.TERMINATED if str(exc) == TERMINATED else ExitCode.INTERRUPTED
+        return _stop_status(exc)
     best = optuna_study.best_trial
     name = tune.spec.name
     path = study.write_pipeline(best.params, args.out / f"{name}-best.yaml",
@@ -66,7 +66,7 @@ def cmd_tune(args, host: PluginHost) -> int:
         except KeyboardInterrupt as exc:
             print(f"uvs tune: interrupted in the held-out confirmation; the study and {path} are kept (rerun "
                   "to confirm again)", file=sys.stderr)
-            return ExitCode.TERMINATED if str(exc) == TERMINATED else ExitCode.INTERRUPTED
+            return _stop_status(exc)
         confirmed["study"] = {"trials": len(optuna_study.trials), "best_trial": best.number,
                               "best_value": best.value, "best_attrs": best.user_attrs}
         write_json(args.out / f"{name}-confirm.json", confirmed)
@@ -76,3 +76,8 @@ def cmd_tune(args, host: PluginHost) -> int:
                   f"{row['success_rate']:.0%}, median time {row['median_time_s']:.2f} s, median J error "
                   f"{row['median_J_hat_error']}", file=sys.stderr)
     return ExitCode.OK
+
+
+def _stop_status(interrupt: KeyboardInterrupt) -> int:
+    """143 for a study stopped by SIGTERM (the handler raises KeyboardInterrupt(TERMINATED)), else 130."""
+    return ExitCode.TERMINATED if str(interrupt) == TERMINATED else ExitCode.INTERRUPTED
