@@ -11,24 +11,7 @@ dq dq^T = [[.01, .02], [.02, .04]].
 
 import numpy as np
 import pytest
-
-from uvs_core.records import Increment
-from uvs_plugins.estimators import ESTIMATORS
-
-BY_NAME = {cls.name: cls for cls in ESTIMATORS}
-DQ = np.array([0.1, 0.2])
-
-
-def step(dq, df):
-    return Increment.from_deltas(dq, df, 0.04, 0.04)
-
-
-def started(name, m, n, **options):
-    """An estimator started from J0 = I (m x n): no probes, every prior explicit."""
-    estimator = BY_NAME[name].from_options(init="identity", **options)
-    estimator.initialize(m, n, [])
-    return estimator
-
+from test_estimators import BY_NAME, DQ, started, step  # the one-update tests' helpers
 
 # --- the initial covariance ---------------------------------------------------------------------
 
