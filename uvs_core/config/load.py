@@ -17,7 +17,7 @@ from ..host import PluginHost
 from ..stages import Stage, StageConfig
 from .model import STAGE_BLOCKS, PipelineConfig
 from .requirements import requirement_problems
-from .yaml_positions import Position, PositionedYaml, parse_yaml
+from .yaml_positions import PositionedYaml, parse_yaml
 
 
 @dataclass(frozen=True)
@@ -189,5 +189,4 @@ def _set(doc: PositionedYaml, override: str, path: tuple[str, ...], value: Any) 
         del doc.positions[stale]
     for stale in [p for p in doc.origins if p[:len(path)] == path]:
         del doc.origins[stale]
-    doc.positions[path] = Position(0, 0)
-    doc.origins[path] = f"--set {override}"
+    doc.origins[path] = f"--set {override}"  # where() looks here before the file's positions

@@ -17,7 +17,7 @@ rr = pytest.importorskip("rerun", reason="the `viewer` extra (rerun-sdk) is not 
 
 from uvs_core.errors import UvsError  # noqa: E402
 from uvs_core.viewer import from_run  # noqa: E402
-from uvs_core.viewer.logger import RecordLogger  # noqa: E402
+from uvs_core.viewer.logger import DETECTED_COLOR, GOAL_COLOR, PATH_COLOR, RecordLogger  # noqa: E402
 
 ROTATION = [[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]  # not symmetric: a transpose shows
 
@@ -76,12 +76,18 @@ def values(archetype, field: str) -> list:
     return getattr(archetype, field).as_arrow_array().to_pylist()
 
 
+def rgba(color: tuple[int, int, int]) -> int:
+    """A colour as rerun stores it: 0xRRGGBBAA, opaque."""
+    red, green, blue = color
+    return red << 24 | green << 16 | blue << 8 | 0xFF
+
+
 def row_time(row: dict) -> dict:
     return {"t": ("duration", pytest.approx(row["t"])), "step": ("sequence", row["step"])}
 
 
 def test_the_measured_and_true_errors_are_log10_of_their_own_fields_at_the_row_time():
-    rows = [make_row(1), make_row(2)]
+    rows = [make_row(1), make_row(2), make_row(3, error_px=0.5, truth={"error_px": 0.25})]  # under 1 px too
     recording = logged(*rows)
     for name, error in (("measured", lambda r: r["error_px"]), ("true", lambda r: r["truth"]["error_px"])):
         entries = recording.at(f"error/log10_px/{name}")
@@ -104,7 +110,7 @@ def test_cond_J_hat_is_logged_from_its_field_at_the_row_time():
 
 
 def test_joint_angles_and_commands_are_one_series_per_joint_named_once():
-    rows = [make_row(1), make_row(2, q=[0.5, None])]
+    rows = [make_row(1), make_row(2, q=[0.5, None]), make_row(3)]
     recording = logged(*rows)
     for name in ("q", "u"):
         (named,) = recording.at(f"joints/{name}", static=True)
@@ -125,6 +131,8 @@ def test_dots_are_logged_at_the_capture_time_of_their_frame_not_the_row_time():
     for entry, row in zip(entries, rows, strict=True):
         np.testing.assert_allclose(values(entry.archetype, "positions"), np.reshape(row["f"], (-1, 2)))
         assert values(entry.archetype, "labels") == ["1", "2"]
+        assert values(entry.archetype, "colors") == [rgba(DETECTED_COLOR)]
+        assert values(entry.archetype, "radii") == [3.0]
 
 
 def test_a_row_without_a_feature_age_logs_no_dots():
@@ -154,6 +162,8 @@ def test_a_path_gets_a_vertex_only_once_its_dot_moved_half_a_pixel():
     entries = logged(*rows).at("camera/paths")
     # step 1: one vertex each, no strip yet; 2: dot 2 moved 1 px; 3: dot 1 moved 0.5 px; 4: 0.4 px, none
     assert [e.times["step"] for e in entries] == [("sequence", 1), ("sequence", 2), ("sequence", 3)]
+    assert values(entries[0].archetype, "strips") == []  # a single vertex is no line yet
+    assert values(entries[-1].archetype, "colors") == [rgba(PATH_COLOR)]
     assert values(entries[-1].archetype, "strips") == [[[10.0, 100.0], [10.5, 100.0]],
                                                       [[50.0, 200.0], [51.0, 200.0]]]
 
@@ -172,12 +182,15 @@ def test_the_goal_is_logged_static_once_and_again_only_when_it_changes():
     np.testing.assert_allclose(values(entries[0].archetype, "positions"), np.reshape(rows[0]["f_star"], (-1, 2)))
     np.testing.assert_allclose(values(entries[1].archetype, "positions"), np.reshape(moved, (-1, 2)))
     assert values(entries[1].archetype, "labels") == ["1*", "2*"]
+    assert values(entries[1].archetype, "colors") == [rgba(GOAL_COLOR)]
+    assert values(entries[1].archetype, "radii") == [4.0]
 
 
 def test_the_camera_pose_is_the_true_rotation_and_translation_at_the_row_time():
-    rows = [make_row(1), make_row(2)]
+    rows = [make_row(1), make_row(2), make_row(3)]
     recording = logged(*rows)
-    assert len(recording.at("world/camera", static=True)) == 1  # the axes, once
+    (axes,) = recording.at("world/camera", static=True)  # once, with the first pose
+    assert values(axes.archetype, "axis_length") == [pytest.approx(0.05)]
     entries = recording.at("world/camera")
     assert [e.times for e in entries] == [row_time(r) for r in rows]
     for entry, row in zip(entries, rows, strict=True):
@@ -192,6 +205,14 @@ def test_the_camera_path_gets_a_vertex_per_millimetre_of_motion():
     entries = logged(*rows).at("world/camera_path")
     assert len(entries) == 2  # 0.2 mm x (1, 2, 3) is under a millimetre; 1 mm x (1, 2, 3) is not
     np.testing.assert_allclose(values(entries[-1].archetype, "strips"), [[[0, 0, 0], [0.001, 0.002, 0.003]]])
+    assert values(entries[-1].archetype, "colors") == [rgba(PATH_COLOR)]
+
+
+def test_a_camera_move_of_exactly_a_millimetre_adds_a_vertex():
+    def at(x: float) -> dict:
+        return {"cam2world": [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}
+    entries = logged(make_row(1, truth=at(0.0)), make_row(2, truth=at(0.001))).at("world/camera_path")
+    assert len(entries) == 2
 
 
 def test_a_row_without_a_true_pose_logs_no_camera():
@@ -217,6 +238,23 @@ def test_a_frame_is_its_jpeg_at_its_index_and_capture_time_without_the_row_step(
     (blob,) = values(first.archetype, "blob")
     decoded = cv2.imdecode(np.frombuffer(bytes(blob), np.uint8), cv2.IMREAD_GRAYSCALE)
     assert decoded.shape == (12, 16) and np.abs(decoded.astype(int) - image()).max() <= 8
+
+
+def test_a_frame_is_encoded_at_quality_90():
+    import cv2
+    noise = np.random.default_rng(0).integers(0, 255, (12, 16), dtype=np.uint8)  # quality shows in its size
+    recording = FakeRecording()
+    RecordLogger(recording).frame(0, 0.0, noise)
+    (blob,) = values(recording.at("camera/image")[0].archetype, "blob")
+    assert bytes(blob) == cv2.imencode(".jpg", noise, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes()
+    assert bytes(blob) != cv2.imencode(".jpg", noise)[1].tobytes()  # OpenCV's default, 95
+
+
+def test_a_frame_opencv_cannot_encode_is_an_error_naming_the_frame_and_its_shape(monkeypatch):
+    import cv2
+    monkeypatch.setattr(cv2, "imencode", lambda *args: (False, None))  # as for an image over JPEG's 65500 px
+    with pytest.raises(ValueError, match=r"^frame 3: cannot JPEG-encode an image of shape \(12, 16\)$"):
+        RecordLogger(FakeRecording()).frame(3, 0.1, image())
 
 
 def test_the_row_after_a_frame_is_not_on_the_frame_timeline():
@@ -252,3 +290,21 @@ def test_log_run_feeds_every_row_then_every_frame_with_its_index_and_time(tmp_pa
 def test_log_run_of_a_directory_without_steps_is_an_error(tmp_path):
     with pytest.raises(UvsError, match="not a run directory"):
         from_run.log_run(tmp_path, CallLogger())
+
+
+def test_the_default_layout_shows_each_logged_entity_group_in_its_own_view():
+    from uvs_core.viewer.logger import blueprint
+    layout = blueprint(rr)
+    root = layout.root_container
+    assert isinstance(root, rr.blueprint.Horizontal) and root.column_shares == [3, 2, 2]
+    image, plots, world = root.contents
+    assert isinstance(image, rr.blueprint.Spatial2DView) and isinstance(world, rr.blueprint.Spatial3DView)
+    assert (image.origin, image.name) == ("camera", "camera: detected (green), goal (red), paths")
+    assert (world.origin, world.name) == ("world", "true camera path (simulation)")
+    assert isinstance(plots, rr.blueprint.Vertical)
+    assert [(type(view), view.origin, view.name) for view in plots.contents] == [
+        (rr.blueprint.TimeSeriesView, "error", "feature error, log10 px"),
+        (rr.blueprint.TimeSeriesView, "joints/q", "joint angles q, rad"),
+        (rr.blueprint.TimeSeriesView, "joints/u", "joint velocity commands u, rad/s"),
+        (rr.blueprint.TimeSeriesView, "jacobian", "cond(J_hat)")]
+    assert layout.time_panel.timeline == "t" and layout.collapse_panels is False

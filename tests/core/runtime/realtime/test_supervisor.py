@@ -147,3 +147,9 @@ def test_shutdown_runs_every_step_and_returns_the_first_error():
     assert ran == ["halt", "after"] and supervisor.stop.is_set()
     assert isinstance(late, KeyboardInterrupt) and str(late) == "second Ctrl-C"
     assert supervisor.shutdown(lambda: None, lambda: None) is None
+
+
+def test_a_thread_failure_names_its_thread_and_exits_as_a_stage_failure():
+    failure = StageThreadFailed("estimator", ValueError("singular"))
+    assert failure.thread == "estimator" and failure.exit_code == ExitCode.STAGE_FAILED
+    assert str(failure) == "estimator thread failed: ValueError: singular"

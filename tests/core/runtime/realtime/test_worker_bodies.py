@@ -71,8 +71,11 @@ def test_the_arm_thread_samples_the_joints_at_every_tick(monkeypatch):
     commands = SimpleNamespace(read_state=lambda: next(readings))
     history, state, ticker = JointHistory(), SharedState(), Ticker(10.0, 10.5)
     relay = SimpleNamespace(forward_until=forwarded.append)
-    monkeypatch.setattr(workers, "CommandRelay", lambda *args: relay)
-    arm_worker(commands, history, state, ticker, 0.1, metrics(), None)  # type: ignore[arg-type]
+    made = []
+    monkeypatch.setattr(workers, "CommandRelay", lambda *args: made.append(args) or relay)
+    m = metrics()
+    arm_worker(commands, history, state, ticker, 0.1, m, None)  # type: ignore[arg-type]
+    assert made == [(commands, state, 0.1, m)]
     assert forwarded == [10.0, 10.5]  # the relay forwards commands until each tick
     assert len(history) == 2 and history.state_at(1.5).seq == 2
     latest = state.joints.latest()
@@ -88,10 +91,16 @@ class FakeRun:
         self.sampled_with, self.offered, self.commanded = [], [], []
         self.sampler = SimpleNamespace(sample=self._sample)
         self.feed = SimpleNamespace(offer=self._offer)
-        self.timer = SimpleNamespace(section=lambda name: contextlib.nullcontext())
+        self.sections: list[str] = []
+        self.timer = SimpleNamespace(section=self._section)
         self.next_command = command
 
+    def _section(self, name):
+        self.sections.append(name)
+        return contextlib.nullcontext()
+
     def read_frame(self, camera):
+        assert camera == "the camera"
         return self.frames.pop(0)
 
     def _sample(self, frame, joints_at, estimate):
@@ -116,8 +125,8 @@ def test_the_features_thread_publishes_each_sample_at_its_frames_capture_time():
     sample = SimpleNamespace(name="sample")
     run, state, ticker, m = FakeRun(frames, [sample, None]), SharedState(), Ticker(1.0, 2.0), metrics()
     state.estimate.publish("J_hat", 4.0)
-    features_worker(run, None, PAIRING, state, ticker, Clock(5.0), m)  # type: ignore[arg-type]
-    assert [estimate for _, estimate in run.sampled_with] == ["J_hat", "J_hat"]  # the outlier gate's estimate
+    features_worker(run, "the camera", PAIRING, state, ticker, Clock(5.0), m)  # type: ignore[arg-type]
+    assert run.sampled_with == [(frames[0], "J_hat"), (frames[1], "J_hat")]  # with the outlier gate's estimate
     published = state.features.latest()
     assert published is not None and published.value is sample and published.timestamp == 4.9
     assert published.seq == 1  # the frame that gave no sample published nothing
@@ -125,9 +134,18 @@ def test_the_features_thread_publishes_each_sample_at_its_frames_capture_time():
     assert ticker.worked == [(1.0, True), (2.0, False)]
 
 
+def test_a_frame_that_gave_no_sample_does_not_end_the_features_thread():
+    frames = [SimpleNamespace(timestamp=1.0), SimpleNamespace(timestamp=2.0)]
+    run, state, ticker = FakeRun(frames, [None, "sample"]), SharedState(), Ticker(1.0, 2.0)
+    features_worker(run, "the camera", PAIRING, state, ticker, Clock(2.0), metrics())  # type: ignore[arg-type]
+    assert ticker.worked == [(1.0, False), (2.0, True)]
+    published = state.features.latest()
+    assert published is not None and published.value == "sample"
+
+
 def test_the_features_thread_samples_without_an_estimate_before_the_first():
     run, state = FakeRun([SimpleNamespace(timestamp=1.0)], [None]), SharedState()
-    features_worker(run, None, PAIRING, state, Ticker(1.0), Clock(1.0), metrics())  # type: ignore[arg-type]
+    features_worker(run, "the camera", PAIRING, state, Ticker(1.0), Clock(1.0), metrics())  # type: ignore[arg-type]
     assert run.sampled_with[0][1] is None
 
 
@@ -173,6 +191,30 @@ def test_the_controller_thread_commands_from_the_latest_of_everything():
             step.position_limited) == (10.0, features, 7, None, "J_hat", published.seq, (1,))
     np.testing.assert_array_equal(step.u, [0.1, 0.2])
     assert list(m.feature_use) == [pytest.approx(0.1)]  # the features' age when used
+    assert run.sections == ["controller"]  # the law's time is the controller's in the timing report
+
+
+@pytest.mark.parametrize("body", ["arm", "controller"])
+def test_a_thread_given_a_priority_raises_its_own_with_its_ticker_stats(monkeypatch, body):
+    raised = []
+    monkeypatch.setattr(workers, "raise_thread_priority", lambda stats, priority: raised.append((stats, priority)))
+    ticker, state = Ticker(), SharedState()
+    if body == "arm":
+        arm_worker(None, JointHistory(), state, ticker, 0.1, metrics(), 42)  # type: ignore[arg-type]
+    else:
+        controller_worker(FakeRun(), state, ticker, Clock(0.0), None, metrics(), 42)  # type: ignore[arg-type]
+    assert raised == [(ticker.stats, 42)]
+
+
+def test_each_controller_tick_reports_its_own_start():
+    state = SharedState()
+    state.estimate.publish("J_hat", 9.0)
+    state.joints.publish(joints(9.95), 9.95)
+    run, ticker = FakeRun(command=SimpleNamespace(u=np.zeros(2), reason=None, position_limited=())), Ticker(3.0, 4.0)
+    controller_worker(run, state, ticker, Clock(10.0), SimpleNamespace(put=lambda step: None), metrics(),  # type: ignore[arg-type]
+                      None)
+    assert ticker.worked == [(3.0, True), (4.0, True)]
+
 
 
 def test_the_controller_thread_without_features_commands_with_none_and_measures_no_age():
@@ -211,6 +253,8 @@ def test_a_frame_newer_than_every_joint_sample_waits_for_the_next():
     assert waited == [(state.joints.latest_seq(), 0.05)] and counts == {"interpolated": 1}
     assert JointPairing(history, state.joints, 0.05, counts).joints_at(1.0).timestamp == 1.0
     assert counts == {"interpolated": 1, "exact": 1}
+    JointPairing(history, state.joints, 0.05, counts).joints_at(1.75)
+    assert counts == {"interpolated": 2, "exact": 1}
 
 
 def test_a_frame_with_no_joint_state_to_pair_is_an_error():

@@ -5,6 +5,7 @@ none while the arm was told zero or before hold_s, and the controller's next com
 rest after it."""
 
 import numpy as np
+import pytest
 
 from uvs_core.runtime.commands import ArmCommands
 from uvs_core.runtime.realtime.metrics import RealtimeMetrics
@@ -109,3 +110,52 @@ def test_after_the_watchdog_the_controllers_commands_ramp_from_rest():
     publish(state, commands, [1.0, 0.0])
     r.forward_until(clock())
     np.testing.assert_allclose(arm.sent[-1], [0.4, 0.0])
+
+
+def test_superseded_commands_add_up_over_forwards():
+    r, commands, state, arm, clock, metrics = relay()
+    for _ in range(2):
+        for u in ([0.1, 0.0], [0.2, 0.0], [0.3, 0.0]):
+            publish(state, commands, u)
+        r.forward_until(clock())
+    assert metrics.commands_superseded == 4 and len(arm.sent) == 2
+
+
+def test_the_command_latency_is_the_relay_clock_since_its_publication():
+    r, commands, state, arm, clock, metrics = relay()
+    published = publish(state, commands, [0.5, 0.0])
+    clock.t = published.published_at + 0.004
+    r.forward_until(clock.t)
+    assert list(metrics.command_latency) == [pytest.approx(0.004)]
+
+
+def test_a_relay_that_never_forwarded_a_command_never_stops_the_arm():
+    r, commands, state, arm, clock, metrics = relay()
+    clock.t += 10 * HOLD_S
+    r.forward_until(clock())
+    assert arm.sent == [] and metrics.watchdog_stops == 0
+
+
+def test_the_watchdog_waits_for_more_than_hold_s_and_names_the_silence():
+    r, commands, state, arm, clock, metrics = relay()
+    r.hold_s = 0.25  # 100.25 - 100.0 is exactly 0.25 in floating point
+    publish(state, commands, [0.5, 0.0])
+    r.forward_until(clock())
+    clock.t += 0.25
+    r.forward_until(clock())
+    assert metrics.watchdog_stops == 0  # silent for hold_s, not more
+    clock.t += 0.5
+    r.forward_until(clock())
+    assert metrics.watchdog_stops == 1
+    stop = commands.take_received()[-1]
+    assert (stop["cause"], stop["reason"]) == ("watchdog", "no command for 750 ms")
+
+
+def test_each_silence_while_moving_counts_one_watchdog_stop():
+    r, commands, state, arm, clock, metrics = relay()
+    for _ in range(2):
+        publish(state, commands, [0.5, 0.0])
+        r.forward_until(clock())
+        clock.t += 2 * HOLD_S
+        r.forward_until(clock())
+    assert metrics.watchdog_stops == 2 and arm.sent[-1] == [0.0, 0.0]
