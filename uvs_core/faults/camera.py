@@ -88,8 +88,7 @@ class FaultInjectingCamera(CameraDriver):
         if delivery.fault is not None:
             self.injected[delivery.fault] += 1
         if delivery.kind != "new":
-            if self.last is None:  # choose() delivers the first read as new
-                raise RuntimeError(f"fault_injecting_camera: a {delivery.kind} frame before any frame was delivered")
+            assert self.last is not None, "choose() delivers the first read as new"
             if delivery.kind == "repeat":
                 return self.last
             image, timestamp = self.last.image, raw.timestamp  # frozen

@@ -70,7 +70,8 @@ def _span(centre: float, half: float, size: int) -> np.ndarray:
 
 
 def _interval_coverage(pixels: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    return np.clip(np.minimum(pixels + 1.0, hi) - np.maximum(pixels, lo), 0.0, 1.0)
+    """The part of each pixel [p, p + 1) inside [lo, hi]: in (0, 1] for the pixels _span gives."""
+    return np.minimum(pixels + 1.0, hi) - np.maximum(pixels, lo)
 
 
 def _blend(image: np.ndarray, rows: np.ndarray, cols: np.ndarray, coverage: np.ndarray, grey: float) -> None:

@@ -184,6 +184,5 @@ class Distractor(ImageFault):
                 return point
             if gap > best_gap:
                 best, best_gap = point, gap
-        if best is None:  # every gap is finite, so the first try is kept at least
-            raise RuntimeError("distractor: no placement tried")
+        assert best is not None, "every gap is finite, so the first try is kept at least"
         return best
