@@ -160,12 +160,6 @@ class Labeller:
             hidden[label] = ((float(z.real), float(z.imag)), self._whole[label].mass * abs(a) ** 2)
         return hidden
 
-    def label(self, detection: Detection, timestamp: float = 0.0) -> Labelling:
-        """The labels of this frame's blobs; `timestamp` (s) of the frame dates the velocities."""
-        result = self.propose(detection, timestamp)
-        self.accept(result, timestamp)
-        return result
-
     def propose(self, detection: Detection, timestamp: float) -> Labelling:
         """The labels of this frame's blobs, leaving the tracking state as it was (see `accept`)."""
         good, border = detection.with_status("ok"), detection.with_status("border")
