@@ -81,11 +81,9 @@ class Stage(ABC, Generic[ConfigT]):
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         if "Config" in cls.__dict__:
-            base = next((b.__name__ for b in cls.__bases__ if issubclass(b, Stage)), "Stage")
             raise TypeError(f"{cls.__module__}.{cls.__qualname__}: give the Config as the generic parameter, not in "
                             f"the class body: define `class {cls.__name__}Config(StageConfig)` (or a subclass of "
-                            f"the Config you extend) at module level and write "
-                            f"`class {cls.__name__}({base}[{cls.__name__}Config])`")
+                            f"the Config you extend) at module level and write {_declaration_with_config(cls)}")
         generic = _config_parameter(cls)
         if generic is not None:
             cls.Config = generic
@@ -100,6 +98,18 @@ class Stage(ABC, Generic[ConfigT]):
         numbers use context.rng, so that schedule.seed fixes the run; override to check what the
         stage needs (call super())."""
         self.context = context
+
+
+def _declaration_with_config(cls) -> str:
+    """How to declare `cls` with its own Config: as its base's generic parameter, or, for a base
+    that fixed its Config (a concrete plugin), as that of the generic class it derives from."""
+    base = next((b for b in cls.__bases__ if issubclass(b, Stage)), Stage)
+    config = f"{cls.__name__}Config"
+    if base.__dict__.get("__parameters__"):
+        return f"`class {cls.__name__}({base.__name__}[{config}])`"
+    generic = next(b for b in base.__mro__ if b.__dict__.get("__parameters__"))
+    return (f"`class {cls.__name__}({base.__name__}, {generic.__name__}[{config}])` ({base.__name__} fixes its "
+            f"Config; the generic {generic.__name__} it derives from takes yours)")
 
 
 def _config_parameter(cls) -> type[StageConfig] | None:

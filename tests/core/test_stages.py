@@ -55,6 +55,26 @@ def test_a_config_in_the_class_body_says_what_to_write(form):
     assert f"`class {name}(Controller[{name}Config])`" in str(raised.value)
 
 
+def test_a_config_in_a_concrete_plugins_subclass_says_to_name_the_generic_class():
+    """A plugin that fixed its Config (rls) takes no parameter: the message names the generic
+    class it derives from, and the declaration it gives works."""
+    from uvs_core.estimation import Estimator
+    from uvs_plugins.estimators.rls import RecursiveLeastSquares, RlsConfig
+
+    with pytest.raises(TypeError) as raised:
+        class Wider(RecursiveLeastSquares):  # noqa: F841
+            Config = RlsConfig
+    assert "write `class Wider(RecursiveLeastSquares, Estimator[WiderConfig])`" in str(raised.value)
+
+    class WiderConfig(RlsConfig):
+        extra: int = 3
+
+    class Wider(RecursiveLeastSquares, Estimator[WiderConfig]):
+        name = "wider_rls"
+
+    assert Wider.Config is WiderConfig and Wider().config.extra == 3 and Wider().config.forgetting == 0.95
+
+
 def test_a_generic_stage_is_extended_with_more_options():
     class MoreConfig(ProportionalConfig):
         extra: int = Field(3, description="one more option")
