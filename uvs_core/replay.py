@@ -24,8 +24,8 @@ import numpy as np
 from pydantic import ValidationError
 
 from .bench.report import J_ERROR_LABEL
-from .config.load import apply_overrides, describe
-from .config.yaml_positions import parse_yaml
+from .config.load import apply_overrides, describe, read_text_file
+from .config.yaml_positions import PositionedYaml, parse_yaml
 from .context import RunContext, seeded_rng
 from .errors import ConfigError, ExitCode, UvsError
 from .host import PluginHost
@@ -102,7 +102,7 @@ class ReplayResult:
 def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, overrides: list[str]):
     """The estimator to replay, built and validated like a pipeline's: the recorded block (or
     `estimator_type` with its defaults) with the overrides applied; and the run's seed."""
-    doc = parse_yaml((run_dir / "pipeline.yaml").read_text(), str(run_dir / "pipeline.yaml"))
+    doc = recorded_pipeline(run_dir)
     if estimator_type is not None:
         doc.data["estimator"] = {"type": estimator_type}
     not_estimator = [o for o in overrides if not o.startswith("estimator.")]
@@ -110,7 +110,10 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
         raise ConfigError.at(f"--set {not_estimator[0]!r}", "replay takes estimator options, e.g. "
                              "--set estimator.forgetting=0.9")
     apply_overrides(doc, overrides)
-    block = doc.data["estimator"]
+    block = doc.data.get("estimator")
+    if not isinstance(block, dict) or "type" not in block:
+        raise ConfigError.at("estimator", "the recorded pipeline has no estimator block with a type: "
+                             "give --estimator TYPE", doc.filename)
     try:
         cls = host.registry.get("estimator", block["type"])
     except KeyError as exc:
@@ -123,8 +126,17 @@ def load_estimator(run_dir: Path, host: PluginHost, estimator_type: str | None, 
     return as_kind(cls(config), JacobianEstimator), int((doc.data.get("schedule") or {}).get("seed", 0))
 
 
+def recorded_pipeline(run_dir: Path) -> PositionedYaml:
+    """The run's pipeline.yaml, a mapping of sections, or a ConfigError naming the file."""
+    path = run_dir / "pipeline.yaml"
+    doc = parse_yaml(read_text_file(path, "pipeline file"), str(path))
+    if not isinstance(doc.data, dict):
+        raise ConfigError.at("", "a pipeline file must be a mapping of sections", f"{path}:1:1")
+    return doc
+
+
 def recorded_estimator_type(run_dir: Path) -> str:
-    block = parse_yaml((run_dir / "pipeline.yaml").read_text(), str(run_dir / "pipeline.yaml")).data.get("estimator")
+    block = recorded_pipeline(run_dir).data.get("estimator")
     return str(block.get("type", "?")) if isinstance(block, dict) else "?"
 
 

@@ -31,7 +31,7 @@ def builder():
     return MessageBuilder(get_typestore(Stores.ROS2_JAZZY))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # built in each test, so mutation testing sees every test that reads a message run through row()
 def messages(builder):
     return {m.topic: m.message for m in builder.row(INTEGRAL_ROW, first=True)}
 
@@ -105,3 +105,12 @@ def test_a_run_directorys_steps_and_frames_in_time_order(builder, tmp_path):
     assert steps == [nanoseconds(t) for t in (0.0, 0.02, 0.04)]
     assert [m.time_ns for m in exported if m.topic == "/uvs/features_goal"] == [0]  # the first step only
     assert nanoseconds(1.5e-9) == 2 and nanoseconds(2.4e-9) == 2  # rounded to the nearest ns, not cut
+
+
+def test_each_message_carries_its_own_column_of_the_row(builder):
+    row = {**INTEGRAL_ROW, "q_dot": [0.5, -0.25, 2.0], "error_px": 3.5}
+    messages = {m.topic: m.message for m in builder.row(row, first=True)}
+    joints = messages["/uvs/joint_states"]
+    assert joints.name == ["joint_1", "joint_2", "joint_3"]
+    assert joints.position.tolist() == [0, 1, 2] and joints.velocity.tolist() == [0.5, -0.25, 2.0]
+    assert messages["/uvs/error_px"].data == 3.5 and messages["/uvs/cond_j_hat"].data == 7

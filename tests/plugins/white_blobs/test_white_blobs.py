@@ -229,6 +229,16 @@ def test_a_missing_dot_is_reported_with_the_count():
     assert features.lost_reason.startswith("found 3 blobs, expected 4")
 
 
+def test_two_dots_lost_while_tracking_are_each_named_in_one_reason():
+    extractor = WhiteBlobs()
+    centres = square_target()
+    track(extractor, [centres])
+    features = extract(scene(centres[[0, 3]], dot_radii(2)), extractor)
+    assert features.valid.tolist() == [True, False, False, True]
+    first, second = features.lost_reason.split("; ")
+    assert first.startswith("dot 2 not found within") and second.startswith("dot 3 not found within")
+
+
 def test_a_dot_lost_while_tracking_is_named_and_regained_through_the_cue():
     extractor = WhiteBlobs()
     centres = square_target()
