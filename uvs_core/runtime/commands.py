@@ -10,8 +10,10 @@ ArmCommands owns the three things that must agree on what the arm was last told:
 A command is limited, then forwarded (`send` does both at once, for one thread). The realtime
 schedule limits in the controller thread and forwards in the arm thread; every zero sent
 outside the guard's ramp (a stop for safety, the arm thread's watchdog, a stop) starts a new
-epoch, and a command limited in an older epoch is limited again, from rest, before it is sent:
-the guard always ramps from what the arm was really told last.
+epoch, and a command limited in an older epoch is limited again, from rest, before it is sent.
+A command ramped from one the arm never received (the relay forwards only the newest, and a
+newer one superseded it) is limited again from what the arm was last sent: the guard always
+ramps from what the arm was really told last.
 
 Every command the driver received is kept, with its time and cause, until the recorder takes it
 (`take_received`) for commands.jsonl: the acceleration the arm was really asked for can be
@@ -43,6 +45,7 @@ class GuardedCommand:
     requested : (n,) rad/s, what was asked for (zero for a stop), to limit again after a stop
     q : (n,) rad, the joint positions it was limited at
     epoch : the epoch of ArmCommands it was limited in
+    ramped_from : (n,) rad/s, the command the guard ramped from (None for a zero for safety)
     reason : why it is a zero for safety (None for a command of the law)
     cause : what asked for it, for commands.jsonl ("control", "probe", "brake", "unwind", "safety_zero", "watchdog")
     position_limited : the joints the guard held back by their position bound (indices)
@@ -55,6 +58,7 @@ class GuardedCommand:
     reason: str | None = None
     cause: str = "control"
     position_limited: tuple[int, ...] = ()
+    ramped_from: np.ndarray | None = None
 
 
 @dataclass
@@ -63,6 +67,7 @@ class CommandCounts:
 
     safety_zeros: int = 0  # zeros for safety (features lost or stale, a bad command, a watchdog)
     relimited_after_stop: int = 0  # commands limited before a stop, limited again from rest
+    relimited_after_superseded: int = 0  # ramped from a command never sent (superseded), limited again
     dropped_after_halt: int = 0
     driver_clamped: int = 0  # commands the driver changed (the guard should have kept them within its limits)
 
@@ -78,6 +83,7 @@ class ArmCommands:
         self._guard_lock = threading.Lock()  # the guard and the epoch
         self._driver_lock = threading.Lock()  # the driver, the latch and the commands received
         self._epoch = 0
+        self._forwarded = np.zeros_like(guard.previous)  # the last command forwarded, as the guard allowed it
         self._halted = False
         self._now: Callable[[], float] | None = None  # the run's clock, for the times of the commands received
         self._received: collections.deque[dict] = collections.deque()
@@ -90,9 +96,10 @@ class ArmCommands:
     def limit(self, u, q: np.ndarray, cause: str = "control") -> GuardedCommand:
         """`u` (n,) rad/s limited by the guard at joint positions `q` (n,) rad."""
         with self._guard_lock:
+            ramped_from = self.guard.previous.copy()
             u_limited = self.guard.limit(u, q)
             return GuardedCommand(u_limited, np.asarray(u, float), q, self._epoch, cause=cause,
-                                  position_limited=self.guard.position_limited)
+                                  position_limited=self.guard.position_limited, ramped_from=ramped_from)
 
     def safety_zero(self, reason: str, cause: str = "safety_zero") -> GuardedCommand:
         """A zero for safety: not ramped (moving on along a command computed from features that
@@ -112,13 +119,20 @@ class ArmCommands:
                 return None
             with self._guard_lock:
                 u, relimited = command.u, command.epoch != self._epoch
+                superseded = (not relimited and command.ramped_from is not None
+                              and not np.array_equal(command.ramped_from, self._forwarded))
                 if relimited:  # the arm was stopped after this was limited
                     u = self.guard.limit(command.requested, command.q)
                     self.counts.relimited_after_stop += 1
+                elif superseded:  # ramped from a command the arm never got: ramp from the one it did
+                    self.guard.previous = self._forwarded.copy()
+                    u = self.guard.limit(command.requested, command.q)
+                    self.counts.relimited_after_superseded += 1
+                self._forwarded = u
                 if command.reason is not None:  # a zero for safety: the guard starts from rest, as the arm does
                     self._rest()
             sent = self.arm.send_velocity(u)
-            self._keep(sent, command.cause, command.reason, relimited)
+            self._keep(sent, command.cause, command.reason, relimited, superseded)
         if not np.array_equal(sent, u):
             self.counts.driver_clamped += 1
         return sent
@@ -166,14 +180,18 @@ class ArmCommands:
 
     def _rest(self) -> None:
         self.guard.stopped()
+        self._forwarded = np.zeros_like(self.guard.previous)
         self._epoch += 1
 
-    def _keep(self, u: np.ndarray, cause: str, reason: str | None = None, relimited: bool = False) -> None:
+    def _keep(self, u: np.ndarray, cause: str, reason: str | None = None, relimited: bool = False,
+              superseded: bool = False) -> None:
         entry = {"t": self._time(), "u": u, "cause": cause}
         if reason is not None:
             entry["reason"] = reason
         if relimited:
             entry["relimited_after_stop"] = True
+        if superseded:
+            entry["relimited_after_superseded"] = True
         self._received.append(entry)
 
     def _time(self) -> float | None:

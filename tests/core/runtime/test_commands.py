@@ -85,6 +85,25 @@ def test_a_safety_zero_is_sent_at_once_and_the_next_command_ramps_from_rest():
     assert commands.counts.safety_zeros == 1
 
 
+def test_a_command_ramped_from_a_superseded_one_is_limited_again_from_the_one_sent():
+    """The realtime relay forwards only the newest command: the controller limited two, each
+    ramped from the one before; the arm gets only the second, which must not make the step of
+    two. The ones limited after it ramp on from what was really sent."""
+    arm = RecordingArm()
+    commands = commands_for(arm, a_max=10.0)  # 0.2 rad/s a period
+    q = np.zeros(2)
+    commands.limit(np.array([1.0, 1.0]), q)  # 0.2, never forwarded
+    newer = commands.limit(np.array([1.0, -1.0]), q)  # ramped from the 0.2 it supersedes
+    queued = commands.limit(np.array([1.0, -1.0]), q)  # limited before newer was forwarded
+    np.testing.assert_allclose(commands.forward(newer), [0.2, -0.2])
+    np.testing.assert_allclose(commands.forward(queued), [0.4, -0.4])
+    assert commands.counts.relimited_after_superseded == 2 and commands.counts.relimited_after_stop == 0
+    np.testing.assert_allclose(commands.send(np.array([1.0, -1.0]), q), [0.6, -0.6])  # in step again
+    assert commands.counts.relimited_after_superseded == 2
+    received = commands.take_received()
+    assert [entry.get("relimited_after_superseded") for entry in received] == [True, True, None]
+
+
 def test_a_command_limited_before_a_stop_is_limited_again_from_rest_when_forwarded():
     """The realtime race: the controller thread limited a command from the speed before, then
     the arm thread's watchdog stopped the arm; the command must not jump back to that speed."""
@@ -241,7 +260,7 @@ def test_the_commands_received_are_stamped_with_the_runs_clock():
     received = commands.take_received()
     assert [(c["t"], c["cause"]) for c in received] == [(None, "control"), (1.5, "probe"), (2.5, "halt")]
     np.testing.assert_array_equal(received[1]["u"], [0.2, 0.2])
-    assert "reason" not in received[0] and "relimited_after_stop" not in received[0]
+    assert all(set(c) == {"t", "u", "cause"} for c in received)  # no reason, nothing limited again
 
 
 def test_a_halt_never_raises_when_the_runs_clock_cannot_tell_the_time():

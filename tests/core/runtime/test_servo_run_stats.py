@@ -37,7 +37,8 @@ def test_a_runs_faults_command_counts_and_command_times_reach_the_summary(uvs_ho
     assert commands and len(commands) > summary["steps"]
     zeros = sum(command["cause"] == "safety_zero" for command in commands)  # stale features: a dropped frame
     assert zeros > 0 and summary["command_path"] == {"safety_zeros": zeros, "relimited_after_stop": 0,
-                                                     "dropped_after_halt": 0, "driver_clamped": 0}
+                                                     "relimited_after_superseded": 0, "dropped_after_halt": 0,
+                                                     "driver_clamped": 0}
     times = [command["t"] for command in commands]
     assert all(isinstance(t, float) for t in times) and times == sorted(times)
 
