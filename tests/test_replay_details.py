@@ -235,7 +235,8 @@ def test_the_estimator_runs_with_the_recorded_seed_and_its_update_time_is_counte
     assert context.seed == 7 and context.truth is None
     assert context.rng.random(3).tolist() == seeded_rng(7, "estimator").random(3).tolist()
     calls = result.increments + result.initialisations
-    assert result.increments >= 2 and calls * pause <= result.update_wall_s < calls * pause + 0.8
+    # a sleep may end a few microseconds short of its time on the clock that measures it
+    assert result.increments >= 2 and 0.9 * calls * pause <= result.update_wall_s < calls * pause + 0.8
     assert result.update_wall_s <= result.total_wall_s < 60
 
 
