@@ -33,8 +33,11 @@ class IncrementTracker:
 
     A sample of the same image as the frame before is not fed either: from a frozen sensor that
     stamps an old image as new, pairing it with the joints of now would teach the estimator that
-    the joints move nothing (and from a scene that did not move it holds nothing new). The next
-    new image pairs with the last one that was new.
+    the joints move nothing, so the next new image pairs with the last one that was new. With the
+    joints still too, the image is a still scene's, as good as new: the chain moves on to it
+    without an increment, so that the first increment after a pause spans one frame, not the whole
+    pause (a target that starts to move after standing still is seen at its speed, not at the
+    displacement of one frame spread over the pause).
 
     The estimates it returns have seq = the number of increments taken since the estimator was
     initialised (what the record and `uvs replay` pair estimates by) and the timestamp of the
@@ -59,6 +62,8 @@ class IncrementTracker:
             return None
         if sample.same_image:
             self.unchanged += 1
+            if self.previous is not None and _still(self.previous.joints, sample.joints):
+                self.previous = sample
             return None
         previous, self.previous = self.previous, sample
         if previous is None:
@@ -83,6 +88,13 @@ class IncrementTracker:
         while self.fed:
             taken.append(self.fed.popleft())
         return taken
+
+
+STILL_RAD = 1e-6  # joints that moved less than this (an arm at rest, a drive's jitter) change no image
+
+
+def _still(before: JointState, after: JointState) -> bool:
+    return float(np.max(np.abs(after.q - before.q), initial=0.0)) < STILL_RAD
 
 
 @dataclass

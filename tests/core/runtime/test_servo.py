@@ -34,6 +34,29 @@ def test_a_sample_of_the_same_image_is_not_fed_and_the_next_pairs_with_the_last_
     assert (increment.q0.tolist(), increment.q1.tolist(), increment.t0, increment.t1) == ([0.0], [0.2], 1, 3)
 
 
+def test_a_still_scene_moves_the_chain_on_so_the_next_increment_spans_one_frame():
+    # the arm at rest (joints within STILL_RAD) and the same image: a still scene, not a frozen
+    # sensor. A target that then starts to move is seen over one frame, not over the whole pause.
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    tracker.offer(sample([10.0, 20.0], 0.0, 1))
+    for t in (2, 3, 4):
+        assert tracker.offer(sample([10.0, 20.0], 0.0 + 1e-7 * t, t, same_image=True)) is None
+    tracker.offer(sample([10.6, 20.0], 0.0, 5))
+    [increment] = estimator.increments
+    assert (increment.t0, increment.t1, increment.q0.tolist()) == (4, 5, [4e-7]) and tracker.unchanged == 3
+
+
+def test_a_repeated_image_while_the_joints_moved_is_a_frozen_sensor_and_the_chain_stays():
+    estimator = RecordingEstimator()
+    tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
+    tracker.offer(sample([10.0, 20.0], 0.0, 1))
+    tracker.offer(sample([10.0, 20.0], 1e-6, 2, same_image=True))  # STILL_RAD itself counts as moved
+    tracker.offer(sample([10.6, 20.0], 2e-6, 3))
+    [increment] = estimator.increments
+    assert (increment.t0, increment.t1) == (1, 3)
+
+
 def test_an_increment_after_a_broken_chain_is_marked_after_gap_and_only_that_one():
     estimator = RecordingEstimator()
     tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
