@@ -1,14 +1,17 @@
 """The tracking table (docs/tracking.md): examples/track_moving.yaml at target image speeds of about
 10, 30, 60 and 100 px/s (the board at 1/1200 of that in m/s: 0.5 m below a 600 px focal length),
 with added camera latency 0 / 33 / 66 ms (the fault camera's latency, on from the first frame), and
-three estimator + law cells: `ff` (tracking_kalman, feed-forward), `no_ff` (today's pipeline: the
-kalman filter and the plain proportional law) and `oracle` (the true J and target velocity, fed
-forward), each with the target starting to move 0.56 s after its first control step.
-Lockstep on the projection backend, so each run is deterministic.
+four estimator + law cells: `ff` (tracking_kalman, feed-forward), `no_ff` (today's pipeline: the
+kalman filter and the plain proportional law), `oracle` (the true J and target velocity, fed
+forward) and `ff_excited` (ff with a dither for the estimator: the J_hat error along the path),
+each with the target starting to move 0.56 s after its first control step. Lockstep on the
+projection backend, so each run is deterministic; then a realtime run of the 30 px/s case (ff and
+the oracle).
 
-    nice -n 10 python benchmarks/tracking_bench.py [--seeds 1] [--speeds 10 30 60 100]
+    nice -n 10 python benchmarks/tracking_bench.py [--seeds 3] [--speeds 10 30 60 100]
 
-writes benchmarks/results/tracking.json: per cell the tracking score and the median J_hat error.
+writes benchmarks/results/tracking.json: per run the tracking score and the median J_hat error,
+and a summary per speed, latency and cell (medians over the seeds, RMS over the oracle's).
 """
 
 from __future__ import annotations
@@ -38,7 +41,13 @@ PX_S_PER_M_S = 1200.0  # measured: 0.025 m/s -> 30.0 px/s at the goal view
 MOTION_AFTER_FIRST_STEP_S = 0.56
 CELLS = {"ff": [],
          "no_ff": ["estimator={type: kalman, measurement_noise_px: 0.05}", "controller.feed_forward=false"],
-         "oracle": ["estimator={type: tracking_oracle}"]}
+         "oracle": ["estimator={type: tracking_oracle}"],
+         # ff with a dither (persistent excitation) and a faster random walk of J: a constant-velocity
+         # track moves the joints along one direction only, so without it J_hat learns nothing of
+         # how J changes along the path (docs/tracking.md)
+         "ff_excited": ["excitation.amplitude=0.1", "excitation.period_s=0.04", "excitation.fade_below_px=0",
+                        "estimator.state_noise=40"]}
+REALTIME_SPEED_PX_S = 30  # the realtime run's case: ff and the oracle, no added latency
 
 
 def cell_pipeline(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path, name: str,
@@ -61,10 +70,11 @@ def first_step_s(host, latency_ms: int, cell: str, seed: int, runs: Path) -> flo
     return float(read_steps(run_pipeline(pipeline, progress_stream=None).run_dir)[0]["t"])
 
 
-def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path) -> dict:
+def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path, mode: str = "lockstep") -> dict:
     start_s = first_step_s(host, latency_ms, cell, seed, runs) + MOTION_AFTER_FIRST_STEP_S
     pipeline = cell_pipeline(host, speed_px_s, latency_ms, cell, seed, runs,
-                             f"{cell}_{speed_px_s:g}_{latency_ms}_{seed}", f"arm.world.target_motion.start_s={start_s}")
+                             f"{cell}_{speed_px_s:g}_{latency_ms}_{seed}_{mode}",
+                             f"arm.world.target_motion.start_s={start_s}", f"schedule.mode={mode}")
     result = run_pipeline(pipeline, progress_stream=None)
     rows = read_steps(result.run_dir)
     truthful = [r for r in rows if r.get("truth")]
@@ -74,7 +84,7 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
     moving = speed > 0.5 * speed_px_s
     if not moving.any():
         raise SystemExit(f"{cell} at {speed_px_s} px/s, {latency_ms} ms: the target never moved in the run")
-    return {"speed_px_s": speed_px_s, "latency_ms": latency_ms, "cell": cell, "seed": seed,
+    return {"speed_px_s": speed_px_s, "latency_ms": latency_ms, "cell": cell, "seed": seed, "mode": mode,
             "exit_code": result.exit_code, "end_reason": result.summary["end_reason"],
             "true_image_speed_px_s": float(np.median(speed[moving])),
             "motion_starts_after_first_step_s": round(float(truthful[int(np.argmax(moving))]["t"] - rows[0]["t"]), 3),
@@ -85,7 +95,7 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--speeds", type=float, nargs="+", default=[10, 30, 60, 100])
     parser.add_argument("--latencies", type=int, nargs="+", default=[0, 33, 66])
     args = parser.parse_args()
@@ -101,10 +111,35 @@ def main() -> None:
                         shown = ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
                                  "max_error_px", "lost_track_events", "J_hat_error_median")
                         print(json.dumps({k: row[k] for k in shown}), flush=True)
-    starts = {row["motion_starts_after_first_step_s"] for row in rows}
+        # realtime: the first step comes when the wall clock says, so its start is not matched as closely
+        for cell in ("ff", "oracle"):
+            rows.append(run_cell(host, REALTIME_SPEED_PX_S, 0, cell, 0, Path(runs), mode="realtime"))
+            print(json.dumps({k: rows[-1][k] for k in ("mode", "cell", "rms_error_px", "lost_track_events")}), flush=True)
+    starts = {row["motion_starts_after_first_step_s"] for row in rows if row["mode"] == "lockstep"}
     if max(starts) - min(starts) > 0.021:  # a control period, with rounding
         raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")
-    write_results("tracking", {"pipeline": "examples/track_moving.yaml", "rows": rows})
+    write_results("tracking", {"pipeline": "examples/track_moving.yaml", "seeds": args.seeds,
+                               "summary": summary(rows), "rows": rows})
+
+
+def summary(rows: list[dict]) -> list[dict]:
+    """Per lockstep speed, latency and cell, the medians over the seeds, and the RMS over the
+    oracle's (the issue's target: at most 1.5 with feed-forward and no added latency)."""
+    def cells(speed, latency):
+        return {cell: [r for r in rows if (r["mode"], r["speed_px_s"], r["latency_ms"], r["cell"]) ==
+                       ("lockstep", speed, latency, cell)] for cell in CELLS}
+    table = []
+    for speed, latency in sorted({(r["speed_px_s"], r["latency_ms"]) for r in rows if r["mode"] == "lockstep"}):
+        by_cell = cells(speed, latency)
+        oracle_rms = float(np.median([r["rms_error_px"] for r in by_cell["oracle"]]))
+        for cell, cell_rows in by_cell.items():
+            rms = float(np.median([r["rms_error_px"] for r in cell_rows]))
+            table.append({"speed_px_s": speed, "latency_ms": latency, "cell": cell, "runs": len(cell_rows),
+                          "rms_error_px_median": rms, "rms_error_px_max": max(r["rms_error_px"] for r in cell_rows),
+                          "rms_over_oracle": rms / oracle_rms,
+                          "J_hat_error_median": float(np.median([r["J_hat_error_median"] for r in cell_rows])),
+                          "lost_track_events": sum(r["lost_track_events"] for r in cell_rows)})
+    return table
 
 
 if __name__ == "__main__":
