@@ -1,7 +1,10 @@
 """Fit the projection backend's measurement-error model to rendered frames.
 
 Renders sapien_camera frames (640x480, supersample 2) at seeded poses of a wide start
-distribution, runs white_blobs on each (afresh: reset first), and compares every dot's centroid
+distribution and at poses a converging arm passes through (the fast pipeline of
+benchmarks/suites/agreement.yaml in closed loop on the projection backend, wide seeds from 1000 on,
+held out from the agreement's; steps drawn uniformly, so mostly near the goal, where a trial spends
+its time), runs white_blobs on each (afresh: reset first), and compares every dot's centroid
 with what projected_camera predicts without noise (the projected disc's area centroid,
 plugins/projected_sim/optics.py). Each pose has a partner moved so that the dots shift by
 0.02-2 px: how the error of one dot changes with its sub-pixel position sets the correlation
@@ -19,19 +22,24 @@ rho its distance from the principal point (px), e_rho the unit vector away from 
 Writes plugins/projected_sim/feature_error.json (the parameters) and
 benchmarks/results/feature_error.json (the fit's data summary and residuals).
 
-    .venv/bin/python benchmarks/fit_feature_error.py [--poses 150]
+    .venv/bin/python benchmarks/fit_feature_error.py [--poses 150] [--loop-trials 10 --loop-poses 15]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 from results_file import write_results
 
+from uvs_core.bench.agreement import world_trials
+from uvs_core.bench.trials import run_trial
+from uvs_core.host import PluginHost
 from uvs_core.resources import Resources
 from uvs_plugins.projected_sim.error_model import FeatureErrorModel, dot_descriptors
 from uvs_plugins.projected_sim.optics import dot_images
@@ -40,6 +48,8 @@ from uvs_plugins.sapien_sim.geometry.scenario import PAPER_DESIRED_JOINTS, Start
 from uvs_plugins.white_blobs import WhiteBlobs
 
 MODEL_FILE = Path(__file__).resolve().parent.parent / "plugins" / "projected_sim" / "feature_error.json"
+AGREEMENT_SUITE = Path(__file__).resolve().parent / "suites" / "agreement.yaml"
+LOOP_FIRST_SEED = 1000  # the closed-loop poses' trials: not the agreement's seeds (0-49), which check the fit
 POSES = StartDistribution(roll_deg=(-120, 120), tilt_deg=30, lateral_m=0.12, distance_m=(0.35, 1.0), margin_px=10)
 
 
@@ -65,7 +75,21 @@ def partner(arm, q: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, f
     return q + direction * shift / np.abs(motion.reshape(-1, 2)).max(), shift
 
 
-def gather(poses: int, seed: int) -> dict:
+def loop_poses(trials: int, per_trial: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Joint states of closed-loop projected trials of the fast pipeline, per_trial from each, drawn
+    uniformly over its control steps."""
+    poses = []
+    with tempfile.TemporaryDirectory() as runs:
+        planned = world_trials(AGREEMENT_SUITE, PluginHost(), "projected", LOOP_FIRST_SEED + trials, ["fast"], Path(runs))
+        for trial in planned[LOOP_FIRST_SEED:]:
+            row = run_trial(dataclasses.replace(trial, keep_run="all"))
+            steps = (Path(row["run_dir"]) / "steps.jsonl").read_text(encoding="utf-8").splitlines()
+            for index in rng.choice(len(steps), size=min(per_trial, len(steps)), replace=False):
+                poses.append(np.asarray(json.loads(steps[index])["q"], float))
+    return poses
+
+
+def gather(poses: int, looped: list[np.ndarray], seed: int) -> dict:
     resources = Resources()
     arm, camera, extractor = SapienArm(), SapienCamera(), WhiteBlobs()
     arm.connect(resources)
@@ -74,15 +98,16 @@ def gather(poses: int, seed: int) -> dict:
     rows, pairs, renders, lost = [], [], 0, 0
     started = time.perf_counter()
     try:
-        for _ in range(poses):
-            q = random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS, POSES)
+        wide = [random_start(arm.world.geometry, arm.world.truth, rng, PAPER_DESIRED_JOINTS, POSES)
+                for _ in range(poses)]
+        for source, q in [("wide", q) for q in wide] + [("loop", q) for q in looped]:
             q2, _ = partner(arm, q, rng)
             first, second = measure(arm, camera, extractor, q), measure(arm, camera, extractor, q2)
             renders += 2
             if first is None or second is None:
                 lost += 1
                 continue
-            rows.append(first)
+            rows.append({**first, "source": source})
             pairs.append((first, second))
     finally:
         camera.close()
@@ -134,9 +159,12 @@ def fit_length(table: list[dict]) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument("--poses", type=int, default=150, help="pose pairs to render (2 renders each)")
+    parser.add_argument("--loop-trials", type=int, default=10, help="closed-loop projected trials to draw poses from")
+    parser.add_argument("--loop-poses", type=int, default=15, help="poses drawn from each closed-loop trial")
     parser.add_argument("--seed", type=int, default=2023)
     args = parser.parse_args()
-    data = gather(args.poses, args.seed)
+    looped = loop_poses(args.loop_trials, args.loop_poses, np.random.default_rng(args.seed + 1))
+    data = gather(args.poses, looped, args.seed)
     residual, predicted, descriptors = as_arrays(data["rows"])
     model = FeatureErrorModel.fit(residual, predicted, descriptors)
     table = pair_correlation(data["pairs"], model, np.array([0, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.5]))
@@ -155,13 +183,25 @@ def main() -> None:
         "by_radius": binned(left, residual, descriptors[:, 0], [0, 6, 8, 10, 13, 17, 40]),
         "by_tilt_deg": binned(left, residual, np.degrees(descriptors[:, 1]), [0, 5, 10, 15, 20, 30, 60]),
         "by_off_axis_px": binned(left, residual, descriptors[:, 2], [0, 60, 120, 180, 240, 400]),
+        "by_source": {source: by_source(model, [r for r in data["rows"] if r["source"] == source])
+                      for source in ("wide", "loop")},
         "pair_correlation": table,
     }
     print(json.dumps({k: v for k, v in summary.items() if k not in ("pair_correlation",)}, indent=1))
     print("pair correlation", table)
     write_results("feature_error", summary,
-                  note=f"{args.poses} seeded pose pairs (seed {args.seed}) of {POSES.model_dump()}; sapien_camera "
-                       "defaults (640x480, supersample 2), white_blobs defaults, reset before each frame")
+                  note=f"{args.poses} seeded pose pairs (seed {args.seed}) of {POSES.model_dump()} and "
+                       f"{len(looped)} from {args.loop_trials} closed-loop projected fast trials (seeds from "
+                       f"{LOOP_FIRST_SEED}); sapien_camera defaults (640x480, supersample 2), white_blobs defaults, "
+                       "reset before each frame")
+
+
+def by_source(model: FeatureErrorModel, rows: list[dict]) -> dict:
+    """The poses of one source: the residual's std after the bias against the model's sigma there."""
+    residual, predicted, descriptors = as_arrays(rows)
+    left = residual - model.bias(predicted, descriptors)
+    return {"dots": len(residual), "std_after_bias_px": left.std(axis=0).tolist(),
+            "model_sigma_rms_px": float(np.sqrt(np.mean(model.sigma(descriptors) ** 2)))}
 
 
 def binned(left: np.ndarray, residual: np.ndarray, value: np.ndarray, edges: list[float]) -> list[dict]:

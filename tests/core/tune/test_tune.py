@@ -48,6 +48,15 @@ def trial_count(db) -> int:
         return connection.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'").fetchone()[0]
 
 
+def trials_so_far(db) -> int:
+    """trial_count while the study may still be creating its storage: 0 until the file and its
+    tables are there (Optuna creates the file first)."""
+    try:
+        return trial_count(db) if db.exists() else 0
+    except sqlite3.OperationalError:
+        return 0
+
+
 @pytest.mark.slow
 def test_a_five_trial_study_runs_resumes_and_writes_a_pipeline_that_validates(uvs_host, tmp_path):
     (tmp_path / "suite.yaml").write_text(SUITE)
@@ -161,7 +170,7 @@ def test_a_killed_study_stops_its_workers_and_keeps_its_finished_trials(tmp_path
     # a finished trial in the storage, and the workers of the next parameter set running (each set
     # starts a pool of its own: between two sets there are none)
     while time.monotonic() < deadline:
-        if (out / "tiny.db").exists() and trial_count(out / "tiny.db") >= 1:
+        if trials_so_far(out / "tiny.db") >= 1:
             workers = _children(process.pid)
             if workers:
                 break
