@@ -77,12 +77,14 @@ def partner(arm, q: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, f
 
 def loop_poses(trials: int, per_trial: int, rng: np.random.Generator) -> list[np.ndarray]:
     """Joint states of closed-loop projected trials of the fast pipeline, per_trial from each, drawn
-    uniformly over its control steps."""
+    uniformly over its control steps. The trials measure exact centroids (error_model: none), so
+    that the poses, and with them the fit, do not depend on the model being fitted."""
     poses = []
     with tempfile.TemporaryDirectory() as runs:
         planned = world_trials(AGREEMENT_SUITE, PluginHost(), "projected", LOOP_FIRST_SEED + trials, ["fast"], Path(runs))
         for trial in planned[LOOP_FIRST_SEED:]:
-            row = run_trial(dataclasses.replace(trial, keep_run="all"))
+            row = run_trial(dataclasses.replace(trial, keep_run="all",
+                                                overrides=(*trial.overrides, "camera.error_model=none")))
             steps = (Path(row["run_dir"]) / "steps.jsonl").read_text(encoding="utf-8").splitlines()
             for index in rng.choice(len(steps), size=min(per_trial, len(steps)), replace=False):
                 poses.append(np.asarray(json.loads(steps[index])["q"], float))

@@ -53,7 +53,6 @@ task:
     unwind: true                # a wrist blocked at its +-2 pi limit turns by 2 pi the other way (docs/limits.md)
 
 schedule:
-  seed: 1                       # seed 0's error field leaves this start in the blend law's trap at 0.25 px (docs/projected.md)
   mode: lockstep
   control_period_s: 0.02
   estimator_period_s: 0.04

@@ -53,7 +53,6 @@ task:
     lost_px: 20.0
 
 schedule:
-  seed: 1                           # seed 0's error field lets the track drift to 1 px (docs/tracking.md)
   mode: lockstep
   control_period_s: 0.02
   estimator_period_s: 0.02

@@ -94,7 +94,7 @@ STILL_RAD = 1e-6  # joints that moved less than this (an arm at rest, a drive's 
 
 
 def _still(before: JointState, after: JointState) -> bool:
-    return float(np.max(np.abs(after.q - before.q), initial=0.0)) < STILL_RAD
+    return float(np.max(np.abs(after.q - before.q))) < STILL_RAD
 
 
 @dataclass

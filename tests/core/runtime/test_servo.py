@@ -39,12 +39,12 @@ def test_a_still_scene_moves_the_chain_on_so_the_next_increment_spans_one_frame(
     # sensor. A target that then starts to move is seen over one frame, not over the whole pause.
     estimator = RecordingEstimator()
     tracker = IncrementTracker(estimator)  # type: ignore[arg-type]
-    tracker.offer(sample([10.0, 20.0], 0.0, 1))
+    tracker.offer(sample([10.0, 20.0], 0.5, 1))
     for t in (2, 3, 4):
-        assert tracker.offer(sample([10.0, 20.0], 0.0 + 1e-7 * t, t, same_image=True)) is None
-    tracker.offer(sample([10.6, 20.0], 0.0, 5))
+        assert tracker.offer(sample([10.0, 20.0], 0.5 + 1e-7 * t, t, same_image=True)) is None
+    tracker.offer(sample([10.6, 20.0], 0.5, 5))
     [increment] = estimator.increments
-    assert (increment.t0, increment.t1, increment.q0.tolist()) == (4, 5, [4e-7]) and tracker.unchanged == 3
+    assert (increment.t0, increment.t1, increment.q0.tolist()) == (4, 5, [0.5 + 4e-7]) and tracker.unchanged == 3
 
 
 def test_a_repeated_image_while_the_joints_moved_is_a_frozen_sensor_and_the_chain_stays():
