@@ -55,11 +55,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     args = parser.parse_args()
-    table = []
+    table, host = [], PluginHost()
     with tempfile.TemporaryDirectory() as runs:
         for world in WORLDS:
             collected, near_goal = [], []
-            for trial in world_trials(SUITE, PluginHost(), world, args.seeds, ["fast"], Path(runs)):
+            for trial in world_trials(SUITE, host, world, args.seeds, ["fast"], Path(runs)):
                 row = run_trial(dataclasses.replace(trial, keep_run="all"))
                 errors, near = step_errors(Path(row["run_dir"]))
                 collected.append(errors)

@@ -8,7 +8,7 @@ each with the target starting to move 0.56 s after its first control step. Locks
 projection backend, so each run is deterministic; then a realtime run of the 30 px/s case (ff and
 the oracle).
 
-    nice -n 10 python benchmarks/tracking_bench.py [--seeds 3] [--speeds 10 30 60 100]
+    nice -n 10 python benchmarks/tracking_bench.py [--seeds 5] [--speeds 10 30 60 100]
 
 writes benchmarks/results/tracking.json: per run the tracking score and the median J_hat error,
 and a summary per speed, latency and cell (medians over the seeds, RMS over the oracle's).
@@ -95,7 +95,7 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--speeds", type=float, nargs="+", default=[10, 30, 60, 100])
     parser.add_argument("--latencies", type=int, nargs="+", default=[0, 33, 66])
     args = parser.parse_args()
