@@ -134,3 +134,23 @@ def test_latency_compensation_moves_the_features_on_by_the_estimated_target_moti
                               compensate_latency=compensate)
         commander.command(captured, estimate, now_joints, now=1.2)
         np.testing.assert_allclose(controller.inputs[0].f, f_expected, rtol=1e-12)
+
+
+def test_on_a_planned_path_the_law_gets_j_hat_at_an_intermediate_goal_and_j_star_at_the_last():
+    from uvs_core.config.model import ImagePathConfig
+    square = np.array([100.0, 100.0, 200.0, 100.0, 200.0, 200.0, 100.0, 200.0])
+    turned = (300.0 - square.reshape(4, 2)).ravel()  # the same square turned 180 deg about its centre
+    J_hat, J_star = np.full((8, 1), 1.0), np.full((8, 1), 2.0)
+    estimate = JacobianEstimate(J_hat, 0.0, 1)
+    joints = JointState(np.zeros(1), np.zeros(1), 0.0, 0)
+    for f, expected in ((turned, J_hat), (square + 0.01, J_star)):
+        controller = InputsController()
+        commander = Commander(controller, f_star=square, velocity_limits=np.ones(1),  # type: ignore[arg-type]
+                              position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.25,
+                              goal_jacobian=J_star, path=ImagePathConfig(max_rotation_deg=30.0))
+        captured = FeatureSample(Features(f=f, valid=np.ones(4, bool), timestamp=0.0, seq=1),
+                                 JointState(np.zeros(1), np.zeros(1), 0.0, 0))
+        commander.command(captured, estimate, joints, now=0.0)
+        assert commander.planned is not None and commander.planned.at_last == (expected is J_star)
+        assert controller.inputs[0].goal_jacobian is expected
+
