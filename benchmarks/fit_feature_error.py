@@ -81,7 +81,8 @@ def loop_poses(trials: int, per_trial: int, rng: np.random.Generator) -> list[np
     that the poses, and with them the fit, do not depend on the model being fitted."""
     poses = []
     with tempfile.TemporaryDirectory() as runs:
-        planned = world_trials(AGREEMENT_SUITE, PluginHost(), "projected", LOOP_FIRST_SEED + trials, ["fast"], Path(runs))
+        planned = world_trials(AGREEMENT_SUITE, PluginHost(), "projected", LOOP_FIRST_SEED + trials, ["fast"],
+                               Path(runs))
         for trial in planned[LOOP_FIRST_SEED:]:
             row = run_trial(dataclasses.replace(trial, keep_run="all",
                                                 overrides=(*trial.overrides, "camera.error_model=none")))

@@ -70,7 +70,8 @@ def first_step_s(host, latency_ms: int, cell: str, seed: int, runs: Path) -> flo
     return float(read_steps(run_pipeline(pipeline, progress_stream=None).run_dir)[0]["t"])
 
 
-def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path, mode: str = "lockstep") -> dict:
+def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, runs: Path,
+             mode: str = "lockstep") -> dict:
     start_s = first_step_s(host, latency_ms, cell, seed, runs) + MOTION_AFTER_FIRST_STEP_S
     pipeline = cell_pipeline(host, speed_px_s, latency_ms, cell, seed, runs,
                              f"{cell}_{speed_px_s:g}_{latency_ms}_{seed}_{mode}",
@@ -114,7 +115,8 @@ def main() -> None:
         # realtime: the first step comes when the wall clock says, so its start is not matched as closely
         for cell in ("ff", "oracle"):
             rows.append(run_cell(host, REALTIME_SPEED_PX_S, 0, cell, 0, Path(runs), mode="realtime"))
-            print(json.dumps({k: rows[-1][k] for k in ("mode", "cell", "rms_error_px", "lost_track_events")}), flush=True)
+            shown = ("mode", "cell", "rms_error_px", "lost_track_events")
+            print(json.dumps({k: rows[-1][k] for k in shown}), flush=True)
     starts = {row["motion_starts_after_first_step_s"] for row in rows if row["mode"] == "lockstep"}
     if max(starts) - min(starts) > 0.021:  # a control period, with rounding
         raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")

@@ -12,9 +12,9 @@ SUITE = ROOT / "benchmarks" / "suites" / "agreement.yaml"
 
 @pytest.mark.sim
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not yet: on these seeds the projected world converges 6 and 11 % later than the "
-                   "rendered one (the tolerance is 3 %), and the oracle's J_hat error is ~0 on both, so its relative "
-                   "difference is not meaningful; when they agree this test passes and the mark must go")
+@pytest.mark.xfail(strict=True, reason="not yet: on these seeds the projected world converges 6 and 11 % later "
+                   "than the rendered one (the tolerance is 3 %), and the oracle's J_hat error is ~0 on both, so its "
+                   "relative difference is not meaningful; when they agree this test passes and the mark must go")
 def test_projected_trials_agree_with_rendered_ones(uvs_host, tmp_path):
     table = compare(run_worlds(SUITE, uvs_host, 2, ["fast", "oracle"], tmp_path))
     for variant, entry in table.items():
