@@ -17,12 +17,13 @@ import argparse
 import json
 import multiprocessing
 import tempfile
+import time
 from pathlib import Path
 
 from results_file import RESULTS_DIR, provenance, write_results
 
-from uvs_core.bench.agreement import TOLERANCE, WORLDS, compare, measured_trial, world_trials
-from uvs_core.bench.trials import Trial
+from uvs_core.bench.agreement import TOLERANCE, WORLDS, compare, world_trials
+from uvs_core.bench.trials import Trial, run_trial
 from uvs_core.host import PluginHost
 
 SUITE = Path(__file__).resolve().parent / "suites" / "agreement.yaml"
@@ -50,7 +51,9 @@ def read_rows(path: Path) -> dict[tuple, dict]:
 
 def measured(job: tuple[str, Trial, dict]) -> tuple[str, dict]:
     world, trial, code = job
-    row = measured_trial(trial)
+    started = time.process_time()
+    row = run_trial(trial)
+    row["cpu_s"] = time.process_time() - started
     return world, {**{k: row.get(k) for k in KEEP}, **code}
 
 

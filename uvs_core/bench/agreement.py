@@ -38,17 +38,11 @@ def run_worlds(suite_path: Path, host: PluginHost, seeds: int, variants: list[st
     for world in WORLDS:
         rows[world] = []
         for trial in world_trials(suite_path, host, world, seeds, variants, runs_dir):
-            rows[world].append(measured_trial(trial))
+            started = time.process_time()
+            row = run_trial(trial)
+            row["cpu_s"] = time.process_time() - started
+            rows[world].append(row)
     return rows
-
-
-def measured_trial(trial: Trial) -> dict:
-    """The trial's row with the CPU seconds it took in this process (one core): the cost the
-    table compares, which a machine's other load does not change as it changes wall time."""
-    started = time.process_time()
-    row = run_trial(trial)
-    row["cpu_s"] = time.process_time() - started
-    return row
 
 
 def _relative(a: float | None, b: float | None) -> float | None:
