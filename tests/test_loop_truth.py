@@ -200,7 +200,7 @@ def test_a_law_on_the_goal_jacobian_gets_the_one_probed_at_the_goal(fake_host, t
                                    controller="type: proportional, gain: 3.0, jacobian: goal"))
     assert result.exit_code == ExitCode.OK, result.summary["end_reason"]
     goal = json.loads((result.run_dir / "goal.json").read_text())
-    assert len(goal["goal_probes"]) == 6 and np.array(goal["goal_jacobian"]).shape == (8, 6)
+    assert len(goal["goal_probes"]) == 12 and np.array(goal["goal_jacobian"]).shape == (8, 6)  # each joint, each way
     assert goal["goal_probe_time_s"] == result.summary["goal_probe_time_s"] > 0
     assert result.summary["schedule_timing"] is None  # a realtime report only
     assert not (result.run_dir / "camera.avi").exists()  # record.video is off

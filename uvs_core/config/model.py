@@ -97,9 +97,10 @@ class TaskConfig(Strict):
     hold_steps: int = Field(default=3, ge=1,
                             description="consecutive control steps the error must stay below tolerance")
     max_steps: int = Field(default=4000, ge=1, description="control steps before giving up")
-    goal_probe_step_rad: float = Field(default=0.01, gt=0, le=0.2,
+    goal_probe_step_rad: float = Field(default=0.02, gt=0, le=0.2,
                                        description="when the controller uses the goal Jacobian "
-                                       "J*: the move of each joint that probes it at task.desired.from_joints, rad")
+                                       "J*: the move of each joint, each way, that probes it at "
+                                       "task.desired.from_joints (central differences), rad")
     limits: JointLimitsConfig = JointLimitsConfig()
     path: ImagePathConfig | None = Field(default=None, description="plan intermediate image goals from the first "
                                          "image (null: servo straight to f*)")

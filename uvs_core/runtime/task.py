@@ -103,7 +103,11 @@ def _probe_goal_jacobian(session: RunSession, sampler: FeatureSampler, clock, sc
     from ..jacobian import least_squares_jacobian
     n = session.arm.n_joints
     started = clock.now()
-    probes = execute_probes(session, sampler, clock, list(task.goal_probe_step_rad * np.eye(n)), schedule)
+    # Central differences, each joint by +step and by -step: the image map's curvature cancels, so
+    # the step can be large enough that the measurement error does not swamp J*'s weakest
+    # directions (a direction the pseudo-inverse drops is an error the law can never remove).
+    moves = [sign * task.goal_probe_step_rad * axis for axis in np.eye(n) for sign in (1.0, -1.0)]
+    probes = execute_probes(session, sampler, clock, moves, schedule)
     try:
         J_star = least_squares_jacobian(goal.f_star.size, n, probes, "goal Jacobian")
     except ValueError as exc:
