@@ -34,7 +34,8 @@ estimator:
   state_noise: 1.0
   target_velocity_noise_px_s: 20.0
   init: explore
-  explore_step_rad: 0.01
+  explore_step_rad: 0.02           # J0's two weakest directions (4-5 px/rad) measured from 0.1 px moves, not 0.05:
+                                   # along them the feed-forward's error barely shows in the image, so it builds up
 
 controller:
   type: proportional
