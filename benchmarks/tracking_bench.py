@@ -94,6 +94,10 @@ def run_cell(host, speed_px_s: float, latency_ms: int, cell: str, seed: int, run
             **result.summary["tracking"]}
 
 
+def print_row(row: dict, *keys: str) -> None:
+    print(json.dumps({k: row[k] for k in keys}), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
@@ -107,16 +111,13 @@ def main() -> None:
             for latency in args.latencies:
                 for cell in CELLS:
                     for seed in range(args.seeds):
-                        row = run_cell(host, speed, latency, cell, seed, Path(runs))
-                        rows.append(row)
-                        shown = ("speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
-                                 "max_error_px", "lost_track_events", "J_hat_error_median")
-                        print(json.dumps({k: row[k] for k in shown}), flush=True)
+                        rows.append(run_cell(host, speed, latency, cell, seed, Path(runs)))
+                        print_row(rows[-1], "speed_px_s", "latency_ms", "cell", "rms_error_px", "rms_error_all_px",
+                                  "max_error_px", "lost_track_events", "J_hat_error_median")
         # realtime: the first step comes when the wall clock says, so its start is not matched as closely
         for cell in ("ff", "oracle"):
             rows.append(run_cell(host, REALTIME_SPEED_PX_S, 0, cell, 0, Path(runs), mode="realtime"))
-            shown = ("mode", "cell", "rms_error_px", "lost_track_events")
-            print(json.dumps({k: rows[-1][k] for k in shown}), flush=True)
+            print_row(rows[-1], "mode", "cell", "rms_error_px", "lost_track_events")
     starts = {row["motion_starts_after_first_step_s"] for row in rows if row["mode"] == "lockstep"}
     if max(starts) - min(starts) > 0.021:  # a control period, with rounding
         raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")

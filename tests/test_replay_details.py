@@ -40,6 +40,17 @@ def run_dir(tmp_path_factory):
     return record_projected_run(tmp_path_factory.mktemp("replay_survivors"), steps=20)
 
 
+def copied_run(run_dir, tmp_path):
+    """A copy of the recorded run to edit, and its rows."""
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    return copy, read_steps(copy)
+
+
+def write_rows(run, rows) -> None:
+    (run / "steps.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
 def test_without_out_the_command_writes_into_the_run_directory(run_dir, tmp_path, capsys):
     """`uvs replay RUN_DIR`, no --out: the files go to RUN_DIR/replay-TYPE (TYPE the recorded one)."""
     copy = tmp_path / "run"
@@ -98,11 +109,8 @@ def test_an_invalid_option_is_reported_where_it_was_set(run_dir, uvs_host, tmp_p
 def test_a_record_in_which_no_step_is_scored_says_so_with_dashes(run_dir, uvs_host, tmp_path, capsys):
     """Every row's estimate seq one the replay never reaches: nothing is compared, so the
     difference to the recorded estimate is '-', not a number."""
-    cut = tmp_path / "run"
-    shutil.copytree(run_dir, cut)
-    rows = read_steps(cut)
-    (cut / "steps.jsonl").write_text("".join(json.dumps({**r, "J_hat_seq": r["J_hat_seq"] + 1000}) + "\n"
-                                             for r in rows))
+    cut, rows = copied_run(run_dir, tmp_path)
+    write_rows(cut, [{**r, "J_hat_seq": r["J_hat_seq"] + 1000} for r in rows])
     cmd_replay(Namespace(run_dir=cut, estimator="rls", overrides=[], out=tmp_path / "out"), uvs_host)
     lines = capsys.readouterr().out.splitlines()
     assert lines[2] == "                       replayed: -"
@@ -203,12 +211,10 @@ def test_a_folder_without_the_record_or_the_pipeline_is_no_run_directory(run_dir
 
 @pytest.mark.parametrize("rows_without", [slice(None), slice(0, 1)], ids=["every row", "the first row"])
 def test_a_record_without_increments_is_refused_with_what_to_do(run_dir, tmp_path, uvs_host, rows_without):
-    copy = tmp_path / "run"
-    shutil.copytree(run_dir, copy)
-    rows = read_steps(copy)
+    copy, rows = copied_run(run_dir, tmp_path)
     for row in rows[rows_without]:
         del row["increments"]
-    (copy / "steps.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_rows(copy, rows)
     with pytest.raises(UvsError) as raised:
         replay(copy, uvs_host)
     assert str(raised.value) == (f"{copy}: the record has no increments (record format 1, before uvs recorded "
@@ -244,13 +250,11 @@ def test_a_truth_reading_estimator_sees_the_truth_of_the_row_it_replays(run_dir,
     """tracking_oracle reads the current row's true J: replayed, its estimate is exact on every
     row whose increment it took with that row's truth; a row recorded without truth leaves the
     last one current."""
-    copy = tmp_path / "run"
-    shutil.copytree(run_dir, copy)
-    rows = read_steps(copy)
+    copy, rows = copied_run(run_dir, tmp_path)
     moved = [k for k, row in enumerate(rows) if row["increments"]]
     for k in moved[1::3]:
         rows[k]["truth"] = None
-    (copy / "steps.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_rows(copy, rows)
     result = replay(copy, uvs_host, "tracking_oracle")
     exact = [result.steps[k]["error_replayed"] for k in moved if rows[k]["truth"] is not None]
     assert len(exact) >= 4 and max(exact) < 1e-12
@@ -284,13 +288,11 @@ def test_an_unknown_key_of_a_nested_block_is_named_with_that_blocks_keys(tmp_pat
 def test_a_reinitialised_oracle_starts_from_the_truth_of_its_row(run_dir, tmp_path, uvs_host):
     """A re-probe's row carries estimator_init: the oracle's initialize reads that row's true J,
     so its first estimate after the re-probe is exact."""
-    copy = tmp_path / "run"
-    shutil.copytree(run_dir, copy)
-    rows = read_steps(copy)
+    copy, rows = copied_run(run_dir, tmp_path)
     later = len(rows) // 2
     rows[later] = {**rows[later], "estimator_init": rows[0]["estimator_init"], "increments": [], "J_hat_seq": 0}
     assert rows[later]["truth"]["J"] != rows[0]["truth"]["J"]
-    (copy / "steps.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_rows(copy, rows)
     result = replay(copy, uvs_host, "oracle")
     assert result.initialisations == 2 and result.steps[later]["error_replayed"] == 0.0
 
@@ -298,11 +300,9 @@ def test_a_reinitialised_oracle_starts_from_the_truth_of_its_row(run_dir, tmp_pa
 def test_a_null_in_a_recorded_estimate_or_joint_position_reads_as_nan(run_dir, tmp_path, uvs_host):
     """The recorded J_hat with a null (an estimate that was not finite) is compared as NaN, not
     refused; a null joint position is NaN in the truth's table of positions."""
-    copy = tmp_path / "run"
-    shutil.copytree(run_dir, copy)
-    rows = read_steps(copy)
+    copy, rows = copied_run(run_dir, tmp_path)
     rows[3] = {**rows[3], "J_hat": nulled(rows[3]["J_hat"], 0, 0)}
-    (copy / "steps.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_rows(copy, rows)
     steps = replay(copy, uvs_host).steps
     assert math.isnan(steps[3]["max_abs_diff"]) and not math.isnan(steps[2]["max_abs_diff"])
     truth = RecordedTruth([{**rows[0], "q": nulled(rows[0]["q"], 1)}, rows[1]])
