@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -127,23 +128,32 @@ def main() -> None:
 
 def summary(rows: list[dict]) -> list[dict]:
     """Per lockstep speed, latency and cell, the medians over the seeds, and the RMS over the
-    oracle's (the issue's target: at most 1.5 with feed-forward and no added latency)."""
+    oracle's (the issue's target: at most 1.5 with feed-forward and no added latency). A run that
+    never settled has no RMS after settling: it counts as worse than every run that did (a median
+    or maximum that lands on one is null) and is counted in `never_settled`."""
     def cells(speed, latency):
         return {cell: [r for r in rows if (r["mode"], r["speed_px_s"], r["latency_ms"], r["cell"]) ==
                        ("lockstep", speed, latency, cell)] for cell in CELLS}
+
+    def rms_values(cell_rows):
+        return [math.inf if r["rms_error_px"] is None else r["rms_error_px"] for r in cell_rows]
+
+    def finite(x: float) -> float | None:
+        return x if math.isfinite(x) else None
+
     table = []
     for speed, latency in sorted({(r["speed_px_s"], r["latency_ms"]) for r in rows if r["mode"] == "lockstep"}):
         by_cell = cells(speed, latency)
-        oracle_rms = float(np.median([r["rms_error_px"] for r in by_cell["oracle"]]))
+        oracle_rms = float(np.median(rms_values(by_cell["oracle"])))
         for cell, cell_rows in by_cell.items():
-            rms = float(np.median([r["rms_error_px"] for r in cell_rows]))
+            rms = float(np.median(rms_values(cell_rows)))
             table.append({"speed_px_s": speed, "latency_ms": latency, "cell": cell, "runs": len(cell_rows),
-                          "rms_error_px_median": rms, "rms_error_px_max": max(r["rms_error_px"] for r in cell_rows),
-                          "rms_over_oracle": rms / oracle_rms,
+                          "rms_error_px_median": finite(rms), "rms_error_px_max": finite(max(rms_values(cell_rows))),
+                          "rms_over_oracle": finite(rms / oracle_rms) if math.isfinite(oracle_rms) else None,
+                          "never_settled": sum(r["rms_error_px"] is None for r in cell_rows),
                           "J_hat_error_median": float(np.median([r["J_hat_error_median"] for r in cell_rows])),
                           "lost_track_events": sum(r["lost_track_events"] for r in cell_rows)})
     return table
-
 
 if __name__ == "__main__":
     main()
