@@ -146,14 +146,16 @@ def summary(rows: list[dict]) -> list[dict]:
         by_cell = cells(speed, latency)
         oracle_rms = float(np.median(rms_values(by_cell["oracle"])))
         for cell, cell_rows in by_cell.items():
-            rms = float(np.median(rms_values(cell_rows)))
+            values = rms_values(cell_rows)
+            rms = float(np.median(values))
             table.append({"speed_px_s": speed, "latency_ms": latency, "cell": cell, "runs": len(cell_rows),
-                          "rms_error_px_median": finite(rms), "rms_error_px_max": finite(max(rms_values(cell_rows))),
+                          "rms_error_px_median": finite(rms), "rms_error_px_max": finite(max(values)),
                           "rms_over_oracle": finite(rms / oracle_rms) if math.isfinite(oracle_rms) else None,
                           "never_settled": sum(r["rms_error_px"] is None for r in cell_rows),
                           "J_hat_error_median": float(np.median([r["J_hat_error_median"] for r in cell_rows])),
                           "lost_track_events": sum(r["lost_track_events"] for r in cell_rows)})
     return table
+
 
 if __name__ == "__main__":
     main()

@@ -12,6 +12,8 @@ import pytest
 
 from uvs_core.config import load_pipeline
 from uvs_core.context import context_for
+from uvs_core.jacobian import least_squares_jacobian, relative_error
+from uvs_core.replay import increment_from_row
 from uvs_core.resources import Resources
 from uvs_core.runtime.runner import run_pipeline
 from uvs_plugins.projected_sim import ProjectedArm, ProjectedCamera, ProjectedPoints, frame_codec
@@ -270,7 +272,6 @@ def test_world_projected_puts_every_built_in_suite_on_the_projection_backend(uvs
         assert names == ("projected_arm", "projected_camera", "projected_points")
 
 
-
 def test_the_goal_jacobian_is_probed_by_central_differences(uvs_host, tmp_path):
     """Each joint moves by +step and by -step: the curvature of the image map cancels, so J* at
     a 0.02 rad step is ten times closer to the true J than the one-sided difference of the same
@@ -281,13 +282,11 @@ def test_the_goal_jacobian_is_probed_by_central_differences(uvs_host, tmp_path):
                                                  "camera.error_model=none", "task.goal_probe_step_rad=0.02"])
     run_pipeline(pipeline)
     goal = json.loads((tmp_path / "goal" / "goal.json").read_text())
-    probes = goal["goal_probes"]
-    moves = np.array([np.subtract(p["q1"], p["q0"]) for p in probes])
+    probes = [increment_from_row(row) for row in goal["goal_probes"]]
+    moves = np.array([p.dq for p in probes])
     assert moves == pytest.approx(np.repeat(np.eye(6), 2, axis=0) * np.tile([0.02, -0.02], 6)[:, None], abs=1e-6)
     J = np.array(goal["truth"]["J"])
-    plus = probes[::2]
-    one_sided = (np.column_stack([np.subtract(p["f1"], p["f0"]) for p in plus])
-                 @ np.linalg.pinv(np.column_stack([np.subtract(p["q1"], p["q0"]) for p in plus])))
-    central_error = np.linalg.norm(np.array(goal["goal_jacobian"]) - J) / np.linalg.norm(J)
-    one_sided_error = np.linalg.norm(one_sided - J) / np.linalg.norm(J)
+    one_sided = least_squares_jacobian(8, 6, probes[::2], "the + moves")
+    central_error = relative_error(np.array(goal["goal_jacobian"]), J)
+    one_sided_error = relative_error(one_sided, J)
     assert central_error < 1e-3 and central_error < one_sided_error / 10
