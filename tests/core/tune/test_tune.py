@@ -128,7 +128,7 @@ def test_the_shipped_tune_file_validates_every_key_of_its_space_at_both_bounds(u
     from uvs_core.tune.study import Study
     tune = load_tune(ROOT / "examples" / "tune" / "robust_kalman.yaml")
     study = Study(tune, uvs_host, tmp_path)  # validates the pipeline with each key at each bound
-    assert len(study.trials) == 16 and study.variant.name == "fast"
+    assert len(study.trials) == 32 and study.variant.name == "fast"
     assert "controller.adaptive_gain.gain_at_zero" in tune.spec.space
     assert tune.spec.confirm is not None and tune.spec.confirm.world == "rendered"
 
