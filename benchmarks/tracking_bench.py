@@ -43,11 +43,11 @@ MOTION_AFTER_FIRST_STEP_S = 0.56
 CELLS = {"ff": [],
          "no_ff": ["estimator={type: kalman, measurement_noise_px: 0.05}", "controller.feed_forward=false"],
          "oracle": ["estimator={type: tracking_oracle}"],
-         # ff with a dither (persistent excitation) and a faster random walk of J: a constant-velocity
+         # ff with a slow dither (persistent excitation) and a fast random walk of J: a constant-velocity
          # track moves the joints along one direction only, so without it J_hat learns nothing of
-         # how J changes along the path (docs/tracking.md)
-         "ff_excited": ["excitation.amplitude=0.1", "excitation.period_s=0.04", "excitation.fade_below_px=0",
-                        "estimator.state_noise=40"]}
+         # how J changes along the path (docs/tracking.md; the settings compared: tracking_dither.py)
+         "ff_excited": ["excitation.amplitude=0.0175", "excitation.period_s=0.2", "excitation.fade_below_px=0",
+                        "estimator.state_noise=3000"]}
 REALTIME_SPEED_PX_S = 30  # the realtime run's case: ff and the oracle, no added latency
 
 
