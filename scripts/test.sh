@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test suite under coverage (README, "Set-up"): every test, then the line coverage of uvs_core
-# and uvs_plugins, printed whether or not the tests passed; exits with pytest's status.
+# and uvs_plugins, printed whether or not the tests passed; exits with pytest's status. The tests
+# run on all cores (pytest-xdist).
 #   bash scripts/test.sh [PYTEST ARGS...]      # e.g. bash scripts/test.sh -x tests/test_kalman.py
 # Coverage starts before pytest (pytest loads uvs's fixture plugin, and with it uvs_core, before a
 # pytest plugin such as pytest-cov could start measuring) and follows Python subprocesses
@@ -9,7 +10,9 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 python=.venv/bin/python
 "$python" -m coverage erase
-"$python" -m coverage run -m pytest -q "$@"
+# -n auto: the tests spread over the cores; --dist loadgroup: the groups tests/conftest.py sets
+# (the wall-clock tests, the tests of the installed wheel) each stay on one worker.
+"$python" -m coverage run -m pytest -q -n auto --dist loadgroup "$@"
 status=$?
 "$python" -m coverage combine -q 2>/dev/null  # the subprocesses' data files, when there are any
 "$python" -m coverage report || true

@@ -21,3 +21,24 @@ def fake_host():
 
     from uvs_core.testing import builtin_host
     return builtin_host(realtime_fakes)
+
+
+# Tests that time things on the wall clock: the realtime schedule and its threads, the serial link's
+# watchdog, live cameras, signals and kills mid-run. scripts/test.sh spreads the tests over the
+# cores (pytest-xdist, --dist loadgroup); these all go to one worker, one after another, so two
+# clock-bound loops never share a core (a realtime run then takes fewer steps than a test asks of it).
+WALL_CLOCK_FILES = ("test_hil.py", "test_opencv_camera.py", "test_record_integrity.py", "test_exit_paths.py",
+                    "test_serial_arm.py", "test_link.py", "test_viewer.py")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "wall_clock: times things on the wall clock (one worker runs them all)")
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if "realtime" in item.nodeid or Path(str(item.fspath)).name in WALL_CLOCK_FILES:
+            item.add_marker(pytest.mark.wall_clock)
+            item.add_marker(pytest.mark.xdist_group("wall_clock"))
+        elif "installed_venv" in getattr(item, "fixturenames", ()):  # one worker builds the venv, once
+            item.add_marker(pytest.mark.xdist_group("installed_venv"))
