@@ -119,21 +119,28 @@ def main() -> None:
         for cell in ("ff", "oracle"):
             rows.append(run_cell(host, REALTIME_SPEED_PX_S, 0, cell, 0, Path(runs), mode="realtime"))
             print_row(rows[-1], "mode", "cell", "rms_error_px", "lost_track_events")
-    starts = {row["motion_starts_after_first_step_s"] for row in rows if row["mode"] == "lockstep"}
-    if max(starts) - min(starts) > 0.021:  # a control period, with rounding
-        raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")
+    check_matched_starts(rows)
     write_results("tracking", {"pipeline": "examples/track_moving.yaml", "seeds": args.seeds,
                                "summary": summary(rows), "rows": rows})
 
 
-def summary(rows: list[dict]) -> list[dict]:
-    """Per lockstep speed, latency and cell, the medians over the seeds, and the RMS over the
-    oracle's (the issue's target: at most 1.5 with feed-forward and no added latency). A run that
-    never settled has no RMS after settling: it counts as worse than every run that did (a median
-    or maximum that lands on one is null) and is counted in `never_settled`."""
-    def cells(speed, latency):
+def check_matched_starts(rows: list[dict]) -> None:
+    """Every lockstep run's target started as long after its first control step (a run whose
+    start was not matched would track a different stretch of the motion)."""
+    starts = {row["motion_starts_after_first_step_s"] for row in rows if row["mode"] == "lockstep"}
+    if max(starts) - min(starts) > 0.021:  # a control period, with rounding
+        raise SystemExit(f"the target started moving at different times into the cells' runs: {sorted(starts)} s")
+
+
+def summary(rows: list[dict], cells: list[str] | None = None) -> list[dict]:
+    """Per lockstep speed, latency and cell (default: every cell of CELLS), the medians over the
+    seeds, and the RMS over the oracle's (the issue's target: at most 1.5 with feed-forward and no
+    added latency). A run that never settled has no RMS after settling: it counts as worse than
+    every run that did (a median or maximum that lands on one is null) and is counted in
+    `never_settled`."""
+    def by_cell(speed, latency):
         return {cell: [r for r in rows if (r["mode"], r["speed_px_s"], r["latency_ms"], r["cell"]) ==
-                       ("lockstep", speed, latency, cell)] for cell in CELLS}
+                       ("lockstep", speed, latency, cell)] for cell in (cells or CELLS)}
 
     def rms_values(cell_rows):
         return [math.inf if r["rms_error_px"] is None else r["rms_error_px"] for r in cell_rows]
@@ -143,9 +150,9 @@ def summary(rows: list[dict]) -> list[dict]:
 
     table = []
     for speed, latency in sorted({(r["speed_px_s"], r["latency_ms"]) for r in rows if r["mode"] == "lockstep"}):
-        by_cell = cells(speed, latency)
-        oracle_rms = float(np.median(rms_values(by_cell["oracle"])))
-        for cell, cell_rows in by_cell.items():
+        cell_runs = by_cell(speed, latency)
+        oracle_rms = float(np.median(rms_values(cell_runs["oracle"])))
+        for cell, cell_rows in cell_runs.items():
             values = rms_values(cell_rows)
             rms = float(np.median(values))
             table.append({"speed_px_s": speed, "latency_ms": latency, "cell": cell, "runs": len(cell_rows),

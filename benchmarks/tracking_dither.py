@@ -15,12 +15,9 @@ lost-track events.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import tracking_bench  # noqa: E402
@@ -28,9 +25,10 @@ from results_file import write_results  # noqa: E402
 
 from uvs_core.host import PluginHost  # noqa: E402
 
-# (state noise px/rad per update, dither amplitude as a fraction of ||u||, dither period s)
+# (state noise px/rad per update, dither amplitude as a fraction of ||u||, dither period s); the
+# bench's own ff_excited (state noise 3000, 0.0175, 0.2 s) runs beside them under its name
 SETTINGS = [(40.0, 0.1, 0.04), (150.0, 0.07, 0.04), (500.0, 0.02, 0.2), (2000.0, 0.015, 0.2),
-            (3000.0, 0.0175, 0.2), (5000.0, 0.02, 0.2)]
+            (5000.0, 0.02, 0.2)]
 CASES = [(10, 0), (30, 0), (60, 0), (100, 0), (30, 66), (100, 66)]  # (px/s, added latency ms)
 
 
@@ -42,33 +40,11 @@ def setting_cell(state_noise: float, amplitude: float, period_s: float) -> str:
     return name
 
 
-def median_rms(rows: list[dict]) -> float:
-    """A run that never settled counts as worse than every run that did."""
-    return float(np.median([math.inf if r["rms_error_px"] is None else r["rms_error_px"] for r in rows]))
-
-
-def summary(rows: list[dict], cells: list[str]) -> list[dict]:
-    table = []
-    for speed, latency in CASES:
-        case = [r for r in rows if (r["speed_px_s"], r["latency_ms"]) == (speed, latency)]
-        oracle = median_rms([r for r in case if r["cell"] == "oracle"])
-        for cell in cells:
-            runs = [r for r in case if r["cell"] == cell]
-            rms = median_rms(runs)
-            table.append({"cell": cell, "speed_px_s": speed, "latency_ms": latency, "runs": len(runs),
-                          "rms_error_px_median": rms if math.isfinite(rms) else None,
-                          "rms_over_oracle": rms / oracle if math.isfinite(rms / oracle) else None,
-                          "J_hat_error_median": float(np.median([r["J_hat_error_median"] for r in runs])),
-                          "never_settled": sum(r["rms_error_px"] is None for r in runs),
-                          "lost_track_events": sum(r["lost_track_events"] for r in runs)})
-    return table
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--seeds", type=int, default=4)
     args = parser.parse_args()
-    cells = ["ff", "oracle", *(setting_cell(*setting) for setting in SETTINGS)]
+    cells = ["ff", "oracle", "ff_excited", *(setting_cell(*setting) for setting in SETTINGS)]
     host, rows = PluginHost(), []
     with tempfile.TemporaryDirectory() as runs:
         for speed, latency in CASES:
@@ -77,11 +53,10 @@ def main() -> None:
                     rows.append(tracking_bench.run_cell(host, speed, latency, cell, seed, Path(runs)))
                     tracking_bench.print_row(rows[-1], "speed_px_s", "latency_ms", "cell", "rms_error_px",
                                              "J_hat_error_median", "lost_track_events")
+    tracking_bench.check_matched_starts(rows)
     write_results("tracking_dither", {"pipeline": "examples/track_moving.yaml", "seeds": args.seeds,
-                                      "settings": [{"cell": cell, "estimator.state_noise": s, "excitation.amplitude": a,
-                                                    "excitation.period_s": p}
-                                                   for cell, (s, a, p) in zip(cells[2:], SETTINGS, strict=True)],
-                                      "summary": summary(rows, cells), "rows": rows})
+                                      "cells": {cell: tracking_bench.CELLS[cell] for cell in cells},
+                                      "summary": tracking_bench.summary(rows, cells), "rows": rows})
 
 
 if __name__ == "__main__":

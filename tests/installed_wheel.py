@@ -4,6 +4,7 @@ gets. Dependencies come from the package index (pip's cache makes that quick aft
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import venv
@@ -25,10 +26,18 @@ class InstalledVenv:
     has_sapien: bool
 
 
+# What a wheel is not built from: pip builds in the source tree (build/, *.egg-info), so it builds
+# from a copy, while other test workers read this checkout's package metadata.
+NOT_SOURCE = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info", "uvs_plugins", "runs",
+                                    "bench-out", "tune-out", "site", "mutants", "__pycache__", ".pytest_cache",
+                                    ".coverage*", "*.so")
+
+
 def build_wheel(dist_dir: Path) -> Path:
+    source = Path(shutil.copytree(ROOT, dist_dir.parent / "source", ignore=NOT_SOURCE))
     # --no-build-isolation: the test venv's setuptools builds it, nothing is downloaded.
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                    "-w", str(dist_dir), str(ROOT)], check=True, capture_output=True, text=True)
+                    "-w", str(dist_dir), str(source)], check=True, capture_output=True, text=True)
     (wheel,) = dist_dir.glob("uvs_servo-*.whl")
     return wheel
 

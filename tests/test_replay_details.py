@@ -221,6 +221,7 @@ def test_a_record_without_increments_is_refused_with_what_to_do(run_dir, tmp_pat
                                  "them): run the pipeline again to replay it")
 
 
+@pytest.mark.wall_clock  # bounds the update time it counts
 def test_the_estimator_runs_with_the_recorded_seed_and_its_update_time_is_counted(run_dir, uvs_host, monkeypatch):
     """The replayed estimator gets the run's seed, its own stream of it and no truth (it is not
     calibrated); update_wall_s is the time in its initialize and update calls (each made to

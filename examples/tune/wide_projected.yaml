@@ -5,7 +5,7 @@ name: tune_wide
 pipeline: ../four_dots_fast.yaml
 world: projected
 set: [task.max_steps=1500]
-trials: 32                 # 16 let a lucky set through: the best of 60 that pass 16 seeds can fail 12 % held out
+trials: 32                 # the best of 60 sets is picked on these: with few, a set that passed them by luck wins
 keep_runs: none
 variants: [{name: fast}]
 scenarios:

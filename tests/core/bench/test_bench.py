@@ -129,6 +129,7 @@ class TestRunningSuites:
         assert "4 already in" in again.stderr and "0 to run" in again.stderr
         assert len(read_results(tmp_path / "bench-out" / "small.jsonl")) == 4
 
+    @pytest.mark.wall_clock  # terminates the suite after its first result, against deadlines
     def test_a_terminated_suite_keeps_its_finished_trials_and_a_rerun_completes_it(self, tmp_path):
         (tmp_path / "suite.yaml").write_text(suite_text(world="projected").replace("trials: 2", "trials: 5"))
         results = tmp_path / "bench-out" / "small.jsonl"

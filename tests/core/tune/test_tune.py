@@ -161,6 +161,7 @@ def _children(pid: int) -> set[int]:
 
 
 @pytest.mark.slow  # worker processes start and a study runs until it is killed
+@pytest.mark.wall_clock  # waits for the workers against deadlines
 def test_a_killed_study_stops_its_workers_and_keeps_its_finished_trials(tmp_path):
     (tmp_path / "suite.yaml").write_text(SUITE.replace("trials: 1", "trials: 4"))
     (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 50"))

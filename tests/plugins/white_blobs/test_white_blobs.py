@@ -389,6 +389,7 @@ def test_the_entry_point_registers_the_stage():
     assert WhiteBlobs().n_points == 4
 
 
+@pytest.mark.wall_clock  # times the extraction
 def test_a_640x480_frame_takes_a_few_milliseconds():
     image = scene(square_target(), noise_std=2.0)
     extractor = WhiteBlobs()
