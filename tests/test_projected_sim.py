@@ -260,12 +260,12 @@ def test_world_projected_puts_every_built_in_suite_on_the_projection_backend(uvs
     text = suite.read_text()
     if "\nworld: projected\n" not in text:  # suites already on the projection backend stay as they are
         text = text.replace("\nname:", "\nworld: projected\nname:", 1)
-    copy = suite.parent / f".projected-{suite.name}"  # next to the original: its pipelines are relative
-    try:
-        copy.write_text(text)
-        loaded = load_suite(copy, uvs_host)
-    finally:
-        copy.unlink(missing_ok=True)
+    # the copy's relative paths (../../examples/...) lead to the checkout's files through a link
+    (tmp_path / "examples").symlink_to(ROOT / "examples", target_is_directory=True)
+    copy = tmp_path / "benchmarks" / "suites" / suite.name
+    copy.parent.mkdir(parents=True)
+    copy.write_text(text)
+    loaded = load_suite(copy, uvs_host)
     assert loaded.pipelines
     for pipeline in loaded.pipelines.values():
         names = tuple(pipeline.stage_classes[block].name for block in ("arm", "camera", "features"))
