@@ -10,16 +10,18 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 python=.venv/bin/python
 "$python" -m coverage erase
+pytest=("$python" -m coverage run -m pytest -q)
 # -n auto: the tests spread over the cores; --dist loadgroup: the groups tests/conftest.py sets
 # (the wall-clock tests, the tests of the installed wheel) each stay on one worker.
+spread=(-n auto --dist loadgroup)
 if [ $# -gt 0 ]; then
-  "$python" -m coverage run -m pytest -q -n auto --dist loadgroup "$@"
+  "${pytest[@]}" "${spread[@]}" "$@"
   status=$?
 else
-  "$python" -m coverage run -m pytest -q -n auto --dist loadgroup -m "not alone"
+  "${pytest[@]}" "${spread[@]}" -m "not alone"
   status=$?
   # then the realtime runs that render, with the machine to themselves (marker `alone`)
-  "$python" -m coverage run -m pytest -q -n 0 -m alone
+  "${pytest[@]}" -n 0 -m alone
   alone=$?
   [ "$status" -eq 0 ] && status=$alone
 fi

@@ -27,12 +27,13 @@ def fake_host():
 # watchdog, live cameras, signals and kills mid-run (by file or by "realtime" in the test's id), and
 # tests marked wall_clock. scripts/test.sh spreads the tests over the cores (pytest-xdist,
 # --dist loadgroup); these all go to one worker, one after another, so no two of them run at once.
-WALL_CLOCK_FILES = ("test_hil.py", "test_opencv_camera.py", "test_record_integrity.py", "test_exit_paths.py",
-                    "test_serial_arm.py", "test_link.py", "test_viewer.py")
+WALL_CLOCK_FILES = ("test_opencv_camera.py", "test_record_integrity.py", "test_exit_paths.py", "test_serial_arm.py",
+                    "test_link.py", "test_viewer.py")
 
 
 # Realtime runs that render with SAPIEN on the CPU: a neighbour on the other core starves their
-# render and physics threads (features go stale), so scripts/test.sh runs them after the others, alone.
+# render and physics threads (features go stale), so scripts/test.sh runs them after the others, alone;
+# they time things on the wall clock too.
 ALONE_FILES = ("test_realtime_sim.py", "test_hil.py")
 
 
@@ -44,9 +45,11 @@ def pytest_configure(config):
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(items):
     for item in items:
-        if item.path.name in ALONE_FILES:
+        name = item.path.name
+        if name in ALONE_FILES:
             item.add_marker(pytest.mark.alone)
-        if "realtime" in item.nodeid or item.path.name in WALL_CLOCK_FILES or item.get_closest_marker("wall_clock"):
+        if (name in ALONE_FILES or name in WALL_CLOCK_FILES or "realtime" in item.nodeid
+                or item.get_closest_marker("wall_clock")):
             item.add_marker(pytest.mark.wall_clock)
             item.add_marker(pytest.mark.xdist_group("wall_clock"))
         elif "installed_venv" in getattr(item, "fixturenames", ()):  # one worker builds the venv, once
