@@ -12,6 +12,8 @@
 #     moves to J*, probed at the taught goal, in the last pixels, where the arm barely moves and
 #     J_hat learns next to nothing;
 #   - controller.max_error_px: a trust region on the image step from far starts, so J_hat keeps up;
+#   - controller.keep_in_view: the mean's image paths curve; a command that would take a dot near
+#     the border uses J_hat alone, whose paths run straight to the goals;
 #   - schedule.outlier_gate_px: a point that jumps away from where the joint motion puts it is
 #     ignored for that frame (a reflection, a glitch), by the controller and the estimator;
 #   - short exploratory moves (0.1 s each instead of 0.5 s).
@@ -46,6 +48,7 @@ controller:
   jacobian: blend               # (J_hat + J*) / 2, moving to J* below 10 px; J* probed at task.desired.from_joints
   blend_px: 10.0
   max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
+  keep_in_view: {margin_px: 40}   # J_hat alone for a command that would take a dot within 40 px of the border
 
 excitation:
   amplitude: 0.6                # dither speed = 0.6 x the commanded speed, at right angles to it

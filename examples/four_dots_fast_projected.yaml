@@ -35,6 +35,7 @@ controller:
   jacobian: blend               # (J_hat + J*) / 2, moving to J* below 10 px; J* probed at task.desired.from_joints
   blend_px: 10.0
   max_error_px: 150.0           # the image moves at most 0.5 x 150 = 75 px/s
+  keep_in_view: {margin_px: 40}   # J_hat alone for a command that would take a dot within 40 px of the border
 
 excitation:
   amplitude: 0.6                # dither speed = 0.6 x the commanded speed, at right angles to it

@@ -8,6 +8,12 @@ paper's law):
   `blend`: J* + w (J_hat - J*), w = 0.5 min(1, ||e|| / blend_px): the mean far from the goal,
   J* near it. J* is the Jacobian there, measured at rest with moves that excite every joint;
   an online estimate learns next to nothing in the last pixels, where the arm barely moves.
+- `keep_in_view`: where the law uses J* (`goal`, `mean`, `blend`), the dots do not travel
+  straight lines in the image: far from the goal they can swing out of it. When the command,
+  its image motion predicted with J_hat over `horizon_s`, would bring a dot within `margin_px`
+  of the border (and nearer it than the dot is now and than its goal is), the law uses J_hat
+  alone for that command, which moves every dot straight toward its goal (with `estimate` there
+  is nothing to do).
 - `max_error_px`: a trust region on the image step: the law acts on e scaled down to at most
   this norm, so the image moves at most gain * max_error_px px/s; from a far start the
   estimate then sees more increments per radian travelled and keeps up.
@@ -68,6 +74,28 @@ class Damping(StageConfig):
         return self.max_px_rad**2 * (1 - ratio**2) if ratio < 1 else 0.0
 
 
+class KeepInView(StageConfig):
+    margin_px: float = Field(default=40.0, gt=0, description="a dot the command would bring nearer the image "
+                                                             "border than this (and than it is now, and than "
+                                                             "its goal is) makes the law use J_hat alone, px")
+    horizon_s: float = Field(default=0.5, gt=0, description="how far ahead the dots' motion under the command "
+                                                            "is predicted (with J_hat), s")
+
+    def threatened(self, f: np.ndarray, f_star: np.ndarray, motion: np.ndarray, size: tuple[int, int]) -> bool:
+        """Whether moving the points f (m,) px by `motion` (m,) px brings one nearer the border of
+        an image of `size` (w, h) px than margin_px, than it is now and than its goal f_star is."""
+        moved = border_distance(f + motion, size)
+        return bool(np.any((moved < np.minimum(self.margin_px, border_distance(f_star, size)))
+                           & (moved < border_distance(f, size))))
+
+
+def border_distance(f: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Per point of f (m,) = [u1, v1, ...] px, its distance to the nearest border of a (w, h) image."""
+    points = f.reshape(-1, 2)
+    width, height = size
+    return np.minimum(np.minimum(points[:, 0], width - points[:, 0]), np.minimum(points[:, 1], height - points[:, 1]))
+
+
 class ProportionalConfig(StageConfig):
     gain: float = Field(default=0.5, gt=0, description="lambda, 1/s: the feature error decays about as exp(-gain t) "
                                                        "(ignored when adaptive_gain is set)")
@@ -86,6 +114,11 @@ class ProportionalConfig(StageConfig):
                                                      "by this, J_hat alone at twice it, where J* belongs to another "
                                                      "arm configuration (e.g. the wrist flipped on the way); "
                                                      "null: off")
+    keep_in_view: KeepInView | None = Field(default=None,
+                                            description="jacobian: goal, mean or blend: J_hat alone for a "
+                                                        "command that would take a dot near the image border "
+                                                        "(null: off; with jacobian: estimate, whose image paths "
+                                                        "are already straight, it does nothing)")
     max_error_px: float | None = Field(default=None, gt=0,
                                        description="trust region: the law acts on e scaled down to at "
                                                    "most this norm, px (null: no cap)")
@@ -159,15 +192,22 @@ class Proportional(Controller[ProportionalT]):
         if c.max_error_px is not None:
             size = float(np.linalg.norm(error))
             step = error * min(1.0, c.max_error_px / size) if size > 0 else error
-        d_hat = inputs.estimate.target_velocity
-        if c.feed_forward and d_hat is not None:
-            u = pinv_apply(self.jacobian(inputs), self.gain(error) * step - d_hat, c.rcond, c.damping)
-        else:
-            u = self.gain(error) * pinv_apply(self.jacobian(inputs), step, c.rcond, c.damping)
+        u = self._law(self.jacobian(inputs), inputs, step)
+        view, J_hat = c.keep_in_view, inputs.estimate.J
+        if view is not None and c.jacobian != "estimate" and inputs.image_size is not None and view.threatened(
+                inputs.f, inputs.f_star, view.horizon_s * (J_hat @ u), inputs.image_size):
+            u = self._law(J_hat, inputs, step)
         limits = np.asarray(inputs.velocity_limits, float)
         if c.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, c.max_joint_velocity_rad_s)
         return clamp_preserving_direction(u, limits)
+
+    def _law(self, J: np.ndarray, inputs: ControlInput, step: np.ndarray) -> np.ndarray:
+        """gain * pinv(J) step, or with feed-forward pinv(J) (gain step - d_hat)."""
+        c, gain, d_hat = self.config, self.gain(inputs.error), inputs.estimate.target_velocity
+        if c.feed_forward and d_hat is not None:
+            return pinv_apply(J, gain * step - d_hat, c.rcond, c.damping)
+        return gain * pinv_apply(J, step, c.rcond, c.damping)
 
 
 @hookimpl

@@ -10,7 +10,7 @@ from uvs_core.records import ControlInput, Features, JacobianEstimate, JointStat
 from uvs_core.runtime.excitation import Excitation
 from uvs_core.runtime.outlier_gate import MAX_REJECTED, OutlierGate
 from uvs_core.runtime.servo import FeatureSample
-from uvs_plugins.proportional import AdaptiveGain, Damping, Proportional
+from uvs_plugins.proportional import AdaptiveGain, Damping, KeepInView, Proportional
 
 DT = 0.02
 
@@ -211,3 +211,59 @@ class TestProportionalLevers:
         expected = J.T @ np.linalg.solve(J @ J.T + mu2 * np.eye(8), inputs.error)
         np.testing.assert_allclose(damped.command(inputs), expected, rtol=1e-6)
         assert np.linalg.norm(damped.command(inputs)) < np.linalg.norm(plain)
+
+
+class TestKeepInView:
+    """keep_in_view: J_hat alone for a command that would take a dot near the image border."""
+
+    J = np.random.default_rng(0).normal(0, 200, (8, 6))
+    J_star = np.random.default_rng(1).normal(0, 200, (8, 6))
+    SIZE = (640, 480)
+
+    def test_a_dot_threatened_is_one_moved_nearer_the_border_than_the_margin_now_and_its_goal(self):
+        view = KeepInView(margin_px=40.0)
+        f, goal = np.array([320.0, 450.0] * 4), np.array([320.0, 240.0] * 4)  # 30 px above the bottom
+
+        def threatened(dv, goal=goal, f=f):
+            return view.threatened(f, goal, np.array([0.0, dv] * 4), self.SIZE)
+
+        assert threatened(5.0)  # to 25 px: nearer than now (30) and than the margin
+        assert not threatened(-5.0)  # inward
+        assert not view.threatened(f - np.array([0.0, 150.0] * 4), goal, np.array([0.0, 100.0] * 4), self.SIZE)  # 80 px
+        near_goal = np.array([320.0, 470.0] * 4)  # a goal 10 px from the border: a dot may come that near it
+        assert not threatened(5.0, goal=near_goal) and threatened(25.0, goal=near_goal)
+        # every border: left, right, top, each only when the dot moves toward it
+        for point, motion in (((20.0, 240.0), (-5.0, 0.0)), ((620.0, 240.0), (5.0, 0.0)), ((320.0, 20.0), (0.0, -5.0))):
+            assert view.threatened(np.array(point * 4), goal, np.array(motion * 4), self.SIZE)
+            assert not view.threatened(np.array(point * 4), goal, -np.array(motion * 4), self.SIZE)
+        assert not view.threatened(np.array([320.0, 240.0] * 4), goal, np.zeros(8), self.SIZE)
+
+    def inputs(self, f, f_star, image_size):
+        return ControlInput(f, f_star, JacobianEstimate(self.J, 0.0, 0), JointState(np.zeros(6), np.zeros(6), 0.0, 0),
+                            np.full(6, 1e9), np.tile([-3.0, 3.0], (6, 1)), DT, self.J_star, image_size)
+
+    def test_a_threatening_command_is_replaced_by_j_hats_and_any_other_is_left_as_it_is(self):
+        law = Proportional.from_options(gain=0.5, jacobian="blend", keep_in_view={"margin_px": 40.0, "horizon_s": 0.5})
+        f_star = np.array([200.0, 150.0, 200.0, 330.0, 440.0, 330.0, 440.0, 150.0])
+        f = f_star + np.random.default_rng(3).normal(0, 60, 8)  # far: the mean (J_hat + J*) / 2
+        mean_u = 0.5 * np.linalg.pinv((self.J + self.J_star) / 2) @ (f_star - f)
+        hat_u = 0.5 * np.linalg.pinv(self.J) @ (f_star - f)
+        roomy = (10_000, 10_000)  # every dot thousands of px from the border
+        np.testing.assert_allclose(law.command(self.inputs(f, f_star, roomy)), mean_u, rtol=1e-9)
+        np.testing.assert_allclose(law.command(self.inputs(f, f_star, None)), mean_u, rtol=1e-9)  # size unknown
+        # the right border put 10 px past where the mean's command takes the dot moving right the most
+        motion = (0.5 * self.J @ mean_u).reshape(-1, 2)
+        k = int(np.argmax(motion[:, 0]))
+        assert motion[k, 0] > 0
+        width = int(np.ceil(f[2 * k] + motion[k, 0])) + 10
+        assert np.all(f_star.reshape(-1, 2)[:, 0] < width - 40) and np.all(f.reshape(-1, 2)[:, 0] < width)
+        np.testing.assert_allclose(law.command(self.inputs(f, f_star, (width, 10_000))), hat_u, rtol=1e-9)
+
+    def test_with_the_estimate_alone_it_changes_nothing(self):
+        f_star = np.array([200.0, 150.0, 200.0, 330.0, 440.0, 330.0, 440.0, 150.0])
+        f = f_star + np.random.default_rng(3).normal(0, 60, 8)
+        for size in ((10_000, 10_000), (int(f[::2].max()) + 1, int(f[1::2].max()) + 1)):  # roomy, tight
+            law = Proportional.from_options(gain=0.5, keep_in_view={"margin_px": 40.0})
+            np.testing.assert_array_equal(law.command(self.inputs(f, f_star, size)),
+                                          Proportional.from_options(gain=0.5).command(self.inputs(f, f_star, size)))
+

@@ -121,6 +121,7 @@ class Commander:
     goal_jacobian: np.ndarray | None = None
     excitation: Excitation | None = None
     path: ImagePathConfig | None = None
+    image_size: tuple[int, int] | None = None
     planned: ImagePath | None = field(default=None, init=False)
 
     def command(self, sample: FeatureSample | None, estimate: JacobianEstimate, joints: JointState,
@@ -147,7 +148,7 @@ class Commander:
             if not self.planned.at_last:  # J* is f*'s Jacobian; at an intermediate goal J_hat stands in
                 goal_jacobian = estimate.J
         inputs = ControlInput(f, f_star, estimate, joints, self.velocity_limits, self.position_limits, self.dt,
-                              goal_jacobian)
+                              goal_jacobian, self.image_size)
         u = np.asarray(self.controller.command(inputs), dtype=float)
         if u.shape != zero.shape or not np.all(np.isfinite(u)):
             return zero, f"controller {self.controller.name!r} gave a non-finite or mis-shaped command {u.tolist()}"

@@ -77,7 +77,7 @@ class ServoRun:
             config.schedule.control_period_s, config.schedule.max_feature_age_s, config.schedule.latency_compensation,
             goal.jacobian,
             Excitation(excitation, seeded_rng(config.schedule.seed, "excitation"))
-            if excitation.amplitude > 0 else None, config.task.path)
+            if excitation.amplitude > 0 else None, config.task.path, goal.image_size)
         self._steps = StepRecorder(self._recorder, self._progress, session.controller, goal, session.truth, self.timer)
         self._judge = Judge(config, t_start, bool(session.estimator.probe_moves(session.arm.n_joints)),
                             self.commands.guard.hard_limits)

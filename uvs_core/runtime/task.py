@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -24,6 +24,7 @@ class Goal:
     jacobian: np.ndarray | None = None  # J* (m, n) px/rad probed at the goal pose, when the controller uses it
     probes: tuple[Increment, ...] = ()  # the moves J* was measured from
     probe_time_s: float = 0.0  # time spent probing at the goal (reported apart from the servo time)
+    image_size: tuple[int, int] | None = None  # (w, h) px of the goal image, when taught from a pose
 
 
 # A camera with latency delivers a few frames from before the arm came to rest (~15 at 30 Hz and
@@ -87,11 +88,11 @@ def teach_goal(session: RunSession, sampler: FeatureSampler, task: TaskConfig, c
     assert task.desired.from_joints is not None, "DesiredFeatures validates that one of the two is given"
     arm.place(_joints(task.desired.from_joints, session, "task.desired.from_joints"))
     session.features.reset()
-    features, _, _ = grab_at_rest(session, sampler, clock, schedule.feature_period_s)
+    features, _, size = grab_at_rest(session, sampler, clock, schedule.feature_period_s)
     if not features.all_valid:
         raise RunAborted(f"goal image at task.desired.from_joints: {features.lost_reason}")
     truth = session.truth.ground_truth() if session.truth else None
-    goal = Goal(features.f.copy(), truth)
+    goal = Goal(features.f.copy(), truth, image_size=size)
     if wants_jacobian:
         goal = _probe_goal_jacobian(session, sampler, clock, schedule, task, goal)
     session.features.reset()
@@ -112,7 +113,7 @@ def _probe_goal_jacobian(session: RunSession, sampler: FeatureSampler, clock, sc
         J_star = least_squares_jacobian(goal.f_star.size, n, probes, "goal Jacobian")
     except ValueError as exc:
         raise RunAborted(f"probing the goal Jacobian at task.desired.from_joints: {exc}") from None
-    return Goal(goal.f_star, goal.truth, J_star, tuple(probes), clock.now() - started)
+    return replace(goal, jacobian=J_star, probes=tuple(probes), probe_time_s=clock.now() - started)
 
 
 def go_to_start(session: RunSession, task: TaskConfig) -> None:
