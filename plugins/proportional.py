@@ -9,11 +9,11 @@ paper's law):
   J* near it. J* is the Jacobian there, measured at rest with moves that excite every joint;
   an online estimate learns next to nothing in the last pixels, where the arm barely moves.
 - `keep_in_view`: where the law uses J* (`goal`, `mean`, `blend`), the dots do not travel
-  straight lines in the image: far from the goal they can swing out of it. When the command,
-  its image motion predicted with J_hat over `horizon_s`, would bring a dot within `margin_px`
-  of the border (and nearer it than the dot is now and than its goal is), the law uses J_hat
-  alone for that command, which moves every dot straight toward its goal (with `estimate` there
-  is nothing to do).
+  straight lines in the image: far from the goal they can swing out of it. When the command's
+  image motion over `horizon_s`, predicted with J_hat (and the target's estimated motion),
+  would bring a dot within `margin_px` of a border, nearer it than the dot is now and than its
+  goal is, the law uses J_hat alone for that command, whose image paths run as straight toward
+  the goals as J_hat allows (with `estimate` there is nothing to do).
 - `max_error_px`: a trust region on the image step: the law acts on e scaled down to at most
   this norm, so the image moves at most gain * max_error_px px/s; from a far start the
   estimate then sees more increments per radian travelled and keeps up.
@@ -82,18 +82,20 @@ class KeepInView(StageConfig):
                                                             "is predicted (with J_hat), s")
 
     def threatened(self, f: np.ndarray, f_star: np.ndarray, motion: np.ndarray, size: tuple[int, int]) -> bool:
-        """Whether moving the points f (m,) px by `motion` (m,) px brings one nearer the border of
-        an image of `size` (w, h) px than margin_px, than it is now and than its goal f_star is."""
-        moved = border_distance(f + motion, size)
-        return bool(np.any((moved < np.minimum(self.margin_px, border_distance(f_star, size)))
-                           & (moved < border_distance(f, size))))
+        """Whether moving the points f (m,) px by `motion` (m,) px brings one nearer a border of an
+        image of `size` (w, h) px than margin_px, than it is now and than its goal f_star is to
+        that border."""
+        moved = border_distances(f + motion, size)
+        return bool(np.any((moved < np.minimum(self.margin_px, border_distances(f_star, size)))
+                           & (moved < border_distances(f, size))))
 
 
-def border_distance(f: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Per point of f (m,) = [u1, v1, ...] px, its distance to the nearest border of a (w, h) image."""
+def border_distances(f: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(points, 4): each point of f (m,) = [u1, v1, ...] px, its distance to the left, right, top
+    and bottom border of a (w, h) image."""
     points = f.reshape(-1, 2)
     width, height = size
-    return np.minimum(np.minimum(points[:, 0], width - points[:, 0]), np.minimum(points[:, 1], height - points[:, 1]))
+    return np.column_stack([points[:, 0], width - points[:, 0], points[:, 1], height - points[:, 1]])
 
 
 class ProportionalConfig(StageConfig):
@@ -194,9 +196,11 @@ class Proportional(Controller[ProportionalT]):
             step = error * min(1.0, c.max_error_px / size) if size > 0 else error
         u = self._law(self.jacobian(inputs), inputs, step)
         view, J_hat = c.keep_in_view, inputs.estimate.J
-        if view is not None and c.jacobian != "estimate" and inputs.image_size is not None and view.threatened(
-                inputs.f, inputs.f_star, view.horizon_s * (J_hat @ u), inputs.image_size):
-            u = self._law(J_hat, inputs, step)
+        if view is not None and c.jacobian != "estimate" and inputs.image_size is not None:
+            d_hat = inputs.estimate.target_velocity  # a moving target's dots move by J u + d
+            motion = J_hat @ u if d_hat is None else J_hat @ u + d_hat
+            if view.threatened(inputs.f, inputs.f_star, view.horizon_s * motion, inputs.image_size):
+                u = self._law(J_hat, inputs, step)
         limits = np.asarray(inputs.velocity_limits, float)
         if c.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, c.max_joint_velocity_rad_s)

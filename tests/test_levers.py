@@ -1,6 +1,8 @@
 """The levers around the estimator: excitation dither, outlier gate, injected feature outliers,
 and the proportional law's goal/mean Jacobian, adaptive gain and damped least squares."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -232,6 +234,7 @@ class TestKeepInView:
         assert not view.threatened(f - np.array([0.0, 150.0] * 4), goal, np.array([0.0, 100.0] * 4), self.SIZE)  # 80 px
         near_goal = np.array([320.0, 470.0] * 4)  # a goal 10 px from the border: a dot may come that near it
         assert not threatened(5.0, goal=near_goal) and threatened(25.0, goal=near_goal)
+        assert threatened(5.0, goal=np.array([10.0, 240.0] * 4))  # a goal near the left: the bottom margin holds
         # every border: left, right, top, each only when the dot moves toward it
         for point, motion in (((20.0, 240.0), (-5.0, 0.0)), ((620.0, 240.0), (5.0, 0.0)), ((320.0, 20.0), (0.0, -5.0))):
             assert view.threatened(np.array(point * 4), goal, np.array(motion * 4), self.SIZE)
@@ -258,6 +261,23 @@ class TestKeepInView:
         width = int(np.ceil(f[2 * k] + motion[k, 0])) + 10
         assert np.all(f_star.reshape(-1, 2)[:, 0] < width - 40) and np.all(f.reshape(-1, 2)[:, 0] < width)
         np.testing.assert_allclose(law.command(self.inputs(f, f_star, (width, 10_000))), hat_u, rtol=1e-9)
+
+    def test_a_moving_targets_own_image_motion_is_part_of_the_prediction(self):
+        law = Proportional.from_options(gain=0.5, jacobian="blend", keep_in_view={"margin_px": 40.0, "horizon_s": 0.5})
+        f_star = np.array([200.0, 150.0, 200.0, 330.0, 440.0, 330.0, 440.0, 150.0])
+        f = f_star + np.random.default_rng(3).normal(0, 60, 8)
+        mean_u = 0.5 * np.linalg.pinv((self.J + self.J_star) / 2) @ (f_star - f)
+        width = int(np.ceil(f[::2].max())) + 10  # 10 px right of the rightmost dot
+        motion = (0.5 * self.J @ mean_u).reshape(-1, 2)[:, 0]
+        d_hat = np.zeros(8)
+        d_hat[::2] = -2 * np.maximum(motion, 0) / 0.5 - 10.0  # the target drifts left: no dot moves right
+        inputs = ControlInput(f, f_star, JacobianEstimate(self.J, 0.0, 0, target_velocity=d_hat),
+                              JointState(np.zeros(6), np.zeros(6), 0.0, 0), np.full(6, 1e9),
+                              np.tile([-3.0, 3.0], (6, 1)), DT, self.J_star, (width, 10_000))
+        without_d = dataclasses.replace(inputs, estimate=JacobianEstimate(self.J, 0.0, 0))
+        assert np.any(f[::2] + 0.5 * (self.J @ mean_u)[::2] > width - 10)  # J u alone: a dot nears the right border
+        np.testing.assert_allclose(law.command(without_d), 0.5 * np.linalg.pinv(self.J) @ (f_star - f), rtol=1e-9)
+        np.testing.assert_allclose(law.command(inputs), mean_u, rtol=1e-9)  # with d: every dot moves left
 
     def test_with_the_estimate_alone_it_changes_nothing(self):
         f_star = np.array([200.0, 150.0, 200.0, 330.0, 440.0, 330.0, 440.0, 150.0])

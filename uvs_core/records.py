@@ -167,8 +167,8 @@ class ControlInput:
     velocity_limits : ndarray, shape (n,), rad/s
     position_limits : ndarray, shape (n, 2), rad: [lower, upper] per joint
     dt : the control period, s
-    image_size : (width, height) px of the camera's image, or None: the size of the goal image,
-        when the goal was taught from a pose (task.desired.from_joints)
+    image_size : (width, height) px of the goal image when the goal was taught from a pose
+        (task.desired.from_joints), else None
     """
 
     f: np.ndarray

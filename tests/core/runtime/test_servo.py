@@ -154,3 +154,15 @@ def test_on_a_planned_path_the_law_gets_j_hat_at_an_intermediate_goal_and_j_star
         assert commander.planned is not None and commander.planned.at_last == (expected is J_star)
         assert controller.inputs[0].goal_jacobian is expected
 
+
+
+def test_the_commander_hands_the_goal_images_size_to_the_law():
+    estimate = JacobianEstimate(np.array([[1.0], [2.0]]), 0.0, 1)
+    joints = JointState(np.zeros(1), np.zeros(1), 0.0, 0)
+    for size in ((640, 480), None):
+        controller = InputsController()
+        commander = Commander(controller, f_star=np.zeros(2), velocity_limits=np.ones(1),  # type: ignore[arg-type]
+                              position_limits=np.array([[-3.0, 3.0]]), dt=0.02, max_feature_age_s=0.25,
+                              image_size=size)
+        commander.command(sample([1.0, 2.0], 0.0, 0.0), estimate, joints, now=0.0)
+        assert controller.inputs[0].image_size == size
