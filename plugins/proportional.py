@@ -196,7 +196,7 @@ class Proportional(Controller[ProportionalT]):
             step = error * min(1.0, c.max_error_px / size) if size > 0 else error
         u = self._law(self.jacobian(inputs), inputs, step)
         view, J_hat = c.keep_in_view, inputs.estimate.J
-        if view is not None and c.jacobian != "estimate" and inputs.image_size is not None:
+        if view is not None and inputs.image_size is not None:  # (with J_hat's law, the same command again)
             d_hat = inputs.estimate.target_velocity  # a moving target's dots move by J u + d
             motion = J_hat @ u if d_hat is None else J_hat @ u + d_hat
             if view.threatened(inputs.f, inputs.f_star, view.horizon_s * motion, inputs.image_size):

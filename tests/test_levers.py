@@ -240,6 +240,9 @@ class TestKeepInView:
             assert view.threatened(np.array(point * 4), goal, np.array(motion * 4), self.SIZE)
             assert not view.threatened(np.array(point * 4), goal, -np.array(motion * 4), self.SIZE)
         assert not view.threatened(np.array([320.0, 240.0] * 4), goal, np.zeros(8), self.SIZE)
+        assert not threatened(0.0)  # at rest 30 px from the border: no nearer than now
+        assert not threatened(5.0, f=np.array([320.0, 435.0] * 4))  # to 40 px, the margin: not within it
+        assert threatened(5.0, f=np.array([320.0, 435.01] * 4))
 
     def inputs(self, f, f_star, image_size):
         return ControlInput(f, f_star, JacobianEstimate(self.J, 0.0, 0), JointState(np.zeros(6), np.zeros(6), 0.0, 0),
