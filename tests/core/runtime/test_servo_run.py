@@ -153,3 +153,30 @@ def test_end_step_needs_prepare_to_have_run(steps, judge, monkeypatch):
     run._steps, run._judge = steps, judge
     with pytest.raises(AssertionError, match=r"^prepare\(\) runs first(\n|$)"):
         run.end_step(0.0, None, None, None, None, None)  # type: ignore[arg-type]
+
+
+def test_prepare_hands_the_goal_images_size_to_the_commander(monkeypatch):
+    """The law's keep_in_view knows the image from the goal frame (controller.keep_in_view)."""
+    from uvs_core.config.model import ExcitationConfig
+    from uvs_core.records import JacobianEstimate
+    from uvs_core.runtime.task import Goal
+    goal = Goal(np.zeros(8), None, image_size=(640, 480))
+    monkeypatch.setattr(servo_run_module, "teach_goal", lambda *args: goal)
+    monkeypatch.setattr(servo_run_module, "go_to_start", lambda *args: None)
+    monkeypatch.setattr(servo_run_module, "StepRecorder", lambda *args: None)
+    monkeypatch.setattr(servo_run_module, "Judge", lambda *args: None)
+    run = object.__new__(ServoRun)
+    run.session = SimpleNamespace(start_run=lambda seed: None, controller=None, truth=None,
+                                  arm=SimpleNamespace(velocity_limits=np.ones(6), position_limits=np.ones((6, 2)),
+                                                      n_joints=6),
+                                  estimator=SimpleNamespace(probe_moves=lambda n: []))
+    run.config = SimpleNamespace(schedule=SimpleNamespace(seed=0, control_period_s=0.02, max_feature_age_s=0.25,
+                                                          latency_compensation=False),
+                                 task=SimpleNamespace(path=None), excitation=ExcitationConfig(amplitude=0.0))
+    run.commands = SimpleNamespace(stamp_with=lambda now: None, guard=SimpleNamespace(hard_limits=None))
+    run.feed = SimpleNamespace(initialize=lambda *args: (JacobianEstimate(np.zeros((8, 6)), 0.0, 0), []))
+    run._recorder = SimpleNamespace(write_json=lambda name, data: None)
+    run._progress = SimpleNamespace(start=lambda: None)
+    run.sampler, run.timer = None, None
+    run.prepare(SimpleNamespace(now=lambda: 0.0))
+    assert run._commander is not None and run._commander.image_size == (640, 480)
