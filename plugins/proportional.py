@@ -194,24 +194,24 @@ class Proportional(Controller[ProportionalT]):
         if c.max_error_px is not None:
             size = float(np.linalg.norm(error))
             step = error * min(1.0, c.max_error_px / size) if size > 0 else error
-        u = self._law(self.jacobian(inputs), inputs, step)
+        gain, d_hat = self.gain(error), inputs.estimate.target_velocity
+        subtracted = d_hat if c.feed_forward else None  # feed-forward: the target's image motion taken out first
+
+        def law(J: np.ndarray) -> np.ndarray:
+            if subtracted is not None:
+                return pinv_apply(J, gain * step - subtracted, c.rcond, c.damping)
+            return gain * pinv_apply(J, step, c.rcond, c.damping)
+
+        u = law(self.jacobian(inputs))
         view, J_hat = c.keep_in_view, inputs.estimate.J
         if view is not None and inputs.image_size is not None:  # (with J_hat's law, the same command again)
-            d_hat = inputs.estimate.target_velocity  # a moving target's dots move by J u + d
-            motion = J_hat @ u if d_hat is None else J_hat @ u + d_hat
+            motion = J_hat @ u if d_hat is None else J_hat @ u + d_hat  # a moving target's dots move by J u + d
             if view.threatened(inputs.f, inputs.f_star, view.horizon_s * motion, inputs.image_size):
-                u = self._law(J_hat, inputs, step)
+                u = law(J_hat)
         limits = np.asarray(inputs.velocity_limits, float)
         if c.max_joint_velocity_rad_s is not None:
             limits = np.minimum(limits, c.max_joint_velocity_rad_s)
         return clamp_preserving_direction(u, limits)
-
-    def _law(self, J: np.ndarray, inputs: ControlInput, step: np.ndarray) -> np.ndarray:
-        """gain * pinv(J) step, or with feed-forward pinv(J) (gain step - d_hat)."""
-        c, gain, d_hat = self.config, self.gain(inputs.error), inputs.estimate.target_velocity
-        if c.feed_forward and d_hat is not None:
-            return pinv_apply(J, gain * step - d_hat, c.rcond, c.damping)
-        return gain * pinv_apply(J, step, c.rcond, c.damping)
 
 
 @hookimpl
