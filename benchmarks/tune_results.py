@@ -1,9 +1,10 @@
-"""The tuning study of docs/tune.md as a results file: what `uvs tune examples/tune/robust_kalman.yaml`
-left in its output folder (the Optuna storage and the held-out confirmation), so the README and the
-results pages can quote it.
+"""A tuning study of docs/tune.md as a results file: what `uvs tune TUNE.yaml` left in its output
+folder (the Optuna storage and the held-out confirmation), so the README and the results pages can
+quote it.
 
     uvs tune examples/tune/robust_kalman.yaml --out tune-out     # the study, then the confirmation
     python benchmarks/tune_results.py --out tune-out             # -> benchmarks/results/tune.json
+    python benchmarks/tune_results.py --tune examples/tune/robust_kalman_wider.yaml --results tune_wider
 
 Per Optuna trial: its objective, success rate and median time on the tuning seeds, wall time and
 parameters; then the best set, and the untuned and tuned pipelines on the held-out seeds.
@@ -16,18 +17,17 @@ import json
 import sys
 from pathlib import Path
 
+import yaml
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results_file import write_results  # noqa: E402
 
 from uvs_core.tune.study import import_optuna  # noqa: E402
 
-TUNE_FILE = "examples/tune/robust_kalman.yaml"
-NAME = "robust_kalman"
 
-
-def study_trials(storage: Path) -> list[dict]:
+def study_trials(storage: Path, name: str) -> list[dict]:
     optuna = import_optuna()
-    study = optuna.load_study(study_name=NAME, storage=f"sqlite:///{storage.resolve()}")
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{storage.resolve()}")
     complete = optuna.trial.TrialState.COMPLETE
     return [{"number": trial.number, "objective": trial.value, "success_rate": trial.user_attrs.get("success_rate"),
              "median_time_s": trial.user_attrs.get("median_time_s"), "wall_s": trial.user_attrs.get("wall_s"),
@@ -36,18 +36,21 @@ def study_trials(storage: Path) -> list[dict]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--tune", default="examples/tune/robust_kalman.yaml", help="the tune file of the study")
     parser.add_argument("--out", type=Path, default=Path("tune-out"), help="the folder `uvs tune --out` wrote")
+    parser.add_argument("--results", default="tune", help="the results file's name (benchmarks/results/NAME.json)")
     args = parser.parse_args()
-    confirm_path = args.out / f"{NAME}-confirm.json"
+    name = yaml.safe_load(Path(args.tune).read_text())["name"]
+    confirm_path = args.out / f"{name}-confirm.json"
     if not confirm_path.exists():
-        raise SystemExit(f"{confirm_path} not found: run `uvs tune {TUNE_FILE} --out {args.out}` to its end first")
+        raise SystemExit(f"{confirm_path} not found: run `uvs tune {args.tune} --out {args.out}` to its end first")
     confirm = json.loads(confirm_path.read_text())
-    trials = study_trials(args.out / f"{NAME}.db")
-    results = {"tune_file": TUNE_FILE, "study": {"trials": len(trials),
+    trials = study_trials(args.out / f"{name}.db", name)
+    results = {"tune_file": args.tune, "study": {"trials": len(trials),
                                                  "wall_s": sum(trial["wall_s"] or 0.0 for trial in trials),
                                                  **confirm.pop("study")},
                "held_out": confirm, "trials": trials}
-    write_results("tune", results, note=f"uvs tune {TUNE_FILE} --jobs 2: the study on the projection backend's "
+    write_results(args.results, results, note=f"uvs tune {args.tune} --jobs 2: the study on the projection backend's "
                   "tuning seeds, then the untuned and the tuned pipeline on the held-out rendered seeds")
     return 0
 

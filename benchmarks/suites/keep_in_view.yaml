@@ -1,8 +1,9 @@
 # yaml-language-server: $schema=../../schemas/suite.schema.json
 # controller.keep_in_view (docs/estimators.md): the fast and the tuned pipelines with and without
-# it, on the wide start distribution of the estimators suite and on a wider one (larger roll and
-# tilt, farther aside, nearer and farther, dots as near as 15 px to the border at the start), on
-# the projection backend. Seeds 9000-9099: none was looked at while the option was designed.
+# it, and the set tuned over wider starts (examples/four_dots_tuned_wider.yaml), on the wide start
+# distribution of the estimators suite and on a wider one (larger roll and tilt, farther aside,
+# nearer and farther, dots as near as 15 px to the border at the start), on the projection
+# backend. Seeds 9000-9099: none was looked at while the option was designed or the sets tuned.
 #
 #   uvs bench benchmarks/suites/keep_in_view.yaml
 name: keep_in_view
@@ -22,6 +23,8 @@ variants:
   - name: tuned_kept
     pipeline: ../../examples/four_dots_tuned.yaml
     set: ["controller.keep_in_view={margin_px: 40}"]
+  - name: tuned_wider               # tuned over wide and wider starts, keep_in_view on
+    pipeline: ../../examples/four_dots_tuned_wider.yaml
 scenarios:
   - name: wide
     start:
