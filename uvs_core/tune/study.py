@@ -185,6 +185,7 @@ class Study:
                 loaded.pipelines[(self.variant.name, scenario.name)] = load_pipeline(
                     loaded.pipeline_path(self.variant), self.host, list(loaded.overrides(self.variant, scenario)))
         held_out = self._trials(loaded)
+        scenarios = list(dict.fromkeys(trial.scenario for trial in held_out))
         result = {"world": confirm.world, "seeds": [confirm.first_seed, confirm.first_seed + confirm.trials - 1]}
         for name, params in (("default", {}), ("tuned", best)):  # default: the pipeline as it is
             # uvs bench's progress line: a rendered confirmation takes long
@@ -192,8 +193,18 @@ class Study:
             progress = BenchProgress(len(held_out), log)
             rows = run(self.with_params(held_out, params), progress.finished)
             progress.close()
-            result[name] = {"params": params, **score(rows, self.tune.spec.objective, self.failure_time_s)[1]}
+            result[name] = {"params": params, **self._scored(rows)}
+            if len(scenarios) > 1:  # each start distribution's numbers, beside those of all the trials
+                result[name]["scenarios"] = {scenario: self._scored(of_scenario(rows, scenario))
+                                             for scenario in scenarios}
         return result
+
+    def _scored(self, rows: list[dict]) -> dict:
+        return score(rows, self.tune.spec.objective, self.failure_time_s)[1]
+
+
+def of_scenario(rows: list[dict], scenario: str) -> list[dict]:
+    return [row for row in rows if row["scenario"] == scenario]
 
 
 def suggest(trial, key: str, value_range) -> Any:
