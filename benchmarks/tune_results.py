@@ -39,6 +39,7 @@ def main() -> int:
     parser.add_argument("--tune", default="examples/tune/robust_kalman.yaml", help="the tune file of the study")
     parser.add_argument("--out", type=Path, default=Path("tune-out"), help="the folder `uvs tune --out` wrote")
     parser.add_argument("--results", default="tune", help="the results file's name (benchmarks/results/NAME.json)")
+    parser.add_argument("--note", help="what a reader must know besides, e.g. which code the study ran on")
     args = parser.parse_args()
     name = yaml.safe_load(Path(args.tune).read_text())["name"]
     confirm_path = args.out / f"{name}-confirm.json"
@@ -51,7 +52,8 @@ def main() -> int:
                                                  **confirm.pop("study")},
                "held_out": confirm, "trials": trials}
     write_results(args.results, results, note=f"uvs tune {args.tune} --jobs 2: the study on the projection backend's "
-                  "tuning seeds, then the untuned and the tuned pipeline on the held-out rendered seeds")
+                  "tuning seeds, then the untuned and the tuned pipeline on the held-out rendered seeds"
+                  + (f"; {args.note}" if args.note else ""))
     return 0
 
 

@@ -3,7 +3,9 @@
 # (docs/tune.md) over wide and wider starts: the same space as examples/four_dots_tuned.yaml
 # (state noise, adaptive gain, trust region, dither, goal probes) with keep_in_view on, scored on 32
 # projected wide and 32 projected wider seeds (60 Optuna trials), then confirmed on held-out
-# rendered seeds of both against the untuned pipeline (benchmarks/results/tune_wider.json).
+# rendered seeds of both against the untuned pipeline (benchmarks/results/tune_wider.json): 50 of
+# 50 wide and 44 of 50 wider starts converged, as untuned, median 15.30 s over all 100 (untuned
+# 19.77 s), no re-probe, within the same velocity and acceleration limits.
 # four_dots_tuned.yaml is the fastest where every dot starts well inside the image; this one is
 # slower there and keeps more of the starts near the border or near a half-turn roll.
 #
