@@ -51,8 +51,8 @@ def main() -> int:
                                                  "wall_s": sum(trial["wall_s"] or 0.0 for trial in trials),
                                                  **confirm.pop("study")},
                "held_out": confirm, "trials": trials}
-    write_results(args.results, results, note=f"uvs tune {args.tune} --jobs 2: the study on the projection backend's "
-                  "tuning seeds, then the untuned and the tuned pipeline on the held-out rendered seeds"
+    write_results(args.results, results, note=f"uvs tune {args.tune}: the study on its suite's tuning seeds, then the "
+                  f"untuned and the tuned pipeline on the held-out {confirm['world']} seeds"
                   + (f"; {args.note}" if args.note else ""))
     return 0
 

@@ -172,7 +172,8 @@ class Study:
         return path
 
     def confirm(self, run: RunTrials, best: dict[str, Any], log=sys.stderr) -> dict:
-        """The untuned and the tuned parameters on the held-out seeds of the confirming world."""
+        """The untuned and the tuned parameters on the held-out seeds of the confirming world; with
+        several scenarios, each one's numbers too (`scenarios`)."""
         confirm = self.tune.spec.confirm
         assert confirm is not None
         scenarios = [scenario.model_copy(update={"trials": min(scenario.trials or confirm.trials, confirm.trials)})
@@ -185,7 +186,7 @@ class Study:
                 loaded.pipelines[(self.variant.name, scenario.name)] = load_pipeline(
                     loaded.pipeline_path(self.variant), self.host, list(loaded.overrides(self.variant, scenario)))
         held_out = self._trials(loaded)
-        scenarios = list(dict.fromkeys(trial.scenario for trial in held_out))
+        scenario_names = list(dict.fromkeys(trial.scenario for trial in held_out))
         result = {"world": confirm.world, "seeds": [confirm.first_seed, confirm.first_seed + confirm.trials - 1]}
         for name, params in (("default", {}), ("tuned", best)):  # default: the pipeline as it is
             # uvs bench's progress line: a rendered confirmation takes long
@@ -194,16 +195,16 @@ class Study:
             rows = run(self.with_params(held_out, params), progress.finished)
             progress.close()
             result[name] = {"params": params, **self._scored(rows)}
-            if len(scenarios) > 1:  # each start distribution's numbers, beside those of all the trials
-                result[name]["scenarios"] = {scenario: self._scored(of_scenario(rows, scenario))
-                                             for scenario in scenarios}
+            if len(scenario_names) > 1:  # each start distribution's numbers, beside those of all the trials
+                result[name]["scenarios"] = {scenario: self._scored(rows_of(scenario, rows))
+                                             for scenario in scenario_names}
         return result
 
     def _scored(self, rows: list[dict]) -> dict:
         return score(rows, self.tune.spec.objective, self.failure_time_s)[1]
 
 
-def of_scenario(rows: list[dict], scenario: str) -> list[dict]:
+def rows_of(scenario: str, rows: list[dict]) -> list[dict]:
     return [row for row in rows if row["scenario"] == scenario]
 
 

@@ -123,48 +123,50 @@ def test_values_reach_the_pipeline_as_numbers():
     assert json.loads("[" + ",".join(yaml_value(v) for v in (1e-05, 1e20)) + "]") == [1e-05, 1e20]
 
 
-@pytest.mark.parametrize("name, trials", [("robust_kalman", 32), ("robust_kalman_wider", 64)])
-def test_the_shipped_tune_files_validate_every_key_of_their_space_at_both_bounds(uvs_host, tmp_path, name, trials):
+@pytest.mark.parametrize("name, suite_trials", [("robust_kalman", 32), ("robust_kalman_wider", 64)])
+def test_the_shipped_tune_files_validate_every_key_of_their_space_at_both_bounds(uvs_host, tmp_path, name,
+                                                                                 suite_trials):
     from uvs_core.tune.spec import load_tune
     from uvs_core.tune.study import Study
     tune = load_tune(ROOT / "examples" / "tune" / f"{name}.yaml")
     study = Study(tune, uvs_host, tmp_path)  # validates the pipeline with each key at each bound
-    assert len(study.trials) == trials and study.variant.name == "fast"
+    assert len(study.trials) == suite_trials and study.variant.name == "fast"
     assert "controller.adaptive_gain.gain_at_zero" in tune.spec.space
     assert tune.spec.confirm is not None and tune.spec.confirm.world == "rendered"
 
 
-def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_both_pipelines(tmp_path):
-    (tmp_path / "suite.yaml").write_text(SUITE)
+def confirm_tiny(tmp_path, suite: str):
+    """A one-trial study of `suite` and its confirmation on two projected held-out seeds: (the
+    command's result, the confirmation file's contents)."""
+    (tmp_path / "suite.yaml").write_text(suite)
     (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 1")
                                         + "confirm: {world: projected, first_seed: 100, trials: 2}\n")
     out = tmp_path / "out"
     result = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--out", str(out), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
+    return result, json.loads((out / "tiny-confirm.json").read_text())
+
+
+def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_both_pipelines(tmp_path):
+    result, confirmed = confirm_tiny(tmp_path, SUITE)
     for name in ("default", "tuned"):  # each pipeline's trials, with uvs bench's progress line
         section = result.stderr.split(f"held-out projected seeds, the {name} pipeline: 2 trials")[1]
         assert "[1/2] failed 0  last fast/wide/100" in section and "[2/2] failed 0  last fast/wide/101" in section
-    confirmed = json.loads((out / "tiny-confirm.json").read_text())
     assert confirmed["seeds"] == [100, 101] and confirmed["default"]["trials"] == confirmed["tuned"]["trials"] == 2
     assert "scenarios" not in confirmed["tuned"]  # one start distribution: its numbers are the whole's
 
 
 def test_a_confirmation_over_several_start_distributions_scores_each_beside_the_whole(tmp_path):
-    near = ("  - name: near\n"
-            "    start: {random: {roll_deg: [-10, 10], tilt_deg: 5, lateral_m: 0.02, distance_m: [0.5, 0.6]}}\n")
-    (tmp_path / "suite.yaml").write_text(SUITE + near)
-    (tmp_path / "tune.yaml").write_text(TUNE.replace("trials: 5", "trials: 1")
-                                        + "confirm: {world: projected, first_seed: 100, trials: 2}\n")
-    out = tmp_path / "out"
-    result = uvs("tune", str(tmp_path / "tune.yaml"), "--jobs", "1", "--out", str(out), cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    confirmed = json.loads((out / "tiny-confirm.json").read_text())
+    near = ("  - name: near\n"  # a start a few degrees from the goal: converges within the 60 steps
+            "    start: {random: {roll_deg: [-2, 2], tilt_deg: 1, lateral_m: 0.005, distance_m: [0.55, 0.56]}}\n")
+    _, confirmed = confirm_tiny(tmp_path, SUITE + near)
     for name in ("default", "tuned"):
         whole, parts = confirmed[name], confirmed[name]["scenarios"]
         assert list(parts) == ["wide", "near"] and [part["trials"] for part in parts.values()] == [2, 2]
         assert whole["trials"] == 4
         assert sorted(whole["failed"]) == sorted(parts["wide"]["failed"] + parts["near"]["failed"])
         assert all(key.split("/")[1] == scenario for scenario, part in parts.items() for key in part["failed"])
+        assert whole["success_rate"] == (parts["wide"]["success_rate"] + parts["near"]["success_rate"]) / 2
 
 
 def _children(pid: int) -> set[int]:
