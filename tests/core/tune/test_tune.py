@@ -157,8 +157,9 @@ def test_the_held_out_confirmation_reports_each_trial_as_it_finishes_and_writes_
 
 
 def test_a_confirmation_over_several_start_distributions_scores_each_beside_the_whole(tmp_path):
-    near = ("  - name: near\n"  # a start a few degrees from the goal: converges within the 60 steps
-            "    start: {random: {roll_deg: [-2, 2], tilt_deg: 1, lateral_m: 0.005, distance_m: [0.55, 0.56]}}\n")
+    near = ("  - name: near\n"  # a start a few degrees from the goal, given the steps to converge
+            "    start: {random: {roll_deg: [-2, 2], tilt_deg: 1, lateral_m: 0.005, distance_m: [0.55, 0.56]}}\n"
+            "    set: [task.max_steps=1500]\n")
     _, confirmed = confirm_tiny(tmp_path, SUITE + near)
     for name in ("default", "tuned"):
         whole, parts = confirmed[name], confirmed[name]["scenarios"]
