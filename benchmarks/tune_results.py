@@ -17,11 +17,10 @@ import json
 import sys
 from pathlib import Path
 
-import yaml
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results_file import write_results  # noqa: E402
 
+from uvs_core.tune.spec import load_tune  # noqa: E402
 from uvs_core.tune.study import import_optuna  # noqa: E402
 
 
@@ -41,7 +40,7 @@ def main() -> int:
     parser.add_argument("--results", default="tune", help="the results file's name (benchmarks/results/NAME.json)")
     parser.add_argument("--note", help="what a reader must know besides, e.g. which code the study ran on")
     args = parser.parse_args()
-    name = yaml.safe_load(Path(args.tune).read_text())["name"]
+    name = load_tune(args.tune).spec.name  # the tune file as `uvs tune` reads it, checked
     confirm_path = args.out / f"{name}-confirm.json"
     if not confirm_path.exists():
         raise SystemExit(f"{confirm_path} not found: run `uvs tune {args.tune} --out {args.out}` to its end first")
