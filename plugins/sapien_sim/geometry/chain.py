@@ -32,21 +32,24 @@ def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     return _rodrigues(rotation_terms(axis), angle)
 
 
-def rotation_terms(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The cross-product matrix K of the unit vector `axis` and K @ K: Rodrigues' terms that do
-    not depend on the angle (a chain computes them once per joint)."""
+def rotation_terms(axis: np.ndarray) -> tuple[list[float], list[float]]:
+    """The cross-product matrix K of the unit vector `axis` and K @ K, row by row as Python
+    floats: Rodrigues' terms that do not depend on the angle (a chain computes them once per joint)."""
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return K, K @ K
+    return K.reshape(-1).tolist(), (K @ K).reshape(-1).tolist()
 
 
-_EYE3 = np.eye(3)
+_EYE3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
-def _rodrigues(terms: tuple[np.ndarray, np.ndarray], angle: float) -> np.ndarray:
+def _rodrigues(terms: tuple[list[float], list[float]], angle: float) -> np.ndarray:
+    """I + sin(angle) K + (1 - cos(angle)) K K as a 4x4 transform, in Python floats (a chain
+    builds one per joint per pass; numpy's cost here is per call, not per element)."""
     K, KK = terms
-    T = np.eye(4)
-    T[:3, :3] = _EYE3 + math.sin(angle) * K + (1 - math.cos(angle)) * KK
-    return T
+    s, c = math.sin(angle), 1 - math.cos(angle)
+    r = [e + s * k + c * kk for e, k, kk in zip(_EYE3, K, KK, strict=True)]
+    return np.array([[r[0], r[1], r[2], 0.0], [r[3], r[4], r[5], 0.0], [r[6], r[7], r[8], 0.0],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
