@@ -117,9 +117,9 @@ def test_the_drives_reproduce_the_fitted_model_and_track_the_command():
 
 @pytest.mark.parametrize("start", ["middle", "near_limits"])
 def test_a_control_period_stepped_at_once_is_the_steps_one_by_one(start):
-    """drive.step(u, count), a control period at once, is bit for bit what count single steps
-    give, with commands that change (jolts) and joints that reach their limits within a period
-    (joint 1 from 0.02 rad inside its upper limit at 3 rad/s)."""
+    """drive.step(u, count) computes the period's reference and feed-forward at once: bit for bit
+    what count single steps give, with commands that change (jolts) and joints that reach their
+    limits within a period (joint 1 from 0.02 rad inside its upper limit at 3 rad/s)."""
     world = WorldConfig()
     model = load_drive_model(world)
     from uvs_plugins.sapien_sim.geometry.world_config import WorldGeometry

@@ -15,7 +15,6 @@ float32, as PhysX holds them.
 from __future__ import annotations
 
 import json
-from array import array
 from pathlib import Path
 
 import numpy as np
@@ -62,33 +61,30 @@ class DriveModel:
         self.feed_forward = np.zeros(self.n)
 
     def step(self, command: np.ndarray, count: int = 1) -> None:
-        """`count` physics steps under joint velocity command (n,), rad/s: the reference advances
-        by command dt and is clipped to the joint range, the feed-forward is the command but on a
-        joint the clipping holds, and the error follows the fitted recursion, the joints rounding
-        to float32 each step. Computed in Python floats: ten steps of six joints cost less so than
-        as numpy calls, with the same IEEE operations in the same order (the same values)."""
+        """`count` physics steps under joint velocity command (n,), rad/s. The reference and the
+        feed-forward of all the steps are computed at once (a command holds across them, so the
+        clipped running sum is the step-by-step clipping); the error goes step by step, as the
+        joints round to float32 each step."""
         if count < 1:
             return
-        dt, commanded = self.dt, command.tolist()
-        increment = (command * dt).tolist()
-        lower, upper, a1, a2 = self.lower.tolist(), self.upper.tolist(), self.a1.tolist(), self.a2.tolist()
-        reference = self.reference.tolist()
-        feed_forward = self.feed_forward.tolist()
-        q, error, error_before = self.q.tolist(), self.error.tolist(), self.error_before.tolist()
-        for _ in range(count):
-            q_before, before, before_feed = q, reference, feed_forward
-            reference = [min(max(r + i, lo), up) for r, i, lo, up in zip(before, increment, lower, upper, strict=True)]
-            feed_forward = [c if r == b + i else 0.0  # a joint at its limit stops
-                            for c, r, b, i in zip(commanded, reference, before, increment, strict=True)]
-            new_error = [c1 * e + c2 * eb for c1, e, c2, eb in zip(a1, error, a2, error_before, strict=True)]
-            jolt = [f - b for f, b in zip(feed_forward, before_feed, strict=True)]
-            if any(jolt):  # within a control period the command holds: no jolt
-                new_error = [e + j for e, j in zip(new_error, (self.B @ np.array(jolt) * dt).tolist(), strict=True)]
-            q = array("f", [r + e for r, e in zip(reference, new_error, strict=True)]).tolist()
-            error_before, error = error, [value - r for value, r in zip(q, reference, strict=True)]
-        self.q_dot = as_float32((np.array(q) - np.array(q_before)) / dt)
-        self.q, self.error, self.error_before = np.array(q), np.array(error), np.array(error_before)
-        self.reference, self.feed_forward = np.array(reference), np.array(feed_forward)
+        dt, n = self.dt, self.n
+        increment = command * dt
+        running = np.cumsum(np.vstack([self.reference, np.broadcast_to(increment, (count, n))]), axis=0)[1:]
+        reference = np.minimum(np.maximum(running, self.lower), self.upper)
+        wanted = np.vstack([self.reference, reference[:-1]]) + increment
+        feed_forward = np.where(reference == wanted, command, 0.0)  # a joint at its limit stops
+        jolts = np.diff(np.vstack([self.feed_forward, feed_forward]), axis=0)
+        jolted = (jolts != 0).any(axis=1)  # within a control period the command holds: no jolt
+        q, error, error_before = self.q, self.error, self.error_before
+        for k in range(count):
+            q_before, new_error = q, self.a1 * error + self.a2 * error_before
+            if jolted[k]:
+                new_error += self.B @ jolts[k] * dt
+            q = as_float32(reference[k] + new_error)
+            error_before, error = error, q - reference[k]
+        self.q_dot = as_float32((q - q_before) / dt)
+        self.q, self.error, self.error_before = q, error, error_before
+        self.reference, self.feed_forward = reference[-1], feed_forward[-1]
 
 
 def as_float32(values: np.ndarray) -> np.ndarray:
