@@ -5,9 +5,10 @@ and of the oracle on both worlds, compared as benchmarks/agreement.py compares 5
 Two seeds cannot hold the 50-seed tolerances (3 % on the paired median time, 10 % on the median
 J_hat error): one seed's pair scatters. On the committed 50-seed table
 (benchmarks/results/agreement.json) the per-seed paired time difference of fast has a standard
-deviation of 1.2 % and is at most 3.6 % (seed 1); its per-seed J_hat error difference is within
-16 % on 95 % of the seeds. The bounds here are set beyond that scatter, so that the test fails when
-the two worlds drift apart rather than when a seed is unlucky."""
+deviation of 1.4 % and is at most 5.1 % (seed 25, whose path passes near the image border; 3.6 %
+on seed 1); its per-seed J_hat error difference is within 16 % on 47 of the 50 seeds. The bounds
+here are set beyond that scatter for seeds 0 and 1, so that the test fails when the two worlds
+drift apart rather than when a seed is unlucky."""
 
 import pytest
 from checkout import ROOT
